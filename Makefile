@@ -1,0 +1,44 @@
+# The two commands of the README, and a few more. Each bootstraps what is missing first
+# (tools/bootstrap.sh: .venv with the pinned ROS 2 wheels, then the colcon build of the
+# interface package and this package into install/) and is quick when nothing changed.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+ENV := tools/env.sh
+SCENARIO ?= ebf_sinusoid
+OUT ?= runs
+PYTEST_ARGS ?=
+
+.PHONY: setup run test test-unit test-integration reproduce bench clean distclean
+
+setup:
+	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
+
+## make run: the default scenario (the EBF sinusoid experiment) end to end on a real ROS 2
+## graph, fast mode, recorded to MCAP, with its summary and report.
+run: setup
+	@$(ENV) python -m ebf_identifier run $(SCENARIO) --mode fast --out $(OUT)
+
+## make test: the whole suite (unit, then integration on real rclpy graphs).
+test: setup
+	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+test-unit: setup
+	@$(ENV) python -m pytest tests/unit $(PYTEST_ARGS)
+
+test-integration: setup
+	@$(ENV) python -m pytest tests/integration $(PYTEST_ARGS)
+
+## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
+reproduce: setup
+	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
+
+## make bench: the benchmarks in bench/ (ratios against baselines measured in the same run).
+bench: setup
+	@for b in bench/bench_*.py; do echo "== $$b"; $(ENV) python $$b || exit 1; done
+
+clean:
+	rm -rf build install log $(OUT) .pytest_cache
+
+distclean: clean
+	rm -rf .venv

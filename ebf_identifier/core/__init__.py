@@ -1,0 +1,1 @@
+"""ROS-free numpy core: identifier, integrators, plants, programs, scenarios."""

@@ -1,0 +1,5 @@
+"""placeholder."""
+
+
+def main(args=None):
+    return 0
