@@ -1,0 +1,1 @@
+"""Subcommands of the ebf_identifier command line (one module each)."""

@@ -1,0 +1,29 @@
+"""QoS profiles of the node graph, defined once.
+
+- Samples and estimates (100 Hz streams): RELIABLE, KEEP_LAST 1000, VOLATILE. Reliable
+  rather than the sensor-data convention because an identifier must not lose samples; a
+  depth of 1000 (10 s at 100 Hz) lets any subscriber fall up to 10 s behind without loss.
+  Fast mode bounds the lag far below that with its acknowledgement window.
+- Description and status: RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL ("latched"): a node that
+  joins late still gets the last one.
+- Diagnostics: the ROS default (RELIABLE, KEEP_LAST 10, VOLATILE), as diagnostic_updater.
+"""
+
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+
+STREAM_DEPTH = 1000
+
+STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+DIAGNOSTICS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

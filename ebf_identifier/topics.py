@@ -1,0 +1,10 @@
+"""Topic names of the node graph (one place; nodes, recorder and tests import them)."""
+
+SAMPLE = '/ebf/plant/sample'
+DESCRIPTION = '/ebf/plant/description'
+STATUS = '/ebf/plant/status'
+ESTIMATE = '/ebf/identifier/estimate'
+DIAGNOSTICS = '/diagnostics'
+
+#: What the recorder records by default.
+RECORDED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, DIAGNOSTICS)
