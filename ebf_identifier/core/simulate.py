@@ -1,0 +1,171 @@
+"""Running a scenario without ROS: the plant alone, sampled identification, joint integration.
+
+Three ways to compute the same experiment, all from a :class:`~.scenario.Scenario`:
+
+- :class:`PlantSimulation` steps the nonlinear plant under the control program, one sample
+  per ``dt`` -- exactly what the plant simulator node publishes;
+- :func:`run_sampled` feeds those samples to the sampled :class:`~.identifier.Identifier`
+  (what the identifier node does, sample by sample);
+- :func:`run_joint` integrates plant, identifier and linear model as one ODE with one
+  integrator, as the thesis ran them on the IBM 370: the identifier then sees the exact
+  plant state at every integrator stage, with no sampling.
+
+Time: sample ``k`` is at ``t_k = k dt`` (computed, not accumulated, so no drift).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ebf_identifier.core.identifier import History
+from ebf_identifier.core.integrators import make_integrator
+
+__all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'run_joint', 'run_sampled',
+           'simulate_plant']
+
+
+class PlantLeftEnvelope(RuntimeError):
+    """The plant state left the model's validity envelope or became non-finite."""
+
+    def __init__(self, index: int, t: float, reason: str):
+        super().__init__(f'sample {index} (t = {t:.3f} s): {reason}')
+        self.index, self.t, self.reason = index, t, reason
+
+
+@dataclass(frozen=True)
+class PlantSample:
+    """One sample: index, time (s), absolute and perturbation state and input."""
+
+    index: int
+    t: float
+    x_abs: np.ndarray
+    u_abs: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+
+
+class PlantSimulation:
+    """The nonlinear plant under its control program, stepped one ``dt`` at a time.
+
+    :param scenario: the experiment.
+    :param check_envelope: stop with :class:`PlantLeftEnvelope` when the state leaves the
+        model's validity envelope (or is non-finite) instead of producing it.
+    """
+
+    def __init__(self, scenario, *, check_envelope: bool = True):
+        self.scenario = scenario
+        self.plant = scenario.make_plant()
+        self.program = scenario.make_program(self.plant)
+        self.dt = scenario.dt
+        self.samples_total = scenario.samples_total
+        self._integrator = make_integrator(scenario.plant_integrator)
+        self._check = check_envelope
+        self.index = 0
+        self._x = np.array(self.plant.x_ref, dtype=float)
+
+    def _f(self, t, x):
+        return self.plant.f(t, x, self.program.u(t))
+
+    def current(self) -> PlantSample:
+        """The sample at the current index."""
+        t = self.index * self.dt
+        u = np.asarray(self.program.u(t), dtype=float)
+        if self._check:
+            reason = self.plant.check_envelope(self._x, u)
+            if reason is not None:
+                raise PlantLeftEnvelope(self.index, t, reason)
+        return PlantSample(index=self.index, t=t, x_abs=self._x.copy(), u_abs=u.copy(),
+                           x=self._x - self.plant.x_ref, u=u - self.plant.u_ref)
+
+    @property
+    def finished(self) -> bool:
+        """Whether the last sample of the program has been produced."""
+        return self.index >= self.samples_total - 1
+
+    def advance(self) -> PlantSample:
+        """Integrate one step and return the new sample."""
+        t = self.index * self.dt
+        self._x = self._integrator.step(self._f, t, self._x, self.dt)
+        self.index += 1
+        return self.current()
+
+    def __iter__(self):
+        yield self.current()
+        while not self.finished:
+            yield self.advance()
+
+
+def simulate_plant(scenario, *, check_envelope: bool = True) -> dict:
+    """All samples of the plant: arrays ``t`` (N,), ``x``, ``x_abs`` (N, n), ``u``, ``u_abs``."""
+    samples = list(PlantSimulation(scenario, check_envelope=check_envelope))
+    return {
+        'index': np.array([s.index for s in samples]),
+        't': np.array([s.t for s in samples]),
+        'x': np.array([s.x for s in samples]), 'u': np.array([s.u for s in samples]),
+        'x_abs': np.array([s.x_abs for s in samples]),
+        'u_abs': np.array([s.u_abs for s in samples]),
+    }
+
+
+def run_sampled(scenario, samples: dict | None = None) -> History:
+    """The sampled identifier over the plant's samples (as the node graph computes it)."""
+    samples = simulate_plant(scenario) if samples is None else samples
+    return scenario.make_identifier().run(samples['t'], samples['x'], samples['u'],
+                                          index=samples.get('index'))
+
+
+def run_joint(scenario) -> History:
+    """Plant, identifier and linear model as one ODE (the thesis's set-up).
+
+    The combined state ``[x_abs, y, vec(G), vec(H), x_lin]`` is integrated by the scenario's
+    identifier integrator (the thesis used one method for both). The inputs are the control
+    program evaluated at every stage time; gains are evaluated at the start of each step.
+    """
+    ident = scenario.make_identifier()
+    plant = scenario.make_plant()
+    program = scenario.make_program(plant)
+    integ = make_integrator(scenario.identifier.integrator)
+    n = plant.n
+    x_ref, u_ref = plant.x_ref, plant.u_ref
+    dt, N = scenario.dt, scenario.samples_total
+
+    def joint_rhs(t, z, gamma, lam):
+        x_abs = z[:n]
+        u_abs = np.asarray(program.u(t), dtype=float)
+        out = np.empty_like(z)
+        out[:n] = plant.f(t, x_abs, u_abs)
+        out[n:] = ident._rhs(z[n:], x_abs - x_ref, u_abs - u_ref, gamma, lam)
+        return out
+
+    # sample 0 initialises the identifier exactly as update() does
+    u0 = np.asarray(program.u(0.0), dtype=float)
+    first = ident.update(0.0, np.zeros(n) + (x_ref - x_ref), u0 - u_ref, index=0)
+    z = np.concatenate([np.array(x_ref, dtype=float), ident._s])
+    ests = [first]
+    xs, us = [np.zeros(n)], [u0 - u_ref]
+    for k in range(1, N):
+        t0 = (k - 1) * dt
+        x0 = z[:n] - x_ref
+        gamma, lam = ident.config.gains(x0, np.asarray(program.u(t0)) - u_ref)
+        z = integ.step(lambda t, zz: joint_rhs(t, zz, gamma, lam), t0, z, dt)
+        t = k * dt
+        x = z[:n] - x_ref
+        u = np.asarray(program.u(t), dtype=float) - u_ref
+        ident._s = z[n:].copy()
+        ident._last = (k, t, x, u)
+        ests.append(ident._outputs(k, t, x, *ident.config.gains(x, u)))
+        xs.append(x)
+        us.append(u)
+    return _stack(ests, np.array(xs), np.array(us))
+
+
+def _stack(ests, X, U) -> History:
+    def col(name):
+        return np.array([getattr(e, name) for e in ests])
+    return History(
+        index=col('index'), t=col('t'), x=X, u=U, G=col('G'), H=col('H'), y=col('y'),
+        e=col('e'), x_linear=col('x_linear'), e_linear=col('e_linear'),
+        percent_error=col('percent_error'), percent_error_linear=col('percent_error_linear'),
+        normalized_error=col('normalized_error'),
+        normalized_error_linear=col('normalized_error_linear'), lyapunov=col('lyapunov'),
+        gamma=col('gamma'), lam=col('lam'))
