@@ -246,7 +246,7 @@ class IdentifierConfig:
             if np.any(g < 0.0):
                 r, c = np.argwhere(g < 0.0)[0]
                 raise ConfigError(
-                    f'{name}: expected every gain >= 0, got {name}[{r}][{c}] = {g[r, c]!r} '
+                    f'{name}: expected every gain >= 0, got {name}[{r}][{c}] = {float(g[r, c])!r} '
                     f'({"gamma" if name == "Gamma" else "lambda"}_{r + 1}{c + 1})')
         if self.integrator not in ('rk4', 'hamming'):
             raise ConfigError(f"integrator: expected 'rk4' or 'hamming', got "

@@ -154,7 +154,7 @@ class Hamming:
         return y_next
 
     def _hamming(self, fun: Fun, t: float, h: float) -> np.ndarray:
-        y_n3, _, y_n2, y_n = self._ys
+        y_n3, y_n2, _, y_n = self._ys
         f_n2, f_n1, f_n = self._fs
         # p_{n+1} = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
         p = y_n3 + (4.0 * h / 3.0) * (2.0 * f_n - f_n1 + 2.0 * f_n2)
