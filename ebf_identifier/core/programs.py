@@ -1,0 +1,266 @@
+"""Control programs: the plant input u(t) as a function of time (ABSOLUTE values).
+
+Every program is a frozen, keyword-only dataclass built around the reference input u_ref
+(shape (m,)) with ``u(t) -> (m,)`` and a vectorised ``values(ts) -> (N, m)``. Kinds:
+
+    hold        u = u_ref
+    step        u = u_ref + amplitude                      for t >= t0, u_ref before
+    ramp        u = u_ref + amplitude min(max(t, 0) / ramp_time, 1)
+    sinusoid    u_i = u_ref_i + amplitude sin(2 pi t / period)   on input ``index``
+    transition  u = u_ref + (u_target - u_ref) min(max(t, 0) / ramp_time, 1)
+
+Thesis programs: spring step u = 0.4 for t >= 0 (``step``, amplitude 0.4), spring ramp
+u = 0.4 t / 10 then 0.4 (``ramp``, amplitude 0.4, ramp_time 10 s); EBF/STOL eq. 48
+
+    C_T = 0.5399 + 0.1 sin(pi t / 10)                                        (eq. 48)
+
+(``sinusoid``, amplitude 0.1, period 20 s, index 0, other inputs held), and the EBF/STOL
+transition: all three controls linear for 50 s from the reference to the 120 ft/s trim, then
+held (``transition``, ramp_time 50 s, u_target from
+:func:`ebf_identifier.core.plants.ebf_stol.transition_target`).
+
+Amplitudes are scalars (added to every input, or to input ``index`` for the sinusoid) or
+(m,) arrays. Before t = 0 the ramp and transition hold u_ref.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ['PROGRAMS', 'ControlProgram', 'HoldProgram', 'RampProgram', 'SinusoidProgram',
+           'StepProgram', 'TransitionProgram', 'make_program']
+
+
+def _vector(value, field, m=None):
+    """Return ``value`` as a read-only finite float vector, checking its shape."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{field}: expected numbers, got {value!r}') from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1) if m is None else arr
+    if m is None:
+        if arr.ndim != 1 or arr.size == 0:
+            raise ValueError(f'{field}: expected shape (m,), got {arr.shape}')
+    elif arr.shape not in ((), (m,)):
+        raise ValueError(f'{field}: expected a scalar or shape ({m},), got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{field}: expected finite values, got {arr}')
+    arr.setflags(write=False)
+    return arr
+
+
+def _positive(value, field):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f'{field}: expected a positive number, got {value!r}')
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{field}: expected a positive finite number, got {value}')
+    return float(value)
+
+
+def _finite(value, field):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f'{field}: expected a finite number, got {value!r}')
+    if not math.isfinite(value):
+        raise ValueError(f'{field}: expected a finite number, got {value}')
+    return float(value)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class ControlProgram:
+    """Base class: holds u_ref (m,) and evaluates u(t).
+
+    :param u_ref: reference input, absolute, shape (m,).
+    """
+
+    u_ref: np.ndarray
+
+    kind = ''
+
+    def __post_init__(self):
+        object.__setattr__(self, 'u_ref', _vector(self.u_ref, f'{type(self).__name__}.u_ref'))
+
+    @property
+    def m(self) -> int:
+        """Number of inputs."""
+        return self.u_ref.size
+
+    def values(self, ts) -> np.ndarray:
+        """Return the absolute inputs at times ``ts`` (s), shape (N, m) for ts of shape (N,)."""
+        ts = np.asarray(ts, dtype=float)
+        if ts.ndim != 1:
+            raise ValueError(f'values: ts must have shape (N,), got {ts.shape}')
+        return self._values(ts)
+
+    def u(self, t: float) -> np.ndarray:
+        """Return the absolute input at time ``t`` (s), shape (m,)."""
+        return self._values(np.array([float(t)]))[0]
+
+    def _values(self, ts):
+        raise NotImplementedError
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class HoldProgram(ControlProgram):
+    """u(t) = u_ref."""
+
+    kind = 'hold'
+
+    def _values(self, ts):
+        return np.broadcast_to(self.u_ref, (ts.size, self.m)).copy()
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class StepProgram(ControlProgram):
+    """u(t) = u_ref + amplitude for t >= t0, u_ref before.
+
+    :param amplitude: scalar or shape (m,), input units.
+    :param t0: step time in s.
+    """
+
+    amplitude: object
+    t0: float = 0.0
+
+    kind = 'step'
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, 'amplitude',
+                           _vector(self.amplitude, 'StepProgram.amplitude', self.m))
+        object.__setattr__(self, 't0', _finite(self.t0, 'StepProgram.t0'))
+
+    def _values(self, ts):
+        # u = u_ref + amplitude 1(t >= t0)
+        on = (ts >= self.t0).astype(float)[:, None]
+        return self.u_ref + on * self.amplitude
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class RampProgram(ControlProgram):
+    """u(t) = u_ref + amplitude min(max(t, 0) / ramp_time, 1).
+
+    :param amplitude: final increment, scalar or shape (m,), input units.
+    :param ramp_time: time to reach the final value, s, > 0.
+    """
+
+    amplitude: object
+    ramp_time: float
+
+    kind = 'ramp'
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, 'amplitude',
+                           _vector(self.amplitude, 'RampProgram.amplitude', self.m))
+        object.__setattr__(self, 'ramp_time',
+                           _positive(self.ramp_time, 'RampProgram.ramp_time'))
+
+    def _values(self, ts):
+        # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + amplitude s
+        s = np.clip(ts / self.ramp_time, 0.0, 1.0)[:, None]
+        return self.u_ref + s * self.amplitude
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class SinusoidProgram(ControlProgram):
+    """u(t) = u_ref + amplitude sin(2 pi t / period), eq. 48 with the thesis's numbers.
+
+    :param amplitude: scalar (applied to input ``index``, default 0) or shape (m,) (one
+        amplitude per input; ``index`` must then be None), input units.
+    :param period: s, > 0 (eq. 48: 20 s, i.e. sin(pi t / 10)).
+    :param index: the input that varies for a scalar amplitude; None means 0.
+    """
+
+    amplitude: object
+    period: float
+    index: int | None = None
+
+    kind = 'sinusoid'
+
+    def __post_init__(self):
+        super().__post_init__()
+        amplitude = _vector(self.amplitude, 'SinusoidProgram.amplitude', self.m)
+        object.__setattr__(self, 'period', _positive(self.period, 'SinusoidProgram.period'))
+        index = self.index
+        if amplitude.ndim == 0:
+            index = 0 if index is None else index
+            if (isinstance(index, bool) or not isinstance(index, (int, np.integer))
+                    or not 0 <= index < self.m):
+                raise ValueError(f'SinusoidProgram.index: expected an integer in '
+                                 f'0..{self.m - 1}, got {index!r}')
+            vector = np.zeros(self.m)
+            vector[index] = float(amplitude)
+            amplitude = vector
+            index = int(index)
+        elif index is not None:
+            raise ValueError(f'SinusoidProgram.index: expected None with an amplitude of '
+                             f'shape ({self.m},), got {index!r}')
+        amplitude.setflags(write=False)
+        object.__setattr__(self, 'amplitude', amplitude)
+        object.__setattr__(self, 'index', index)
+
+    def _values(self, ts):
+        # u = u_ref + amplitude sin(2 pi t / period)     (eq. 48: 0.5399 + 0.1 sin(pi t / 10))
+        return self.u_ref + np.sin(2.0 * math.pi * ts / self.period)[:, None] * self.amplitude
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class TransitionProgram(ControlProgram):
+    """Linear from u_ref at t = 0 to u_target at t = ramp_time, held afterwards.
+
+    :param u_target: final absolute input, shape (m,).
+    :param ramp_time: s, > 0 (the thesis: 50 s).
+    """
+
+    u_target: object
+    ramp_time: float
+
+    kind = 'transition'
+
+    def __post_init__(self):
+        super().__post_init__()
+        u_target = _vector(self.u_target, 'TransitionProgram.u_target')
+        if u_target.shape != (self.m,):
+            raise ValueError(f'TransitionProgram.u_target: expected shape ({self.m},), '
+                             f'got {u_target.shape}')
+        object.__setattr__(self, 'u_target', u_target)
+        object.__setattr__(self, 'ramp_time',
+                           _positive(self.ramp_time, 'TransitionProgram.ramp_time'))
+
+    def _values(self, ts):
+        # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + (u_target - u_ref) s
+        s = np.clip(ts / self.ramp_time, 0.0, 1.0)[:, None]
+        return self.u_ref + s * (self.u_target - self.u_ref)
+
+
+PROGRAMS = {cls.kind: cls for cls in (StepProgram, RampProgram, SinusoidProgram,
+                                      TransitionProgram, HoldProgram)}
+
+
+def make_program(kind: str, *, u_ref, **params) -> ControlProgram:
+    """Build a control program by kind.
+
+    :param kind: 'step', 'ramp', 'sinusoid', 'transition' or 'hold'.
+    :param u_ref: reference input, absolute, shape (m,).
+    :param params: the kind's parameters (step: amplitude, t0; ramp: amplitude, ramp_time;
+        sinusoid: amplitude, period, index; transition: u_target, ramp_time; hold: none).
+    :raises ValueError: unknown kind, unknown or missing parameter (named, with the valid
+        ones listed) or an invalid value.
+    """
+    if kind not in PROGRAMS:
+        raise ValueError(f'unknown program kind {kind!r}; valid kinds: {", ".join(PROGRAMS)}')
+    cls = PROGRAMS[kind]
+    fields = [f for f in dataclasses.fields(cls) if f.init and f.name != 'u_ref']
+    valid = [f.name for f in fields]
+    for key in params:
+        if key not in valid:
+            raise ValueError(f'unknown parameter {key!r} for program {kind!r}; valid '
+                             f'parameters: {", ".join(valid) or "(none)"}')
+    required = [f.name for f in fields
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    for name in required:
+        if name not in params:
+            raise ValueError(f'missing parameter {name!r} for program {kind!r}; required: '
+                             f'{", ".join(required)}')
+    return cls(u_ref=u_ref, **params)
