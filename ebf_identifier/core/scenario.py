@@ -420,6 +420,9 @@ def from_parameters(flat: dict) -> Scenario:
             _positive(f'program.{key}', program_params[key])
     if kind == 'sinusoid' and not 0 <= program_params['input'] < m:
         raise ConfigError(f'program.input: expected 0..{m - 1}, got {program_params["input"]}')
+    # parameter names of the file -> keyword names of make_program
+    renames = {'input': 'index', 'target': 'u_target'}
+    program_params = {renames.get(k, k): v for k, v in program_params.items()}
     from ebf_identifier.core.programs import make_program
     try:
         make_program(kind, u_ref=plant.u_ref, **program_params)
