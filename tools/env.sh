@@ -1,3 +1,4 @@
+#!/usr/bin/env bash
 # The project's environment, for your own shell or for one command.
 #
 #   source tools/env.sh            # then: python -m ebf_identifier ..., pytest, identifier ...

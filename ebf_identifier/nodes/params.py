@@ -1,0 +1,94 @@
+"""Scenario parameters on a node: declared once from the core's schema, read back as a dict.
+
+Every node of the graph takes the same scenario file (``--ros-args --params-file``).
+:func:`declare_scenario` declares each parameter of :data:`~ebf_identifier.core.scenario.PARAMETERS`
+-- plus the plant-, program- and schedule-specific ones the file's values call for -- with a
+``ParameterDescriptor`` (description, read-only for structure), then hands the values to the
+core's validator. A bad value makes the node refuse to start, naming the parameter.
+"""
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+
+from ebf_identifier.core.config import ConfigError
+from ebf_identifier.core.scenario import from_parameters
+from ebf_identifier.core.scenario import PARAMETERS
+from ebf_identifier.core.scenario import parameters_for
+
+_TYPES = {
+    'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
+    'double': (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
+    'integer': (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
+    'bool': (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
+    'double_array': (ParameterType.PARAMETER_DOUBLE_ARRAY, Parameter.Type.DOUBLE_ARRAY),
+    'string_array': (ParameterType.PARAMETER_STRING_ARRAY, Parameter.Type.STRING_ARRAY),
+}
+
+
+def _declare(node, param) -> object:
+    ptype, rtype = _TYPES[param.type]
+    descriptor = ParameterDescriptor(
+        name=param.name, type=ptype, description=param.description,
+        read_only=param.read_only, dynamic_typing=False)
+    default = rtype if param.default is None else param.default
+    if param.type.endswith('_array') and param.default is not None and not param.default:
+        # an empty list has no type of its own: declare by type, fall back to the default
+        default = rtype
+    try:
+        value = node.declare_parameter(param.name, default, descriptor).value
+    except InvalidParameterTypeException as exc:
+        raise ConfigError(f'{param.name}: expected {param.type.replace("_", " ")}, '
+                          f'{exc}') from None
+    return value
+
+
+def declare_scenario(node):
+    """Declare the scenario parameters on ``node`` and return the validated Scenario.
+
+    :raises ConfigError: naming the parameter that is missing, mistyped or invalid.
+    """
+    values = {}
+
+    def read(params):
+        for p in params:
+            if p.name in values:
+                continue
+            try:
+                v = _declare(node, p)
+            except ParameterUninitializedException:
+                v = None
+            if v is None:
+                if p.default is None:
+                    raise ConfigError(f'{p.name}: missing (expected {p.type}: '
+                                      f'{p.description})')
+                v = p.default
+            values[p.name] = list(v) if isinstance(v, (list, tuple)) or hasattr(
+                v, 'tolist') else v
+
+    read(PARAMETERS)
+    # the rest depends on model, kind and the list of schedules
+    read(parameters_for(values))
+    unknown = _undeclared_scenario_overrides(node, values)
+    if unknown:
+        raise ConfigError(f'unknown parameter(s) {unknown} for plant.model '
+                          f'{values.get("plant.model")!r}, program.kind '
+                          f'{values.get("program.kind")!r}')
+    for name, v in list(values.items()):
+        if hasattr(v, 'tolist'):
+            values[name] = v.tolist()
+        elif isinstance(v, list):
+            values[name] = [float(x) if isinstance(x, float) else x for x in v]
+    return from_parameters(values)
+
+
+_SECTIONS = ('scenario.', 'plant.', 'program.', 'simulation.', 'identifier.')
+
+
+def _undeclared_scenario_overrides(node, declared) -> list[str]:
+    """Scenario-looking overrides from the parameter file that no schema entry declared."""
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    return sorted(name for name in overrides
+                  if name.startswith(_SECTIONS) and name not in declared)

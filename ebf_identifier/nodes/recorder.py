@@ -1,0 +1,291 @@
+"""The ``recorder`` node: record topics of the graph into an MCAP bag, as ``ros2 bag record``.
+
+It discovers publishers of the wanted topics (a timer polls the graph), subscribes with
+``raw=True`` and a QoS adapted to the offers as rosbag2 does (reliable only if every publisher
+is, transient_local only if every publisher is; a deep KEEP_LAST so a 100 Hz stream is not
+dropped while the executor is busy), and writes the serialized bytes untouched with
+``log_time`` = receive time and ``publish_time`` = source time. Each topic keeps its
+publishers' offered QoS and type hash, so the bag replays like one made by rosbag2.
+
+The scenario is stored with the bag: the first ``/ebf/plant/description`` received is decoded
+(the only message that is) and its ``scenario`` and ``scenario_yaml`` go into the bag's
+``ebf_identifier`` metadata record.
+
+Parameters (all read once at start):
+
+- ``output`` (string, required): bag directory to create, e.g. ``runs/run1``.
+- ``topics`` (string[]): topics to record; default :data:`ebf_identifier.topics.RECORDED`.
+- ``topic_regex`` (string): also record every topic matching this regex (``''``: off).
+- ``compression`` (``zstd`` | ``none``): MCAP chunk compression.
+- ``output_root`` (string): if set, ``output`` (relative to it, or absolute) must resolve inside
+  it, symlinks included.
+- ``discovery_period`` (double, s): how often the graph is polled for new publishers.
+
+Run: ``ros2 run ebf_identifier recorder --ros-args -p output:=runs/run1`` or
+``python -m ebf_identifier.nodes.recorder --ros-args -p output:=runs/run1``; Ctrl-C (SIGINT)
+or SIGTERM closes the bag cleanly.
+"""
+
+import importlib
+import os
+from pathlib import Path
+import re
+import sys
+from typing import Any
+from typing import Optional
+
+import rclpy
+import rclpy.logging
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from ebf_identifier import topics as topic_names
+from ebf_identifier.bag import BagWriter
+from ebf_identifier.bag import adapt_request_to_offers
+from ebf_identifier.bag import offered_profile
+from ebf_identifier.bag import type_hash as installed_type_hash
+from ebf_identifier.errors import UserError
+
+#: History depth of the recording subscriptions: 10 s of a 100 Hz stream.
+RECORD_DEPTH = 1000
+
+#: How often (s) a pending chunk is checked for its flush period when no message arrives.
+FLUSH_CHECK_PERIOD = 0.25
+
+DESCRIPTION_TYPE = 'ebf_identifier_msgs/msg/PlantDescription'
+
+
+def resolve_output(output: str, output_root: str = '') -> Path:
+    """Resolve the bag directory and check it stays inside ``output_root`` if one is set.
+
+    :param output: Bag directory; relative paths are relative to ``output_root`` if set, else
+        to the working directory.
+    :param output_root: Directory the bag must end up in (``''``: no restriction). Symlinks are
+        resolved before the check, so neither ``..`` nor a link can escape it.
+    :return: The absolute bag directory.
+    :raises UserError: If ``output`` is empty or resolves outside ``output_root``.
+    """
+    if not output:
+        raise UserError("parameter 'output' is required (e.g. --ros-args -p output:=runs/run1)")
+    path = Path(output).expanduser()
+    if not output_root:
+        return Path(os.path.abspath(path))
+    root = Path(output_root).expanduser().resolve()
+    resolved = (root / path).resolve()  # an absolute `path` replaces root
+    if not resolved.is_relative_to(root) or resolved == root:
+        raise UserError(f'output {output!r} resolves to {resolved}, which is not inside '
+                        f'output_root {root}')
+    return resolved
+
+
+def message_class(type_name: str) -> Any:
+    """Import the Python class of a ROS type such as ``'std_msgs/msg/String'``.
+
+    :raises UserError: If the type's package is not importable here.
+    """
+    parts = type_name.split('/')
+    if len(parts) != 3:
+        raise UserError(f'{type_name!r} is not a pkg/msg/Type name')
+    try:
+        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+    except (ImportError, AttributeError):
+        raise UserError(f'message type {type_name} is not installed here '
+                        '(its Python package cannot be imported)') from None
+
+
+def _qos_from_offers(offers: list) -> QoSProfile:
+    adapted = adapt_request_to_offers(offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
+        reliability=(ReliabilityPolicy.RELIABLE if adapted['reliability'] == 'reliable'
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL
+                    if adapted['durability'] == 'transient_local'
+                    else DurabilityPolicy.VOLATILE))
+
+
+class Recorder(Node):
+    """Record the wanted topics into one bag; :meth:`close` finishes it.
+
+    :param kwargs: Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``).
+    :raises UserError: On an invalid parameter or an output that cannot be created.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        self._declare_parameters()
+        output = resolve_output(self.get_parameter('output').value,
+                                self.get_parameter('output_root').value)
+        compression = self.get_parameter('compression').value
+        if compression not in ('zstd', 'none'):
+            raise UserError(f"parameter 'compression' must be zstd or none, not {compression!r}")
+        regex = self.get_parameter('topic_regex').value
+        try:
+            self._regex = re.compile(regex) if regex else None
+        except re.error as exc:
+            raise UserError(f"parameter 'topic_regex' {regex!r} is not a regex: {exc}") from None
+        self._wanted = set(self.get_parameter('topics').value or ())
+        period = self.get_parameter('discovery_period').value
+        self.bag = BagWriter(output, compression=compression)
+        self._recorded: dict[str, str] = {}  # topic -> type
+        self._subscriptions_by_topic: dict[str, Any] = {}
+        self._offers: dict[str, list] = {}
+        self._skipped: set[str] = set()
+        self._have_description = False
+        self._discovery_timer = self.create_timer(period, self._discover)
+        self._flush_timer = self.create_timer(FLUSH_CHECK_PERIOD, self.bag.flush_if_due)
+        self.get_logger().info(
+            f'recording to {output} ({compression}): '
+            + ', '.join(sorted(self._wanted)) + (f' and /{regex}/' if regex else ''))
+        self._discover()
+
+    def _declare_parameters(self) -> None:
+        self.declare_parameter('output', '', ParameterDescriptor(
+            description='Bag directory to create (required); must not exist.', read_only=True))
+        self.declare_parameter('topics', list(topic_names.RECORDED), ParameterDescriptor(
+            description='Topics to record.', read_only=True))
+        self.declare_parameter('topic_regex', '', ParameterDescriptor(
+            description="Also record topics matching this regex ('' = off).", read_only=True))
+        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
+            description='MCAP chunk compression: zstd or none.', read_only=True))
+        self.declare_parameter('output_root', '', ParameterDescriptor(
+            description="If set, output must resolve inside this directory ('' = anywhere).",
+            read_only=True))
+        self.declare_parameter('discovery_period', 0.5, ParameterDescriptor(
+            description='Seconds between polls of the graph for new publishers.',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)],
+            read_only=True))
+
+    # ------------------------------------------------------------------ discovery
+    def _is_wanted(self, topic: str) -> bool:
+        return topic in self._wanted or bool(self._regex and self._regex.search(topic))
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if not self._is_wanted(topic) or topic in self._skipped:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # as rosbag2: a topic is recorded once it has a publisher
+            offers = [offered_profile(info.qos_profile) for info in infos]
+            if topic in self._recorded:
+                if offers != self._offers[topic]:
+                    self._offers[topic] = offers
+                    self.bag.add_topic(topic, self._recorded[topic], offers)
+                continue
+            if len(types) != 1:
+                self._skip(topic, f'has several types ({", ".join(types)})')
+                continue
+            self._subscribe(topic, types[0], offers, infos)
+
+    def _skip(self, topic: str, why: str) -> None:
+        self._skipped.add(topic)
+        self.get_logger().warning(f'not recording {topic}: {why}')
+
+    def _subscribe(self, topic: str, type_name: str, offers: list, infos: list) -> None:
+        try:
+            cls = message_class(type_name)
+        except UserError as exc:
+            self._skip(topic, str(exc))
+            return
+        hashes = {str(info.topic_type_hash) for info in infos}
+        type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
+        if not type_hash:
+            type_hash = installed_type_hash(type_name)
+        self.bag.add_topic(topic, type_name, offers, type_hash=type_hash)
+        if adapt_request_to_offers(offers)['mixed']:
+            self.get_logger().warning(
+                f'{topic}: publishers offer different QoS; recording best-effort/volatile')
+        qos = _qos_from_offers(offers)
+
+        def callback(data: bytes, info: dict) -> None:
+            self._on_message(topic, type_name, cls, data, info)
+
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, callback, qos, raw=True)
+        self._recorded[topic] = type_name
+        self._offers[topic] = offers
+        self.get_logger().info(
+            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
+            f'{qos.durability.name.lower()}, {len(offers)} publisher(s))')
+
+    # ------------------------------------------------------------------ messages
+    def _on_message(self, topic: str, type_name: str, cls: Any, data: bytes,
+                    info: dict) -> None:
+        received = int(info.get('received_timestamp') or 0)
+        if received <= 0:
+            received = self.get_clock().now().nanoseconds
+        source = int(info.get('source_timestamp') or 0) or received
+        self.bag.write(topic, data, received, source)
+        if (topic == topic_names.DESCRIPTION and type_name == DESCRIPTION_TYPE
+                and not self._have_description):
+            self._store_scenario(cls, data)
+
+    def _store_scenario(self, cls: Any, data: bytes) -> None:
+        try:
+            description = deserialize_message(data, cls)
+        except Exception as exc:  # a malformed message must not stop the recording
+            self.get_logger().warning(f'cannot decode the plant description: {exc}')
+            return
+        self._have_description = True
+        self.bag.set_custom_data({'scenario_name': description.scenario,
+                                  'scenario_yaml': description.scenario_yaml})
+        self.get_logger().info(f'scenario {description.scenario!r} stored with the bag')
+
+    # ------------------------------------------------------------------ closing
+    def close(self) -> None:
+        """Close the bag (idempotent) and log where it is and what it holds."""
+        if self.bag.closed:
+            return
+        self.bag.close()
+        counts = self.bag.topic_counts()
+        # Not the node's logger: after a signal the context (and /rosout) is already shut down.
+        rclpy.logging.get_logger(self.get_name()).info(
+            f'bag {self.bag.path}: {self.bag.message_count} messages'
+            + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
+
+
+def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
+    """Init rclpy, record until SIGINT/SIGTERM/shutdown, close the bag; return the exit code.
+
+    :param args: rclpy arguments (None: ``sys.argv``).
+    :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = Recorder(parameter_overrides=parameter_overrides or [])
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except UserError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main(args: Optional[list] = None) -> int:
+    """Entry point of the ``recorder`` executable (Jazzy demo shape)."""
+    return run(args=args)
+
+
+__all__ = ['Parameter', 'Recorder', 'main', 'resolve_output', 'run']
+
+if __name__ == '__main__':
+    sys.exit(main())
