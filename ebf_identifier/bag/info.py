@@ -69,7 +69,8 @@ def format_info(reader: BagReader) -> str:
     lines += [
         _line('Service', '0'),
         'Service information: ',
-        _line('Compression', f'{reader.compression or "none"} (MCAP chunks)'),
+        _line('Compression', f'{reader.compression} (MCAP chunks)' if reader.compression
+              else '(no chunks)'),
     ]
     scenario = reader.custom_data().get('scenario_name')
     if scenario:

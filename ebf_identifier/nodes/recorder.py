@@ -248,7 +248,7 @@ class Recorder(Node):
         self.bag.close()
         counts = self.bag.topic_counts()
         # Not the node's logger: after a signal the context (and /rosout) is already shut down.
-        rclpy.logging.get_logger(self.get_name()).info(
+        rclpy.logging.get_logger('ebf_identifier.recorder').info(
             f'bag {self.bag.path}: {self.bag.message_count} messages'
             + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
 

@@ -620,3 +620,22 @@ def test_writer_killed_with_sigkill_is_recovered(tmp_path):
     assert texts == [f'm{i:06d}' for i in range(len(texts))]
     assert len(texts) >= 300
     assert reader.custom_data() == {'scenario_name': 'killed'}
+
+
+# ---------------------------------------------------------------------------- recorder output
+def test_recorder_output_must_stay_inside_output_root(tmp_path):
+    from ebf_identifier.errors import UserError
+    from ebf_identifier.nodes.recorder import resolve_output
+    root = tmp_path / 'bags'
+    (root / 'ok').mkdir(parents=True)
+    (tmp_path / 'elsewhere').mkdir()
+    (root / 'link').symlink_to(tmp_path / 'elsewhere')
+    assert resolve_output('run1', str(root)) == root / 'run1'
+    assert resolve_output(str(root / 'ok/run2'), str(root)) == root / 'ok/run2'
+    assert resolve_output('ok/../run3', str(root)) == root / 'run3'
+    for bad in ('../run1', 'link/run1', str(tmp_path / 'run1'), '.'):
+        with pytest.raises(UserError, match='is not inside output_root'):
+            resolve_output(bad, str(root))
+    with pytest.raises(UserError, match="parameter 'output' is required"):
+        resolve_output('', str(root))
+    assert resolve_output('rel', '') == Path.cwd() / 'rel'

@@ -1,0 +1,220 @@
+"""The recorder as a real process on a real graph: a publisher process, SIGINT/SIGTERM/SIGKILL.
+
+The publisher publishes bytes from serialize_message() (``publish(bytes)`` -> publish_raw) and
+logs each one, so the bag can be compared byte for byte with what went on the wire.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from typing import Callable
+
+import pytest
+
+from ebf_identifier import topics
+from ebf_identifier.bag import BagError
+from ebf_identifier.bag import BagReader
+
+PUBLISHER = textwrap.dedent('''
+    """Publish N PlantSamples (STREAM QoS) and one latched PlantDescription, log their bytes."""
+    import sys
+    import time
+
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from ebf_identifier import topics
+    from ebf_identifier.nodes.qos import LATCHED, STREAM
+    from ebf_identifier_msgs.msg import PlantDescription, PlantSample
+
+    count, rate, log = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+    rclpy.init()
+    node = rclpy.create_node('test_publisher')
+    samples = node.create_publisher(PlantSample, topics.SAMPLE, STREAM)
+    described = node.create_publisher(PlantDescription, topics.DESCRIPTION, LATCHED)
+    description = PlantDescription(scenario='spring_step', plant='spring', n=2, m=1,
+                                   dt=0.01, scenario_yaml='/**:\\n  ros__parameters:\\n'
+                                   '    scenario: spring_step\\n')
+    with open(log, 'w') as out:
+        data = serialize_message(description)
+        described.publish(data)
+        out.write(f'{topics.DESCRIPTION} {data.hex()}\\n')
+        out.flush()
+        deadline = time.monotonic() + 60
+        while samples.get_subscription_count() == 0 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        print('matched', flush=True)
+        for i in range(count):
+            msg = PlantSample(index=i, x=[0.001 * i, -0.5], u=[1.0], x_abs=[100.0, 0.5],
+                              u_abs=[2.0])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = i // 100, (i % 100) * 10**7
+            msg.header.frame_id = 'spring_step'
+            data = serialize_message(msg)
+            samples.publish(data)
+            out.write(f'{topics.SAMPLE} {data.hex()}\\n')
+            out.flush()
+            rclpy.spin_once(node, timeout_sec=0.0)
+            time.sleep(1.0 / rate)
+    print('done', flush=True)
+    while rclpy.ok():  # keep the latched description available until killed
+        rclpy.spin_once(node, timeout_sec=0.1)
+''')
+
+
+def spin_until(predicate: Callable[[], bool], timeout: float, what: str,
+               period: float = 0.1) -> None:
+    """Poll ``predicate`` until it is true; fail the test with ``what`` after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(period)
+
+
+def _readable_count(bag_dir: Path) -> int:
+    """Messages on disk so far (the recorder is still running: read as a recovery)."""
+    try:
+        return BagReader(bag_dir).message_count
+    except BagError:
+        return 0
+
+
+def _on_the_wire(data: bytes) -> bytes:
+    """What a subscriber receives for published bytes: Fast DDS pads the payload to 4 bytes.
+
+    serialize_message() returns rmw_fastrtps' estimated length, which is not always a multiple
+    of 4 (the PlantDescription here is 179 bytes, received as 180); rosbag2 records the same.
+    """
+    return data + b'\x00' * (-len(data) % 4)
+
+
+def _published(log: Path) -> dict:
+    out: dict[str, list] = {}
+    for line in log.read_text().splitlines():
+        topic, data = line.split(' ')
+        out.setdefault(topic, []).append(bytes.fromhex(data))
+    return out
+
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture
+def graph(tmp_path):
+    """``graph(domain)`` gives a process starter in that ROS domain; teardown kills them all."""
+    procs: list = []
+
+    def in_domain(domain: int) -> Callable[..., subprocess.Popen]:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                   ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+
+        def start(*args: str, stdout=subprocess.DEVNULL) -> subprocess.Popen:
+            proc = subprocess.Popen([sys.executable, *args], env=env, cwd=tmp_path,
+                                    stdout=stdout, stderr=subprocess.PIPE, text=True)
+            procs.append(proc)
+            return proc
+
+        return start
+
+    yield in_domain
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=10)
+        for stream in (proc.stdout, proc.stderr):
+            if stream:
+                stream.close()
+
+
+def _start_graph(start, tmp_path: Path, count: int, rate: float):
+    script = tmp_path / 'publisher.py'
+    script.write_text(PUBLISHER)
+    bag_dir = tmp_path / 'bags' / 'run1'
+    recorder = start('-m', 'ebf_identifier.nodes.recorder', '--ros-args',
+                     '-p', f'output:={bag_dir}', '-p', 'discovery_period:=0.2')
+    publisher = start(str(script), str(count), str(rate), str(tmp_path / 'published.log'),
+                      stdout=subprocess.PIPE)
+    return recorder, publisher, bag_dir
+
+
+def _wait_line(proc: subprocess.Popen, expected: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if line.strip() == expected:
+            return
+        if not line and proc.poll() is not None:
+            pytest.fail(f'publisher exited ({proc.returncode}): {proc.stderr.read()[-2000:]}')
+    pytest.fail(f'publisher did not print {expected!r} within {timeout} s')
+
+
+@pytest.mark.parametrize('stop, domain', [(signal.SIGINT, 63), (signal.SIGTERM, 64)],
+                         ids=['sigint', 'sigterm'])
+def test_recorder_records_every_sample_byte_identical(graph, tmp_path, stop, domain):
+    count = 300
+    recorder, publisher, bag_dir = _start_graph(graph(domain), tmp_path, count, rate=100.0)
+    _wait_line(publisher, 'matched', timeout=60)
+    _wait_line(publisher, 'done', timeout=60)
+    spin_until(lambda: _readable_count(bag_dir) >= count + 1, timeout=30,
+               what=f'{count + 1} messages on disk')
+    recorder.send_signal(stop)
+    assert recorder.wait(timeout=30) == 0, recorder.stderr.read()[-3000:]
+    log = recorder.stderr.read()
+    assert f'bag {bag_dir}: {count + 1} messages' in log, log
+
+    published = _published(tmp_path / 'published.log')
+    reader = BagReader(bag_dir)
+    assert not reader.recovered and (bag_dir / 'metadata.yaml').is_file()
+    counts = {t.name: t.count for t in reader.topics()}
+    assert counts == {topics.SAMPLE: count, topics.DESCRIPTION: 1}
+    got = {}
+    for message in reader.messages():
+        got.setdefault(message.topic, []).append(message)
+    assert [m.data for m in got[topics.SAMPLE]] == published[topics.SAMPLE]  # 4-aligned
+    assert [m.data for m in got[topics.DESCRIPTION]] == [
+        _on_the_wire(d) for d in published[topics.DESCRIPTION]]
+    for m in got[topics.SAMPLE]:
+        assert 0 < m.publish_time <= m.log_time < m.publish_time + 5 * 10**9
+    (sample,) = [t for t in reader.topics() if t.name == topics.SAMPLE]
+    assert sample.type == 'ebf_identifier_msgs/msg/PlantSample'
+    assert sample.type_hash.startswith('RIHS01_')
+    assert [(p['history'], p['depth'], p['reliability'], p['durability'])
+            for p in sample.offered_qos] == [('unknown', 0, 'reliable', 'volatile')]
+    (desc,) = [t for t in reader.topics() if t.name == topics.DESCRIPTION]
+    assert desc.offered_qos[0]['durability'] == 'transient_local'
+    custom = reader.custom_data()
+    assert custom['scenario_name'] == 'spring_step'
+    assert custom['scenario_yaml'].startswith('/**:\n  ros__parameters:')
+
+    from rclpy.serialization import deserialize_message
+    from ebf_identifier_msgs.msg import PlantSample
+    indexes = [deserialize_message(m.data, PlantSample).index for m in got[topics.SAMPLE]]
+    assert indexes == list(range(count))
+
+
+def test_recorder_killed_with_sigkill_leaves_a_recoverable_bag(graph, tmp_path):
+    recorder, publisher, bag_dir = _start_graph(graph(65), tmp_path, count=5000, rate=100.0)
+    _wait_line(publisher, 'matched', timeout=60)
+    spin_until(lambda: _readable_count(bag_dir) >= 150, timeout=60,
+               what='150 messages on disk')
+    recorder.send_signal(signal.SIGKILL)
+    recorder.wait(timeout=10)
+    published = _published(tmp_path / 'published.log')
+    publisher.kill()
+
+    assert not (bag_dir / 'metadata.yaml').exists()
+    reader = BagReader(bag_dir)
+    assert reader.recovered
+    samples = [m.data for m in reader.messages(topics=[topics.SAMPLE])]
+    assert 0 < len(samples) <= len(published[topics.SAMPLE])
+    assert reader.recovered_messages == len(samples) + 1  # + the description
+    assert samples == [_on_the_wire(d) for d in published[topics.SAMPLE][:len(samples)]]
+    assert reader.custom_data()['scenario_name'] == 'spring_step'
+    result = subprocess.run([sys.executable, '-m', 'ebf_identifier', 'info', str(bag_dir)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert f'Recovered:         {reader.recovered_messages} messages' in result.stdout
