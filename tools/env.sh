@@ -19,7 +19,9 @@ else
   export AMENT_PREFIX_PATH=$_ebf_root/install:$_ebf_venv
   export CMAKE_PREFIX_PATH=$_ebf_root/install:$_ebf_venv
   export LD_LIBRARY_PATH=$_ebf_root/install/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
-  export PYTHONPATH=$_ebf_root/install/lib/$_ebf_py/site-packages:$_ebf_root
+  # the interface package's Python module, and the symlinked develop build of this package
+  # (its egg-info is what the console scripts in install/lib/ebf_identifier look up)
+  export PYTHONPATH=$_ebf_root/install/lib/$_ebf_py/site-packages:$_ebf_root/build/colcon/ebf_identifier
   export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
   export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-47}
   export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}

@@ -1,0 +1,303 @@
+"""Run one experiment on a real ROS 2 graph without ``ros2 launch``.
+
+:func:`run_scenario` starts the recorder, the identifier and the plant simulator as separate
+processes -- each resolved as ``ros2 run ebf_identifier <exe>`` would resolve it and given
+the scenario's parameter file -- on a private ROS domain with discovery limited to this
+machine (unless told otherwise). An in-process monitor node watches the status, samples and
+estimates. When the plant simulator has finished (exit 0) and every estimate has arrived, it
+stops the other nodes with SIGINT and returns a :class:`RunResult` with the summary; if any
+node fails it stops the rest and raises :class:`RunFailed` with that node's last log lines.
+
+Everything a run writes goes to a new folder ``<out>/<scenario>-<date>-<time>/``:
+``<scenario>/`` (the bag), ``logs/<node>.log``, ``scenario.yaml`` (the file it ran),
+``results.npz`` (what the monitor saw) and, when the report issue's code is present, the report.
+"""
+
+from dataclasses import dataclass
+import datetime
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import time
+
+import numpy as np
+
+from ebf_identifier.core.metrics import coefficient_summary
+from ebf_identifier.core.metrics import error_summary
+from ebf_identifier.core.metrics import reference_coefficients
+from ebf_identifier.errors import UserError
+from ebf_identifier.ros2run import ros2_run_command
+
+__all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'format_summary', 'run_scenario']
+
+#: The ROS domain a run uses unless told otherwise (not 0, the domain of every default node).
+DEFAULT_DOMAIN_ID = 47
+#: s a node gets to stop after SIGINT before it is killed
+STOP_TIMEOUT = 5.0
+
+
+class RunFailed(UserError):
+    """A node of the run failed; the message names it and quotes its last log lines."""
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    run_dir: pathlib.Path
+    bag: pathlib.Path | None
+    results: pathlib.Path
+    samples: int
+    estimates: int
+    errors: list
+    coefficients: list
+    elapsed: float
+
+
+def _new_run_dir(out_root: pathlib.Path, name: str) -> pathlib.Path:
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    base = out_root / f'{name}-{stamp}'
+    run_dir, k = base, 1
+    while run_dir.exists():
+        k += 1
+        run_dir = pathlib.Path(f'{base}-{k}')
+    run_dir.mkdir(parents=True)
+    (run_dir / 'logs').mkdir()
+    return run_dir
+
+
+def _tail(path: pathlib.Path, lines: int = 15) -> str:
+    try:
+        text = path.read_text(errors='replace').splitlines()
+    except OSError:
+        return '(no log)'
+    return '\n'.join('    ' + line for line in text[-lines:]) or '    (empty log)'
+
+
+class _Processes:
+    """The node processes of a run: start, watch, stop (SIGINT, then SIGKILL)."""
+
+    def __init__(self, env, log_dir: pathlib.Path):
+        self.env, self.log_dir = env, log_dir
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, pathlib.Path] = {}
+
+    def start(self, name: str, argv: list[str]) -> None:
+        log = self.log_dir / f'{name}.log'
+        self.logs[name] = log
+        with open(log, 'wb') as fh:
+            self.procs[name] = subprocess.Popen(
+                argv, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def failed(self) -> tuple[str, int] | None:
+        for name, p in self.procs.items():
+            code = p.poll()
+            if code is not None and code != 0:
+                return name, code
+        return None
+
+    def stop(self, names=None) -> None:
+        names = list(self.procs) if names is None else names
+        live = [self.procs[n] for n in names if self.procs[n].poll() is None]
+        for p in live:
+            try:
+                p.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + STOP_TIMEOUT
+        for p in live:
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+class _Monitor:
+    """In-process rclpy node that collects status, samples and estimates of the run."""
+
+    def __init__(self, domain_id: int):
+        import rclpy
+        from rclpy.context import Context
+        from ebf_identifier_msgs.msg import IdentifierEstimate
+        from ebf_identifier_msgs.msg import PlantSample
+        from ebf_identifier_msgs.msg import RunStatus
+        from ebf_identifier import topics
+        from ebf_identifier.nodes import qos
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id, args=[])
+        self.node = rclpy.create_node('orchestrator_monitor', context=self.context)
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.samples: dict[int, object] = {}
+        self.estimates: dict[int, object] = {}
+        self.status = None
+        self.RunStatus = RunStatus
+        self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample, qos.STREAM)
+        self.node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self._on_estimate,
+                                      qos.STREAM)
+        self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
+
+    def _on_sample(self, msg):
+        self.samples[msg.index] = msg
+
+    def _on_estimate(self, msg):
+        self.estimates[msg.index] = msg
+
+    def _on_status(self, msg):
+        self.status = msg
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+def _collect(monitor, scenario, plant) -> dict:
+    from ebf_identifier.nodes.conversions import estimate_to_arrays
+    from ebf_identifier.nodes.conversions import time_from_stamp
+    idx = sorted(set(monitor.samples) & set(monitor.estimates))
+    if not idx:
+        raise RunFailed('the run produced no estimate')
+    S = [monitor.samples[i] for i in idx]
+    E = [estimate_to_arrays(monitor.estimates[i]) for i in idx]
+    data = {
+        'index': np.array(idx), 't': np.array([time_from_stamp(s.header.stamp) for s in S]),
+        'x': np.array([s.x for s in S]), 'u': np.array([s.u for s in S]),
+        'x_abs': np.array([s.x_abs for s in S]), 'u_abs': np.array([s.u_abs for s in S]),
+    }
+    for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'percent_error',
+                'percent_error_linear', 'normalized_error', 'normalized_error_linear',
+                'lyapunov', 'gamma', 'lam'):
+        data[key] = np.array([e[key] for e in E])
+    return data
+
+
+def summarise(data: dict, scenario, plant) -> tuple[list, list]:
+    """Error and coefficient summaries of collected run data (arrays as in results.npz)."""
+    errors = error_summary(data['e'], data['e_linear'], plant.state_names, plant.state_units)
+    names = scenario.identifier.varying()
+    ref = reference_coefficients(plant, data['x_abs'][-1:], data['u_abs'][-1:], names)
+    ref_all = np.repeat(ref, len(data['t']), axis=0)
+    coeffs = coefficient_summary(data['G'], data['H'], ref_all, names, plant.n, plant.m)
+    return errors, coeffs
+
+
+def format_summary(scenario, errors, coeffs) -> str:
+    """The summary table the orchestrator prints."""
+    lines = [f'Scenario {scenario.name}: {scenario.description}',
+             '', 'Identification error (identifier y - x) beside the linear model (x_lin - x):',
+             f'  {"state":8} {"unit":6} {"max id":>11} {"rms id":>11} {"max linear":>11} '
+             f'{"rms linear":>11} {"rms ratio":>10}']
+    for r in errors:
+        lines.append(f'  {r["state"]:8} {r["unit"]:6} {r["max_id"]:11.3e} {r["rms_id"]:11.3e} '
+                     f'{r["max_linear"]:11.3e} {r["rms_linear"]:11.3e} {r["ratio_rms"]:10.3g}')
+    lines += ['', 'Varying elements, final value beside the reference at the final state '
+              '(spring: exact coefficient; EBF/STOL: local Jacobian):',
+              f'  {"element":8} {"initial":>11} {"final":>11} {"reference":>11}']
+    for c in coeffs:
+        lines.append(f'  {c["element"]:8} {c["initial"]:11.5g} {c["final"]:11.5g} '
+                     f'{c["reference_final"]:11.5g}')
+    return '\n'.join(lines)
+
+
+def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
+                 domain_id: int | None = None, record: bool = True, localhost_only: bool = True,
+                 timeout: float | None = None, echo=print) -> RunResult:
+    """Run a scenario end to end on a real graph; see the module docstring.
+
+    :param scenario_path: scenario name or file.
+    :param mode: ``'fast'`` or ``'realtime'``.
+    :param out_root: folder under which the run folder is made.
+    :param domain_id: ROS domain (default :data:`DEFAULT_DOMAIN_ID`).
+    :param record: start the recorder.
+    :param localhost_only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (else SUBNET).
+    :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
+    :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
+    """
+    from ebf_identifier.core.scenario import find_scenario
+    from ebf_identifier.core.scenario import load_scenario
+    if mode not in ('fast', 'realtime'):
+        raise UserError(f"mode: expected 'fast' or 'realtime', got {mode!r}")
+    path = find_scenario(scenario_path).resolve()
+    scenario = load_scenario(path)
+    plant = scenario.make_plant()
+    domain_id = DEFAULT_DOMAIN_ID if domain_id is None else int(domain_id)
+    if not 0 <= domain_id <= 232:
+        raise UserError(f'domain id: expected 0..232 (0..101 are safe), got {domain_id}')
+    if timeout is None:
+        timeout = 3 * scenario.duration + 60 if mode == 'realtime' else 600.0
+    run_dir = _new_run_dir(pathlib.Path(out_root), scenario.name)
+    shutil.copyfile(path, run_dir / 'scenario.yaml')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST' if localhost_only else 'SUBNET')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    params = ['--ros-args', '--params-file', str(path)]
+    procs = _Processes(env, run_dir / 'logs')
+    monitor = _Monitor(domain_id)
+    bag = run_dir / scenario.name if record else None
+    t_start = time.monotonic()
+    try:
+        if record:
+            procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
+                '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
+        procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
+        # who must be listening before the first sample: identifier, monitor (, recorder)
+        subs_sample = 2 + int(record)
+        subs_estimate = 1 + int(record) + int(mode == 'fast')
+        procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
+            *params, '-p', f'mode:={mode}',
+            '-p', f'wait_for_sample_subscribers:={subs_sample}',
+            '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
+        echo(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
+             f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
+        sim = procs.procs['plant_simulator']
+        total = scenario.samples_total
+        last_report = time.monotonic()
+        t_sim_end = None
+        while True:
+            monitor.spin(0.05)
+            bad = procs.failed()
+            if bad:
+                name, code = bad
+                raise RunFailed(f'node {name} failed (exit code {code}); its last log lines '
+                                f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
+            if sim.poll() == 0:
+                # finished: wait until every estimate has arrived (at most 5 s more)
+                t_sim_end = t_sim_end or time.monotonic()
+                if len(monitor.estimates) >= total or time.monotonic() - t_sim_end > 5.0:
+                    break
+            if time.monotonic() - t_start > timeout:
+                raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
+                                f'/{total} estimates)')
+            if time.monotonic() - last_report > 5.0:
+                last_report = time.monotonic()
+                echo(f'  {len(monitor.estimates)}/{total} estimates')
+        procs.stop(['identifier'] + (['recorder'] if record else []))
+        bad = procs.failed()
+        if bad:
+            name, code = bad
+            raise RunFailed(f'node {name} failed on shutdown (exit code {code}); its last log '
+                            f'lines ({procs.logs[name]}):\n{_tail(procs.logs[name])}')
+        data = _collect(monitor, scenario, plant)
+    finally:
+        procs.stop()
+        monitor.close()
+    elapsed = time.monotonic() - t_start
+    results = run_dir / 'results.npz'
+    np.savez_compressed(results, **data, scenario_yaml=np.array(scenario.to_yaml()))
+    errors, coeffs = summarise(data, scenario, plant)
+    if len(data['index']) != scenario.samples_total:
+        echo(f'warning: {len(data["index"])} of {scenario.samples_total} samples have an '
+             f'estimate')
+    return RunResult(run_dir=run_dir, bag=bag, results=results, samples=len(monitor.samples),
+                     estimates=len(monitor.estimates), errors=errors, coefficients=coeffs,
+                     elapsed=elapsed)
