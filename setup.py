@@ -27,6 +27,7 @@ setup(
         'console_scripts': [
             'plant_simulator = ebf_identifier.nodes.plant_simulator:main',
             'identifier = ebf_identifier.nodes.identifier:main',
+            'recorder = ebf_identifier.nodes.recorder:main',
             'ebf_identifier = ebf_identifier.cli:main',
         ],
     },
