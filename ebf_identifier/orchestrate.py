@@ -28,6 +28,7 @@ from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
+from ebf_identifier.results import save_results
 from ebf_identifier.ros2run import ros2_run_command
 
 __all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'format_summary', 'run_scenario']
@@ -292,8 +293,7 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         procs.stop()
         monitor.close()
     elapsed = time.monotonic() - t_start
-    results = run_dir / 'results.npz'
-    np.savez_compressed(results, **data, scenario_yaml=np.array(scenario.to_yaml()))
+    results = save_results(run_dir / 'results.npz', data, scenario.to_yaml(), 'live')
     errors, coeffs = summarise(data, scenario, plant)
     if len(data['index']) != scenario.samples_total:
         echo(f'warning: {len(data["index"])} of {scenario.samples_total} samples have an '

@@ -1,0 +1,43 @@
+"""``ebf_identifier offline SCENARIO``: the core alone, no ROS; trajectories to .npz and .csv."""
+
+import pathlib
+
+from ebf_identifier.errors import UserError
+
+HELP = 'run a scenario with the numpy core only (no ROS) and write its trajectories'
+
+
+def add_arguments(parser):
+    """Options of ``offline``."""
+    parser.add_argument('scenario', help='scenario name (see config/) or path')
+    parser.add_argument('--integration', choices=('sampled', 'joint'), default='sampled',
+                        help='sampled: the identifier sees only samples, as the node does '
+                             '(default); joint: plant and identifier in one ODE (the thesis)')
+    parser.add_argument('--out', default='runs/offline', help='output folder')
+
+
+def main(args) -> int:
+    """Run and write ``<out>/<scenario>-<integration>.npz`` and ``.csv``."""
+    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.core.simulate import run_joint
+    from ebf_identifier.core.simulate import run_sampled
+    from ebf_identifier.results import from_history
+    from ebf_identifier.results import save_csv
+    from ebf_identifier.results import save_results
+    scenario = load_scenario(args.scenario)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f'{scenario.name}-{args.integration}'
+    for suffix in ('.npz', '.csv'):
+        if stem.with_suffix(suffix).exists():
+            raise UserError(f'{stem.with_suffix(suffix)}: exists; remove it or choose --out')
+    history = run_joint(scenario) if args.integration == 'joint' else run_sampled(scenario)
+    plant = scenario.make_plant()
+    data = from_history(history, plant.x_ref, plant.u_ref)
+    npz = save_results(stem.with_suffix('.npz'), data, scenario.to_yaml(),
+                       f'offline-{args.integration}')
+    csv = save_csv(stem.with_suffix('.csv'), data)
+    print(f'{scenario.name}: {len(data["t"])} samples, {args.integration} integration')
+    print(f'numpy:  {npz}   (numpy.load)')
+    print(f'pandas: {csv}   (pandas.read_csv)')
+    return 0
