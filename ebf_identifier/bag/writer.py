@@ -35,10 +35,10 @@ from ebf_identifier.bag import qos_yaml
 from ebf_identifier.bag import schema
 from ebf_identifier.bag.errors import BagError
 
-#: Uncompressed bytes after which a chunk is closed. 256 KiB: large enough that zstd reaches
-#: nearly its full ratio on these messages (the ratio grows by only a few percent beyond
-#: 64 KiB), small enough that a reader holds little in memory and a crash loses little at a
-#: high rate. The project's 100 Hz streams (~65 KB/s) reach the 1 s flush period first.
+#: Uncompressed bytes after which a chunk is closed. 256 KiB: zstd is then within 1 % of its
+#: best ratio on these messages (IdentifierEstimate, n=4: 365 B/msg at 64 KiB, 362 at 256 KiB,
+#: 362 at 1 MiB), a reader holds little in memory, and a crash at a high rate loses little.
+#: The project's 100 Hz streams (~100 KB/s) reach the 1 s flush period first.
 DEFAULT_CHUNK_SIZE = 256 * 1024
 
 #: Seconds of wall time after which a pending chunk is flushed even if not full.

@@ -7,7 +7,7 @@ from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import format_info
 
 NAME = 'info'
-HELP = 'Print a summary of a bag (like ros2 bag info); checks every chunk on the way.'
+HELP = 'print a summary of a bag (like ros2 bag info), checking every chunk'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -2,7 +2,7 @@
 
 import argparse
 
-HELP = 'Record the graph into an MCAP bag (rosbag2 layout) until Ctrl-C or SIGTERM.'
+HELP = 'record the graph into an MCAP bag (rosbag2 layout) until Ctrl-C or SIGTERM'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

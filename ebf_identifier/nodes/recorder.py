@@ -40,7 +40,6 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -285,7 +284,7 @@ def main(args: Optional[list] = None) -> int:
     return run(args=args)
 
 
-__all__ = ['Parameter', 'Recorder', 'main', 'resolve_output', 'run']
+__all__ = ['Recorder', 'main', 'resolve_output', 'run']
 
 if __name__ == '__main__':
     sys.exit(main())
