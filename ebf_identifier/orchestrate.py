@@ -36,7 +36,7 @@ __all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'format_summary', 'run
 #: The ROS domain a run uses unless told otherwise (not 0, the domain of every default node).
 DEFAULT_DOMAIN_ID = 47
 #: s a node gets to stop after SIGINT before it is killed
-STOP_TIMEOUT = 5.0
+STOP_TIMEOUT = 4.0
 
 
 class RunFailed(UserError):
@@ -55,6 +55,11 @@ class RunResult:
     errors: list
     coefficients: list
     elapsed: float
+    #: messages received by the monitor (duplicates counted; samples/estimates are distinct)
+    sample_count: int = 0
+    estimate_count: int = 0
+    #: steady-clock receive time of each estimate at the monitor, s
+    estimate_times: np.ndarray | None = None
 
 
 def _new_run_dir(out_root: pathlib.Path, name: str) -> pathlib.Path:
@@ -137,6 +142,9 @@ class _Monitor:
         self.executor.add_node(self.node)
         self.samples: dict[int, object] = {}
         self.estimates: dict[int, object] = {}
+        self.sample_count = 0
+        self.estimate_count = 0
+        self.estimate_times: list[float] = []     # steady-clock receive times, s
         self.status = None
         self.RunStatus = RunStatus
         self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample, qos.STREAM)
@@ -145,9 +153,12 @@ class _Monitor:
         self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
 
     def _on_sample(self, msg):
+        self.sample_count += 1
         self.samples[msg.index] = msg
 
     def _on_estimate(self, msg):
+        self.estimate_count += 1
+        self.estimate_times.append(time.monotonic())
         self.estimates[msg.index] = msg
 
     def _on_status(self, msg):
@@ -300,4 +311,6 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
              f'estimate')
     return RunResult(run_dir=run_dir, bag=bag, results=results, samples=len(monitor.samples),
                      estimates=len(monitor.estimates), errors=errors, coefficients=coeffs,
-                     elapsed=elapsed)
+                     elapsed=elapsed, sample_count=monitor.sample_count,
+                     estimate_count=monitor.estimate_count,
+                     estimate_times=np.array(monitor.estimate_times))

@@ -1,0 +1,30 @@
+"""Fixtures of the integration tests (real rclpy graphs, separate processes)."""
+
+import pytest
+
+from tests.integration.graph import new_domain
+from tests.integration.graph import node_env
+from tests.integration.graph import Processes
+from tests.integration.graph import RclpyGraph
+
+
+@pytest.fixture
+def domain():
+    """A private ROS domain id for this test."""
+    return new_domain()
+
+
+@pytest.fixture
+def procs(tmp_path, domain):
+    """Processes of this test on its domain; all stopped at teardown."""
+    p = Processes(tmp_path, node_env(domain))
+    yield p
+    p.close()
+
+
+@pytest.fixture
+def graph(domain):
+    """An in-process rclpy node on this test's domain."""
+    g = RclpyGraph(domain)
+    yield g
+    g.close()
