@@ -1,0 +1,173 @@
+"""The node graph end to end: plant_simulator, identifier (and monitor) as separate processes."""
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.orchestrate import run_scenario
+from ebf_identifier.results import load_results
+from ebf_identifier.ros2run import get_executable_path
+from tests.integration.graph import node_env
+from tests.integration.graph import REPO
+from tests.integration.graph import wait_until
+
+pytestmark = pytest.mark.integration
+
+
+def scenario_copy(tmp_path, name, **changes) -> pathlib.Path:
+    """A copy of a shipped scenario with some ``section.key`` values changed."""
+    doc = yaml.safe_load((REPO / 'config' / f'{name}.yaml').read_text())
+    params = doc['/**']['ros__parameters']
+    for dotted, value in changes.items():
+        node = params
+        *parents, last = dotted.split('.')
+        for p in parents:
+            node = node[p]
+        node[last] = value
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.mark.parametrize('name', ['spring_stiffness_input_step', 'ebf_sinusoid'])
+def test_fast_mode_one_estimate_per_sample_equal_to_the_core(name, tmp_path, domain):
+    """Every sample gets exactly one estimate, bit-identical to the core's sampled run()."""
+    result = run_scenario(name, mode='fast', out_root=tmp_path, domain_id=domain, record=False)
+    scenario = load_scenario(name)
+    total = scenario.samples_total
+    assert result.sample_count == total and result.estimate_count == total
+    data, _, source = load_results(result.results)
+    assert source == 'live'
+    assert np.array_equal(data['index'], np.arange(total))
+    core = scenario.make_identifier().run(data['t'], data['x'], data['u'], index=data['index'])
+    for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'lyapunov', 'gamma', 'lam',
+                'normalized_error'):
+        assert np.array_equal(getattr(core, key), data[key]), key
+    assert np.array_equal(core.percent_error, data['percent_error'], equal_nan=True)
+
+
+def test_realtime_mode_runs_at_100_hz_without_loss(tmp_path, domain):
+    path = scenario_copy(tmp_path, 'ebf_sinusoid', **{'simulation.duration': 10.0})
+    result = run_scenario(path, mode='realtime', out_root=tmp_path / 'runs', domain_id=domain,
+                          record=False)
+    assert result.sample_count == 1001 and result.estimate_count == 1001
+    times = result.estimate_times
+    rate = (len(times) - 1) / (times[-1] - times[0])
+    print(f'realtime estimate rate {rate:.3f} Hz over {times[-1] - times[0]:.3f} s')
+    assert abs(rate - 100.0) < 1.0
+
+
+BAD = {
+    'negative_gamma': ({'identifier.Gamma': [0.0, 0.0, -100.0, 100.0]},
+                       r'identifier.Gamma: expected every gain >= 0'),
+    'P_not_positive_definite': ({'identifier.P': [100.0, 0.0, 0.0, -1.0]},
+                                r'identifier.P: expected positive definite'),
+    'wrong_shape': ({'identifier.C': [-20.0, 0.0, -20.0]},
+                    r'identifier.C: expected 4 values \(2 x 2 row-major'),
+    'integer_instead_of_float': ({'simulation.dt': 1}, r'simulation.dt'),
+}
+
+
+@pytest.mark.parametrize('exe', ['identifier', 'plant_simulator'])
+@pytest.mark.parametrize('case', sorted(BAD))
+def test_invalid_parameter_file_refused_naming_the_parameter(exe, case, tmp_path, domain):
+    changes, message = BAD[case]
+    path = scenario_copy(tmp_path, 'spring_stiffness_step', **changes)
+    out = subprocess.run([str(get_executable_path('ebf_identifier', exe)), '--ros-args',
+                          '--params-file', str(path)], capture_output=True, text=True,
+                         env=node_env(domain), timeout=60)
+    assert out.returncode != 0
+    assert 'Traceback' not in out.stderr + out.stdout
+    import re
+    assert re.search(message, out.stderr), out.stderr
+
+
+def test_run_time_gain_change(procs, graph):
+    """A negative gain is rejected with a reason; a valid one shows from the next sample."""
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from ebf_identifier import topics
+    from ebf_identifier.core.simulate import PlantSimulation
+    from ebf_identifier.nodes import qos
+    from ebf_identifier.nodes.conversions import sample_msg
+    scenario_path = REPO / 'config' / 'spring_stiffness_step.yaml'
+    procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
+                               '--ros-args', '--params-file', str(scenario_path)])
+    node = graph.node
+    estimates = []
+    node.create_subscription(IdentifierEstimate, topics.ESTIMATE, estimates.append, qos.STREAM)
+    pub = node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+    client = node.create_client(SetParameters, '/identifier/set_parameters')
+    assert graph.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count()
+                            and node.count_publishers(topics.ESTIMATE), 20.0), \
+        procs.log('identifier')
+    time.sleep(0.3)
+    samples = iter(PlantSimulation(load_scenario(scenario_path)))
+
+    def send(k):
+        for _ in range(k):
+            pub.publish(sample_msg(next(samples), 'test'))
+        n = len(estimates) + k
+        assert graph.spin_until(lambda: len(estimates) >= n, 10.0)
+
+    def set_gamma(values):
+        req = SetParameters.Request(parameters=[
+            Parameter('identifier.Gamma', value=values).to_parameter_msg()])
+        future = client.call_async(req)
+        assert graph.spin_until(future.done, 10.0)
+        return future.result().results[0]
+
+    send(10)
+    assert list(estimates[-1].gamma_gains) == [0.0, 0.0, 100.0, 0.0]
+    bad = set_gamma([0.0, 0.0, -5.0, 100.0])
+    assert not bad.successful and 'identifier.Gamma: expected every gain >= 0' in bad.reason
+    send(1)
+    assert list(estimates[-1].gamma_gains) == [0.0, 0.0, 100.0, 0.0]
+    assert estimates[-1].gains_revision == 0
+    good = set_gamma([0.0, 0.0, 40.0, 100.0])
+    assert good.successful, good.reason
+    send(2)
+    # g22 does not vary in this scenario (vary: [g21]), so its 100 stays masked to 0
+    assert list(estimates[-2].gamma_gains) == [0.0, 0.0, 40.0, 0.0]
+    assert estimates[-2].gains_revision == 1 and estimates[-3].gains_revision == 0
+    assert isinstance(ParameterMsg(), ParameterMsg)
+
+
+def test_sigint_to_the_orchestrator_stops_every_node(tmp_path, domain):
+    import psutil
+    cmd = [sys.executable, '-m', 'ebf_identifier', 'run', 'ebf_sinusoid', '--mode', 'realtime',
+           '--out', str(tmp_path), '--domain-id', str(domain), '--no-report']
+    orch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            env=node_env(domain), text=True)
+    try:
+        parent = psutil.Process(orch.pid)
+        assert wait_until(lambda: len(parent.children(recursive=True)) >= 3, 30.0)
+        children = parent.children(recursive=True)
+        logs = list(tmp_path.glob('*/logs/plant_simulator.log'))
+        assert wait_until(lambda: logs and 'mode realtime' in logs[0].read_text(), 30.0)
+        time.sleep(2.0)                      # mid-run
+        t0 = time.monotonic()
+        orch.send_signal(signal.SIGINT)
+        orch.wait(timeout=10)
+        stopped_in = time.monotonic() - t0
+        output = orch.stdout.read()
+    finally:
+        if orch.poll() is None:
+            orch.kill()
+    assert stopped_in < 5.0, output
+    assert orch.returncode != 0
+    alive = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert alive == [], [c.cmdline() for c in alive]
+    assert 'Traceback' not in output, output
+    assert os.path.isdir(tmp_path)
