@@ -26,7 +26,6 @@ Run: ``ros2 run ebf_identifier recorder --ros-args -p output:=runs/run1`` or
 or SIGTERM closes the bag cleanly.
 """
 
-import importlib
 import os
 from pathlib import Path
 import re
@@ -40,10 +39,7 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from ebf_identifier import topics as topic_names
@@ -52,6 +48,8 @@ from ebf_identifier.bag import adapt_request_to_offers
 from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
+from ebf_identifier.nodes.typesupport import message_class
+from ebf_identifier.nodes.typesupport import qos_profile
 
 #: History depth of the recording subscriptions: 10 s of a 100 Hz stream.
 RECORD_DEPTH = 1000
@@ -85,30 +83,9 @@ def resolve_output(output: str, output_root: str = '') -> Path:
     return resolved
 
 
-def message_class(type_name: str) -> Any:
-    """Import the Python class of a ROS type such as ``'std_msgs/msg/String'``.
-
-    :raises UserError: If the type's package is not importable here.
-    """
-    parts = type_name.split('/')
-    if len(parts) != 3:
-        raise UserError(f'{type_name!r} is not a pkg/msg/Type name')
-    try:
-        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
-    except (ImportError, AttributeError):
-        raise UserError(f'message type {type_name} is not installed here '
-                        '(its Python package cannot be imported)') from None
-
-
 def _qos_from_offers(offers: list) -> QoSProfile:
     adapted = adapt_request_to_offers(offers)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
-        reliability=(ReliabilityPolicy.RELIABLE if adapted['reliability'] == 'reliable'
-                     else ReliabilityPolicy.BEST_EFFORT),
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL
-                    if adapted['durability'] == 'transient_local'
-                    else DurabilityPolicy.VOLATILE))
+    return qos_profile(adapted['reliability'], adapted['durability'], RECORD_DEPTH)
 
 
 class Recorder(Node):
