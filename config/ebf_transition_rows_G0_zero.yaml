@@ -29,7 +29,11 @@
       duration: 100.0            # s
       integrator: hamming
     identifier:
-      integrator: hamming
+      # RK4, not the thesis's Hamming, for the identifier: on this transition Table 2's gains
+      # give the adaptation loops of row 1 (and 3) eigenvalues near -25 +- 66j 1/s, where
+      # fixed-step Hamming at dt = 0.01 s is unstable (it diverges after 14-37 s; the thesis's
+      # IBM SSP Hamming routine, HPCG, controlled its step size). docs/scenarios.md.
+      integrator: rk4
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.

@@ -92,7 +92,7 @@ EBF = '''# {title}
       duration: 100.0            # s
       integrator: hamming
     identifier:
-      integrator: hamming
+{identifier_integrator}
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.
@@ -128,6 +128,12 @@ TRANS = '''      kind: transition           # all three inputs linear from the r
       # u1, delta_e, theta with V = 120 ft/s, gamma = -4 deg, delta_f = 45 deg (docs/plants.md).
       target: [0.25288084, -11.33099914, 45.0]   # u1, delta_e deg, delta_f deg
       ramp_time: 50.0            # s'''
+HAMMING = '      integrator: hamming'
+RK4_TRANSITION = """      # RK4, not the thesis's Hamming, for the identifier: on this transition Table 2's gains
+      # give the adaptation loops of row 1 (and 3) eigenvalues near -25 +- 66j 1/s, where
+      # fixed-step Hamming at dt = 0.01 s is unstable (it diverges after 14-37 s; the thesis's
+      # IBM SSP Hamming routine, HPCG, controlled its step size). docs/scenarios.md.
+      integrator: rk4"""
 ebf = [
     ('ebf_sinusoid', SIN, 'g11, g22, g32', '', '', 'sinusoidal thrust (eq. 48); g11, g22, g32 vary',
      'sec. IV.B, Fig. 19-26'),
@@ -143,6 +149,8 @@ ebf = [
      'transition to 120 ft/s; one element per row vary, g11, g22, g32 start at 0', 'sec. IV.C, Fig. 37-42 (b)'),
 ]
 for name, prog, vary, inames, ivals, desc, thesis in ebf:
+    integ = HAMMING if prog is SIN else RK4_TRANSITION
     (out / f'{name}.yaml').write_text(EBF.format(
+        identifier_integrator=integ,
         title=f'EBF/STOL: {desc}.', thesis=thesis, name=name, description=desc, program=prog,
         init_names=inames, init_values=ivals, vary=vary))
