@@ -19,6 +19,7 @@ The rules (section II of the thesis):
   increase strictly, values are finite and >= 0.
 """
 
+import bisect
 from dataclasses import dataclass
 from dataclasses import field
 import re
@@ -135,7 +136,7 @@ class Schedule:
     def value(self, magnitude: float) -> float:
         """The gain for a perturbation of this magnitude."""
         # the last band whose lower bound is <= |signal|
-        i = int(np.searchsorted(self.lower, magnitude, side='right')) - 1
+        i = bisect.bisect_right(self.lower, magnitude) - 1
         return self.values[max(i, 0)]
 
 
@@ -207,6 +208,7 @@ class IdentifierConfig:
     mask_H: np.ndarray = field(init=False, repr=False)
     gamma_base: np.ndarray = field(init=False, repr=False)
     lambda_base: np.ndarray = field(init=False, repr=False)
+    _table: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         C = np.array(self.C, dtype=float) if not isinstance(self.C, str) else self.C
@@ -298,6 +300,15 @@ class IdentifierConfig:
             masked = base * mask
             masked.setflags(write=False)
             set_(self, name, masked)
+        # schedules pre-digested for gains(), which runs every sample
+        table = []
+        for sch in scheds:
+            mat, r, c = sch.target
+            kind, j = sch.signal
+            is_g = mat == 'Gamma'
+            table.append((is_g, r, c, kind == 'x', j, sch.lower, sch.values,
+                          float((mask_G if is_g else mask_H)[r, c])))
+        set_(self, '_table', tuple(table))
         floor = np.full(n, 1e-6) if self.error_floor is None else np.array(
             self.error_floor, dtype=float).ravel()
         if floor.shape != (n,) or not np.all(np.isfinite(floor)) or np.any(floor <= 0):
@@ -341,19 +352,15 @@ class IdentifierConfig:
 
     def gains(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gamma and Lambda in force for perturbations ``x``, ``u`` (schedules, vary mask)."""
-        gamma = self.gamma_base
-        lam = self.lambda_base
-        if self.schedules:
-            gamma = gamma.copy()
-            lam = lam.copy()
-            for s in self.schedules:
-                mat, r, c = s.target
-                kind, j = s.signal
-                mag = abs(x[j]) if kind == 'x' else abs(u[j])
-                if mat == 'Gamma':
-                    gamma[r, c] = s.value(mag) * self.mask_G[r, c]
-                else:
-                    lam[r, c] = s.value(mag) * self.mask_H[r, c]
+        if not self._table:
+            return self.gamma_base, self.lambda_base
+        gamma = self.gamma_base.copy()
+        lam = self.lambda_base.copy()
+        bisect_right = bisect.bisect_right
+        for is_g, r, c, is_x, j, lower, values, mask in self._table:
+            # the band of |x_j| (or |u_j|): the last lower bound <= the magnitude
+            i = bisect_right(lower, abs(x[j]) if is_x else abs(u[j])) - 1
+            (gamma if is_g else lam)[r, c] = values[i if i > 0 else 0] * mask
         return gamma, lam
 
 

@@ -60,9 +60,8 @@ class SampleRejected(ValueError):
 
 def percent_error(err: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Eq. 49: ``100 e_i / x_i`` in percent; NaN where ``x_i == 0`` (undefined there)."""
-    with np.errstate(divide='ignore', invalid='ignore'):
-        out = 100.0 * err / x
-    out[x == 0.0] = np.nan
+    out = np.full(np.shape(err), np.nan)
+    np.divide(100.0 * err, x, out=out, where=x != 0.0)
     return out
 
 
@@ -143,6 +142,7 @@ class Identifier:
         self._s: np.ndarray | None = None
         self._last: tuple[int, float, np.ndarray, np.ndarray] | None = None
         self._peak = np.zeros(n)
+        self._gains = None
 
     # ------------------------------------------------------------------ state
     @property
@@ -180,6 +180,7 @@ class Identifier:
         self._last = (int(index), float(t), np.asarray(x, dtype=float).reshape(n).copy(),
                       np.asarray(u, dtype=float).reshape(m).copy())
         self._peak = np.abs(self._last[2]) if peak is None else np.asarray(peak, float).copy()
+        self._gains = self.config.gains(self._last[2], self._last[3])
         self._integrator.reset()
 
     def set_config(self, config: IdentifierConfig) -> None:
@@ -196,18 +197,15 @@ class Identifier:
     def _rhs(self, s, x, u, gamma, lam):
         n, m = self._n, self._m
         cfg = self.config
-        y = s[self._sy]
-        G = s[self._sg].reshape(n, n)
-        H = s[self._sh].reshape(n, m)
-        e = y - x
+        e = s[:n] - x
         Pe = cfg.P @ e
         out = np.empty_like(s)
         # ydot = C (y - x) + G x + H u                       (26)
-        out[self._sy] = cfg.C @ e + G @ x + H @ u
+        out[:n] = cfg.C @ e + s[self._sg].reshape(n, n) @ x + s[self._sh].reshape(n, m) @ u
         # Gdot = -Gamma (*) (P e x^T)                        (30)
-        out[self._sg] = (-gamma * np.outer(Pe, x)).ravel()
+        out[self._sg] = (gamma * (Pe[:, None] * -x)).ravel()
         # Hdot = -Lambda (*) (P e u^T)                       (31)
-        out[self._sh] = (-lam * np.outer(Pe, u)).ravel()
+        out[self._sh] = (lam * (Pe[:, None] * -u)).ravel()
         # linear model: x_lin_dot = A x_lin + B u
         out[self._sl] = self.A @ s[self._sl] + self.B @ u
         return out
@@ -219,7 +217,7 @@ class Identifier:
             raise SampleRejected(
                 'shape', f'sample {index}: expected x of length {n} and u of length {m}, '
                 f'got {x.size} and {u.size}')
-        if not (math.isfinite(t) and np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+        if not (math.isfinite(t) and np.isfinite(x).all() and np.isfinite(u).all()):
             raise SampleRejected('non_finite', f'sample {index}: non-finite t, x or u')
         if self._last is not None and not t > self._last[1]:
             raise SampleRejected(
@@ -239,7 +237,8 @@ class Identifier:
         else:
             _, t0, x0, u0 = self._last
             h = t - t0
-            gamma, lam = self.config.gains(x0, u0)
+            # the gains in force at the previous sample (published with its estimate)
+            gamma, lam = self._gains
             rhs = self._rhs
             dx, du = x - x0, u - u0
 
@@ -263,6 +262,7 @@ class Identifier:
             else:
                 gamma, lam = self.config.gains(x, u)
         self._last = (index, t, x, u)
+        self._gains = (gamma, lam)
         return self._outputs(index, t, x, gamma, lam)
 
     def _outputs(self, index, t, x, gamma, lam) -> Estimate:
