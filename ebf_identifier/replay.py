@@ -1,0 +1,282 @@
+"""Offline re-identification of a recorded run, and the progress bar of the replay paths.
+
+:func:`reidentify` reads the ``/ebf/plant/sample`` messages of a bag and feeds them to the
+core :class:`~ebf_identifier.core.identifier.Identifier` exactly as the identifier node does
+(the same :func:`~ebf_identifier.nodes.conversions.sample_to_arrays` time conversion, the
+same index, one ``update()`` per sample, rejected samples skipped), so that with the
+recorded configuration the estimates are bit for bit the ones recorded live. With other
+gains (``overrides``) it answers "what would the identifier have estimated on this data?".
+It writes a new bag (same layout) with the samples (their recorded bytes and times) and the
+new estimates, the scenario it ran in the bag's custom data.
+
+No ROS graph is involved: rclpy is used only for its (de)serialization functions, imported
+when needed, so importing this module does not import rclpy.
+"""
+
+import math
+import os
+from pathlib import Path
+import sys
+import tempfile
+import time
+from typing import Any
+from typing import Callable
+from typing import Mapping
+from typing import Optional
+
+import numpy as np
+import yaml
+
+from ebf_identifier import topics
+from ebf_identifier.bag import BagError
+from ebf_identifier.bag import BagReader
+from ebf_identifier.bag import BagWriter
+from ebf_identifier.core.config import ConfigError
+from ebf_identifier.errors import UserError
+
+__all__ = ['Progress', 'parse_set', 'reidentify', 'scenario_of_bag']
+
+SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
+ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
+
+#: What the identifier offers on the estimate topic (nodes/qos.py STREAM), for a bag that had
+#: no recorded estimates.
+_ESTIMATE_OFFER = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+                   'durability': 'volatile'}
+
+
+class Progress:
+    """A text progress bar on stderr, shown once a job has run ``delay`` s.
+
+    Redrawn at most ``max_rate`` times per second (on one line with ``\\r`` on a terminal;
+    elsewhere, e.g. a log file, a new line at most every 5 s). No extra dependency.
+
+    :param total: The value that means done (messages, or seconds of the bag).
+    :param label: Text before the bar.
+    :param unit: Text after the counts (``'msgs'``, ``'s'``).
+    :param stream: Where to write (default ``sys.stderr``).
+    :param delay: Seconds before the bar first appears: short jobs print nothing.
+    :param max_rate: Redraws per second at most.
+    """
+
+    WIDTH = 30
+
+    def __init__(self, total: float, label: str, *, unit: str = '', stream: Any = None,
+                 delay: float = 3.0, max_rate: float = 5.0) -> None:
+        self.total = max(float(total), 0.0)
+        self.label, self.unit = label, unit
+        self.stream = sys.stderr if stream is None else stream
+        self.delay = delay
+        isatty = getattr(self.stream, 'isatty', None)
+        self._tty = bool(isatty and isatty())
+        self._period = 1.0 / max_rate if self._tty else 5.0
+        self._start = time.monotonic()
+        self._last = -math.inf
+        self._shown = False
+        self._line = ''
+        self._done = 0.0
+
+    def update(self, done: float) -> None:
+        """Record progress ``done`` (of ``total``); redraw if it is time to."""
+        self._done = done
+        now = time.monotonic()
+        if now - self._start < self.delay or now - self._last < self._period:
+            return
+        self._last = now
+        self._draw(now)
+
+    def _draw(self, now: float) -> None:
+        frac = min(self._done / self.total, 1.0) if self.total > 0 else 1.0
+        filled = int(round(frac * self.WIDTH))
+        fmt = '{:.0f}' if self.unit != 's' else '{:.1f}'
+        counts = f'{fmt.format(self._done)}/{fmt.format(self.total)} {self.unit}'.rstrip()
+        line = (f'{self.label} [{"#" * filled}{"." * (self.WIDTH - filled)}] '
+                f'{100 * frac:3.0f}%  {counts}  {now - self._start:.1f} s')
+        if line != self._line:
+            self.stream.write(('\r' + line) if self._tty else (line + '\n'))
+            self.stream.flush()
+        self._line = line
+        self._shown = True
+
+    def close(self) -> None:
+        """Draw the final state (if the bar was shown) and end its line."""
+        if self._shown:
+            self._draw(time.monotonic())
+            if self._tty:
+                self.stream.write('\n')
+            self.stream.flush()
+
+
+def parse_set(items: Optional[list]) -> dict:
+    """``['identifier.Gamma=[0.0, 1.0]', ...]`` -> ``{'identifier.Gamma': [0.0, 1.0]}``.
+
+    The value is YAML, so lists and numbers come out typed as in a parameter file (write
+    doubles as ``2.0``: the core refuses an integer where a double is expected).
+
+    :raises UserError: For an item without ``=``, an empty name or a value that is not YAML.
+    """
+    out = {}
+    for item in items or ():
+        name, sep, text = item.partition('=')
+        name = name.strip()
+        if not sep or not name:
+            raise UserError(f'--set {item!r}: expected NAME=VALUE, e.g. '
+                            "'identifier.Gamma=[0.0, 0.0, 200.0, 200.0]'")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+            raise UserError(f'--set {name}: the value {text!r} is not YAML ({problem})') \
+                from None
+        out[name] = value
+    return out
+
+
+def scenario_of_bag(reader: BagReader, scenario: Any = None,
+                    overrides: Optional[Mapping[str, Any]] = None):
+    """The scenario to re-identify with: a given file or name, else the bag's own.
+
+    :param reader: The bag.
+    :param scenario: A scenario file or shipped name; None: the bag's ``scenario_yaml``.
+    :param overrides: Dotted parameter changes, validated by the core.
+    :raises UserError: If the bag has no scenario and none is given, or a value is invalid.
+    """
+    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.core.scenario import parse_parameter_file
+    from ebf_identifier.core.scenario import from_parameters
+    try:
+        if scenario is not None:
+            base = load_scenario(scenario)
+        else:
+            text = reader.custom_data().get('scenario_yaml')
+            if not text:
+                raise UserError(f'{reader.path}: the bag holds no scenario (no scenario_yaml '
+                                'in its custom data); give one with --scenario FILE')
+            # parse_parameter_file reads a file: the same checks as for a scenario file
+            with tempfile.TemporaryDirectory() as tmp:
+                path = Path(tmp, 'scenario.yaml')
+                path.write_text(text)
+                try:
+                    base = from_parameters(parse_parameter_file(path))
+                except ConfigError as exc:
+                    raise ConfigError(str(exc).replace(str(path), 'the bag\'s scenario')) \
+                        from None
+        if overrides:
+            return base.with_parameters(**dict(overrides))
+        return base
+    except ConfigError as exc:
+        raise UserError(f'scenario: {exc}') from None
+
+
+def _new_bag_path(out: Path, name: str) -> Path:
+    """``out/name`` (or ``name-2``, ``-3``...: never an existing path), checked to stay in out."""
+    root = out.expanduser().resolve()
+    candidate = (root / name).resolve()
+    if not candidate.is_relative_to(root) or candidate == root:
+        raise UserError(f'output {name!r} resolves to {candidate}, which is not inside the '
+                        f'output folder {root}')
+    path, k = candidate, 1
+    while path.exists() or path.is_symlink():
+        k += 1
+        path = candidate.with_name(f'{candidate.name}-{k}')
+    return path
+
+
+def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
+               overrides: Optional[Mapping[str, Any]] = None,
+               out: 'os.PathLike[str] | str | None' = None, name: Optional[str] = None,
+               progress: Optional[Callable[[int, int], None]] = None) -> tuple[dict, Path]:
+    """Run the identifier again over a bag's samples; write a new bag with the new estimates.
+
+    :param bag: A bag directory or ``.mcap`` file with ``/ebf/plant/sample`` messages.
+    :param scenario: Scenario file or shipped name to use instead of the bag's own.
+    :param overrides: Dotted parameter changes, e.g. ``{'identifier.Gamma': [...]}``.
+    :param out: Folder for the new bag (default: the folder of ``bag``); created if needed.
+    :param name: Name of the new bag directory inside ``out`` (default ``<bag>-reid``; a
+        number is appended rather than overwrite anything); it must stay inside ``out``.
+    :param progress: Called as ``progress(done, total)`` with sample counts.
+    :return: ``(data, path)``: the arrays of the accepted samples and their estimates, keyed
+        as :data:`ebf_identifier.results.KEYS` (plus ``rejected``, a dict of counts by
+        reason), and the new bag's directory.
+    :raises UserError: (one line) a missing or unreadable bag, no samples in it, an invalid
+        scenario or override, an output outside ``out``.
+    """
+    from ebf_identifier.core.identifier import SampleRejected
+    from ebf_identifier.nodes.conversions import estimate_msg
+    from ebf_identifier.nodes.conversions import sample_to_arrays
+    from ebf_identifier_msgs.msg import PlantSample
+    from rclpy.serialization import deserialize_message
+    from rclpy.serialization import serialize_message
+
+    reader = BagReader(bag)
+    infos = {t.name: t for t in reader.topics()}
+    sample_info = infos.get(topics.SAMPLE)
+    if sample_info is None or sample_info.type != SAMPLE_TYPE:
+        raise BagError(f'{reader.path}: no {topics.SAMPLE} [{SAMPLE_TYPE}] topic to '
+                       're-identify from (topics: ' + (', '.join(sorted(infos)) or 'none')
+                       + ')')
+    total = sample_info.count
+    if total == 0:
+        raise BagError(f'{reader.path}: {topics.SAMPLE} has no messages')
+    sc = scenario_of_bag(reader, scenario, overrides)
+    core = sc.make_identifier()
+
+    if reader.path.is_dir():
+        bag_dir, bag_name = reader.path, reader.path.name
+    else:  # a bare .mcap: beside its bag directory if it is in one
+        bag_dir, bag_name = reader.path.parent, reader.path.stem
+        if not (bag_dir / 'metadata.yaml').is_file():
+            bag_dir = bag_dir / bag_name
+    out_dir = Path(out) if out is not None else bag_dir.parent
+    path = _new_bag_path(out_dir, name or f'{bag_name}-reid')
+    est_info = infos.get(topics.ESTIMATE)
+    custom = {'scenario_name': sc.name, 'scenario_yaml': sc.to_yaml(),
+              'replay_source': str(reader.path.resolve()),
+              'replay_overrides': yaml.safe_dump(dict(overrides or {}), sort_keys=True,
+                                                 default_flow_style=True).strip()}
+    compression = 'none' if reader.compression == 'none' else 'zstd'
+
+    rows: dict[str, list] = {k: [] for k in (
+        'index', 't', 'x', 'u', 'x_abs', 'u_abs', 'y', 'e', 'x_linear', 'e_linear',
+        'percent_error', 'percent_error_linear', 'normalized_error',
+        'normalized_error_linear', 'G', 'H', 'gamma', 'lam', 'lyapunov')}
+    rejected: dict[str, int] = {}
+    done = 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with BagWriter(path, compression=compression, custom_data=custom) as writer:
+        writer.add_topic(topics.SAMPLE, SAMPLE_TYPE, sample_info.offered_qos,
+                         type_hash=sample_info.type_hash or None)
+        writer.add_topic(topics.ESTIMATE, ESTIMATE_TYPE,
+                         est_info.offered_qos if est_info else [_ESTIMATE_OFFER],
+                         type_hash=(est_info.type_hash or None) if est_info else None)
+        for m in reader.messages(topics=[topics.SAMPLE]):
+            done += 1
+            msg = deserialize_message(bytes(m.data), PlantSample)
+            writer.write(topics.SAMPLE, m.data, m.log_time, m.publish_time)
+            # As IdentifierNode.on_sample: message -> arrays -> one update -> message.
+            index, t, x, u = sample_to_arrays(msg)
+            try:
+                est = core.update(t, x, u, index=index)
+            except SampleRejected as exc:
+                rejected[exc.reason] = rejected.get(exc.reason, 0) + 1
+            else:
+                data = serialize_message(estimate_msg(est, msg.header.stamp,
+                                                      msg.header.frame_id))
+                # the estimate is "received" when its sample was: it follows it in the bag
+                writer.write(topics.ESTIMATE, data, m.log_time, m.log_time)
+                for key in ('index', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear',
+                            'percent_error', 'percent_error_linear', 'normalized_error',
+                            'normalized_error_linear', 'lyapunov', 'gamma', 'lam'):
+                    rows[key].append(getattr(est, key))
+                rows['x'].append(x)
+                rows['u'].append(u)
+                rows['x_abs'].append(np.array(msg.x_abs, dtype=float))
+                rows['u_abs'].append(np.array(msg.u_abs, dtype=float))
+            if progress is not None:
+                progress(done, total)
+    if not rows['index']:
+        raise UserError(f'{reader.path}: the identifier rejected every sample ({rejected}); '
+                        f'the new bag {path} holds the samples only')
+    result = {k: np.array(v) for k, v in rows.items()}
+    result['rejected'] = rejected
+    return result, path
