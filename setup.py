@@ -28,6 +28,7 @@ setup(
             'plant_simulator = ebf_identifier.nodes.plant_simulator:main',
             'identifier = ebf_identifier.nodes.identifier:main',
             'recorder = ebf_identifier.nodes.recorder:main',
+            'replayer = ebf_identifier.nodes.replayer:main',
             'ebf_identifier = ebf_identifier.cli:main',
         ],
     },

@@ -1,0 +1,359 @@
+"""The ``replayer`` node: play a bag back onto its topics, as ``ros2 bag play``, byte for byte.
+
+Every message goes out as the bytes that were recorded (``Publisher.publish(bytes)``; the
+publisher is created with the real message class, for its typesupport). Each topic is offered
+with the QoS it was recorded with, as the player does (``publisher_qos_for_topic``,
+``adapt_offer_to_recorded_offers``): the reliability and durability of the recorded offers if
+they all agree, else reliable/volatile with a warning; history KEEP_LAST 1000 for the
+100 Hz streams (samples, estimates), rosbag2's 10 for the rest. So latched topics stay latched.
+A topic whose type is not installed here is skipped with a warning naming it.
+
+Pacing (parameter ``mode``):
+
+- ``timed``: the recorded timing, from ``log_time`` differences, divided by ``rate``.
+- ``fast``: as fast as a live identifier takes them: ``/ebf/plant/sample`` messages are
+  published at most ``window`` ahead of the last ``/ebf/identifier/estimate`` index received
+  (the flow control of the plant simulator's fast mode, so no sample is lost); the other
+  topics go out in log-time order between them. The recorded estimates are not republished
+  (``exclude_estimates``, default true in fast mode): the acknowledgements must come from the
+  live identifier.
+
+Parameters (read once at start):
+
+- ``bag`` (string, required): bag directory or ``.mcap`` file.
+- ``topics`` (string[]): topics to replay; empty (default): all.
+- ``rate`` (double, 1.0): timed mode, speed factor.
+- ``start_offset`` (double, s): skip the first seconds of the bag.
+- ``loop`` (bool): replay again and again until Ctrl-C.
+- ``mode`` (``timed`` | ``fast``).
+- ``window`` (int, 8): fast mode, samples ahead of the last estimate.
+- ``exclude_estimates`` (bool): do not republish ``/ebf/identifier/estimate``; default true
+  in fast mode, false in timed mode.
+- ``wait_for_subscribers`` (int, 0): start once that many subscriptions to the sample topic
+  exist (fast mode: at least 1, and an estimate publisher), then ``settle_time`` s more. A
+  bag without samples: that many on every replayed topic.
+- ``settle_time``, ``wait_timeout``, ``ack_timeout`` (double, s).
+
+It exits 0 at the end of the bag (never, with ``loop``), 1 when the waiting or the flow
+control timed out, 2 on a bad parameter or bag. A progress bar goes to stderr when the replay
+takes more than a few seconds.
+
+Run: ``ros2 run ebf_identifier replayer --ros-args -p bag:=runs/run1 -p mode:=fast`` or
+``ebf_identifier replay runs/run1 --fast``.
+"""
+
+import sys
+import time
+from typing import Any
+from typing import Callable
+from typing import Optional
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
+
+from ebf_identifier import topics as topic_names
+from ebf_identifier.bag import BagReader
+from ebf_identifier.bag.qos_yaml import normalize_profile
+from ebf_identifier.errors import UserError
+from ebf_identifier.nodes import qos as project_qos
+from ebf_identifier.nodes.typesupport import message_class
+from ebf_identifier.nodes.typesupport import qos_profile
+from ebf_identifier.replay import Progress
+
+MODES = ('timed', 'fast')
+
+#: Topics that are 100 Hz streams: published with the project's deep stream history.
+STREAM_TOPICS = (topic_names.SAMPLE, topic_names.ESTIMATE)
+
+#: rosbag2's playback history depth (``Rosbag2QoS{}.default_history()``).
+PLAYER_DEPTH = 10
+
+SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
+ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
+
+
+def playback_qos(topic: str, offers: list) -> tuple[QoSProfile, bool]:
+    """The QoS to offer ``topic`` with, from its recorded offers, as ``ros2 bag play``.
+
+    :return: ``(profile, mixed)``; ``mixed`` is True when the recorded offers disagree (the
+        profile is then the default reliable/volatile one, and rosbag2 warns).
+    """
+    depth = project_qos.STREAM_DEPTH if topic in STREAM_TOPICS else PLAYER_DEPTH
+    policies = {(p['reliability'], p['durability'])
+                for p in (normalize_profile(o) for o in offers)}
+    if len(policies) == 1:
+        reliability, durability = policies.pop()
+        return qos_profile(reliability, durability, depth), False
+    return qos_profile('reliable', 'volatile', depth), len(policies) > 1
+
+
+class Replayer(Node):
+    """Publish a bag's messages on their topics; :meth:`play` does the replay.
+
+    :param kwargs: Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``).
+    :raises UserError: On an invalid parameter or an unreadable bag.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('replayer', **kwargs)
+        self._declare_parameters()
+        p = {name: self.get_parameter(name).value for name in (
+            'bag', 'topics', 'rate', 'start_offset', 'loop', 'mode', 'window',
+            'exclude_estimates', 'wait_for_subscribers', 'settle_time', 'wait_timeout',
+            'ack_timeout')}
+        if not p['bag']:
+            raise UserError("parameter 'bag' is required (e.g. --ros-args -p bag:=runs/run1)")
+        self.mode, self.rate, self.loop = p['mode'], p['rate'], p['loop']
+        self.window = p['window']
+        self.settle_time, self.wait_timeout = p['settle_time'], p['wait_timeout']
+        self.ack_timeout = p['ack_timeout']
+        self.wait_subscribers = p['wait_for_subscribers']
+        if self.mode == 'fast':
+            self.wait_subscribers = max(self.wait_subscribers, 1)
+        self.reader = BagReader(p['bag'])
+        for warning in self.reader.warnings:
+            self.get_logger().warning(warning)
+        start = self.reader.start_time or 0
+        self.t_first = start + int(round(p['start_offset'] * 1e9))
+        self.t_last = self.reader.end_time or start
+
+        infos = {t.name: t for t in self.reader.topics()}
+        wanted = [t for t in p['topics'] if t] or sorted(infos)
+        for topic in wanted:
+            if topic not in infos:
+                self.get_logger().warning(f'{topic} is not in the bag {self.reader.path}')
+        if p['exclude_estimates'] and topic_names.ESTIMATE in wanted:
+            wanted.remove(topic_names.ESTIMATE)
+            self.get_logger().info(f'not replaying {topic_names.ESTIMATE} (exclude_estimates)')
+        self._pubs: dict[str, Any] = {}
+        self.skipped: list[str] = []
+        for topic in wanted:
+            if topic in infos:
+                self._add_publisher(infos[topic])
+        if not self._pubs:
+            raise UserError(f'{self.reader.path}: nothing to replay (no topic with an '
+                            'installed type selected)')
+
+        self.acked: Optional[int] = None
+        self._sample_cls = None
+        self._last_ack_time = time.monotonic()
+        self.published = 0
+        if self.mode == 'fast':
+            if topic_names.SAMPLE not in self._pubs:
+                raise UserError(f'fast mode paces {topic_names.SAMPLE}, which is not replayed '
+                                '(not selected or not in the bag); use mode timed')
+            if infos[topic_names.SAMPLE].type != SAMPLE_TYPE:
+                raise UserError(f'{topic_names.SAMPLE} has type '
+                                f'{infos[topic_names.SAMPLE].type}, not {SAMPLE_TYPE}')
+            self._sample_cls = message_class(SAMPLE_TYPE)
+            self.create_subscription(message_class(ESTIMATE_TYPE), topic_names.ESTIMATE,
+                                     self._on_estimate, project_qos.STREAM)
+        self.get_logger().info(
+            f'replaying {self.reader.path} ({self.mode}'
+            + (f', rate {self.rate:g}' if self.mode == 'timed' else f', window {self.window}')
+            + f'): ' + ', '.join(sorted(self._pubs)))
+
+    def _declare_parameters(self) -> None:
+        d = ParameterDescriptor
+        self.declare_parameter('bag', '', d(
+            description='Bag directory or .mcap file to replay (required).', read_only=True))
+        self.declare_parameter('topics', [''], d(
+            description="Topics to replay; [''] (default): all.", read_only=True))
+        self.declare_parameter('rate', 1.0, d(
+            description='Timed mode: speed factor on the recorded timing.', read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1000.0)]))
+        self.declare_parameter('start_offset', 0.0, d(
+            description='Seconds into the bag to start at.', read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9)]))
+        self.declare_parameter('loop', False, d(
+            description='Replay again and again until Ctrl-C.', read_only=True))
+        mode = self.declare_parameter('mode', 'timed', d(
+            description="'timed' (recorded timing / rate) or 'fast' (flow-controlled by the "
+                        'estimates of a live identifier)', read_only=True)).value
+        if mode not in MODES:
+            raise UserError(f"parameter 'mode': expected one of {list(MODES)}, got {mode!r}")
+        self.declare_parameter('window', 8, d(
+            description='Fast mode: samples published ahead of the last estimate.',
+            read_only=True, integer_range=[IntegerRange(
+                from_value=1, to_value=project_qos.STREAM_DEPTH // 4, step=1)]))
+        self.declare_parameter('exclude_estimates', mode == 'fast', d(
+            description=f'Do not republish {topic_names.ESTIMATE} (default: true in fast '
+                        'mode, where a live identifier makes new ones).', read_only=True))
+        self.declare_parameter('wait_for_subscribers', 0, d(
+            description=f'Subscriptions to {topic_names.SAMPLE} (a bag without it: to every '
+                        'replayed topic) to wait for before starting.',
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
+        self.declare_parameter('settle_time', 0.5, d(
+            description='s to wait after the subscribers appeared (DDS endpoint matching).',
+            read_only=True))
+        self.declare_parameter('wait_timeout', 30.0, d(
+            description='s to wait for subscribers before failing.', read_only=True))
+        self.declare_parameter('ack_timeout', 10.0, d(
+            description='Fast mode: s without an estimate before the replay fails.',
+            read_only=True))
+
+    def _add_publisher(self, info: Any) -> None:
+        try:
+            cls = message_class(info.type)
+        except UserError as exc:
+            self.skipped.append(info.name)
+            self.get_logger().warning(f'not replaying {info.name}: {exc}')
+            return
+        profile, mixed = playback_qos(info.name, info.offered_qos)
+        if mixed:
+            self.get_logger().warning(f'{info.name} was recorded with varying QoS; replaying '
+                                      'it reliable/volatile')
+        self._pubs[info.name] = self.create_publisher(cls, info.name, profile)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_estimate(self, msg: Any) -> None:
+        if self.acked is None or msg.index > self.acked:
+            self.acked = msg.index
+            self._last_ack_time = time.monotonic()
+
+    # ------------------------------------------------------------------ replay
+    def _wait_for_graph(self, spin: Callable[[float], None]) -> bool:
+        # the sample topic; a bag without one: every replayed topic
+        watched = ([topic_names.SAMPLE] if topic_names.SAMPLE in self._pubs
+                   else sorted(self._pubs))
+        since, ready_since = time.monotonic(), None
+        while True:
+            subs = min(self.count_subscribers(t) for t in watched)
+            acks = self.count_publishers(topic_names.ESTIMATE) if self.mode == 'fast' else 1
+            now = time.monotonic()
+            if subs >= self.wait_subscribers and acks >= 1:
+                ready_since = ready_since or now
+                if now - ready_since >= self.settle_time:
+                    return True
+            else:
+                ready_since = None
+                if now - since > self.wait_timeout:
+                    self.get_logger().error(
+                        f'no subscribers after {self.wait_timeout:g} s: {subs}/'
+                        f'{self.wait_subscribers} on {", ".join(watched)}'
+                        + (f', {acks}/1 publisher(s) of {topic_names.ESTIMATE} (fast mode '
+                           'needs a live identifier)' if self.mode == 'fast' else ''))
+                    return False
+            spin(0.05)
+
+    def play(self, spin: Callable[[float], None]) -> int:
+        """Replay the bag (again and again with ``loop``); return the exit code.
+
+        :param spin: ``spin(timeout_s)`` runs this node's callbacks (the estimates, in fast
+            mode) for at most that long.
+        """
+        if (self.wait_subscribers or self.mode == 'fast') and not self._wait_for_graph(spin):
+            return 1
+        passes = 0
+        while True:
+            code = self._play_once(spin)
+            passes += 1
+            if code != 0 or not self.loop:
+                break
+        self._flush()
+        if code == 0:
+            self.get_logger().info(
+                f'replay finished: {self.published} messages' + (
+                    f' in {passes} passes' if passes > 1 else '') + (
+                    f' (skipped, type not installed: {", ".join(self.skipped)})'
+                    if self.skipped else ''))
+        return code
+
+    def _play_once(self, spin: Callable[[float], None]) -> int:
+        span = max(self.t_last - self.t_first, 0) * 1e-9
+        progress = Progress(span, 'replay', unit='s')
+        wall0, t0 = time.monotonic(), None
+        self.acked = None
+        last_sample = None
+        try:
+            for m in self.reader.messages(topics=list(self._pubs)):
+                if m.log_time < self.t_first:
+                    continue
+                t0 = m.log_time if t0 is None else t0
+                if self.mode == 'timed':
+                    due = wall0 + (m.log_time - t0) * 1e-9 / self.rate
+                    while (left := due - time.monotonic()) > 0:
+                        spin(min(left, 0.05))
+                elif m.topic == topic_names.SAMPLE:
+                    index = deserialize_message(bytes(m.data), self._sample_cls).index
+                    if self.acked is None:
+                        self.acked = index - 1
+                        self._last_ack_time = time.monotonic()
+                    # publish while fewer than `window` samples are unacknowledged
+                    while index - self.acked > self.window:
+                        if not self._wait_ack(spin):
+                            return 1
+                    last_sample = index
+                data = m.data if isinstance(m.data, bytes) else bytes(m.data)
+                self._pubs[m.topic].publish(data)
+                self.published += 1
+                if self.mode == 'fast':
+                    spin(0.0)
+                progress.update((m.log_time - self.t_first) * 1e-9)
+            if last_sample is not None:  # fast: the last sample acknowledged too
+                while self.acked < last_sample:
+                    if not self._wait_ack(spin):
+                        return 1
+        finally:
+            progress.close()
+        return 0
+
+    def _wait_ack(self, spin: Callable[[float], None]) -> bool:
+        spin(0.05)
+        if time.monotonic() - self._last_ack_time > self.ack_timeout:
+            self.get_logger().error(
+                f'no estimate on {topic_names.ESTIMATE} for {self.ack_timeout:g} s (last '
+                f'acknowledged sample {self.acked}); is an identifier running?')
+            return False
+        return True
+
+    def _flush(self) -> None:
+        """Let the last messages reach reliable subscribers (at most 2 s)."""
+        deadline = time.monotonic() + 2.0
+        for pub in self._pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+
+
+def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
+    """Init rclpy, replay, shut down; return the exit code.
+
+    :param args: rclpy arguments (None: ``sys.argv``).
+    :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = Replayer(parameter_overrides=parameter_overrides or [])
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        code = node.play(lambda timeout: executor.spin_once(timeout_sec=timeout))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0 if node is not None and node.loop else 130
+    except UserError as exc:
+        print(f'replayer: error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main(args: Optional[list] = None) -> int:
+    """Entry point of the ``replayer`` executable (Jazzy demo shape)."""
+    return run(args=args)
+
+
+__all__ = ['Replayer', 'main', 'playback_qos', 'run']
+
+if __name__ == '__main__':
+    sys.exit(main())
