@@ -1,0 +1,159 @@
+"""The replayer as a process on a real graph, replaying a bag recorded from a real run.
+
+One run of ``spring_stiffness_step`` (fast mode, recorded) per module; then:
+
+- fast mode drives a fresh identifier process to the live run's estimates, bit for bit;
+- timed mode publishes every recorded message byte for byte, and ``rate`` scales the timing;
+- a topic whose type is not installed is skipped with a warning, the rest replayed.
+
+Domains: 90 for the recording run, 94-96 for the tests (fixed, per test).
+"""
+
+from array import array
+import time
+
+import pytest
+
+from ebf_identifier import topics
+from ebf_identifier.bag import BagReader
+from ebf_identifier.bag import BagWriter
+from tests.integration.graph import python
+
+pytestmark = pytest.mark.integration
+
+RUN_DOMAIN = 90
+DOMAINS = {'test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates': 94,
+           'test_timed_replay_is_byte_identical_and_scaled_by_rate': 95,
+           'test_topic_of_a_type_not_installed_is_skipped_with_a_warning': 96}
+
+
+@pytest.fixture
+def domain(request):
+    """This module's fixed domain of each test (the suite's fixtures use it)."""
+    return DOMAINS[request.node.originalname]
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    """A real recorded run (RunResult). Retried once: the recorder can exit 1 on SIGINT when
+    rclpy's spin races the context shutdown (RCLError "failed to initialize wait set"), a
+    recorder bug outside what this module tests."""
+    from ebf_identifier.orchestrate import RunFailed
+    from ebf_identifier.orchestrate import run_scenario
+    out = tmp_path_factory.mktemp('runs')
+    try:
+        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
+                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
+    except RunFailed:
+        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
+                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
+
+
+def _fields(msg) -> dict:
+    """Every field of a message, arrays as their bytes: equal dicts are bit-for-bit equal."""
+    out = {}
+    for name in msg.get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(value, 'get_fields_and_field_types'):
+            out[name] = _fields(value)
+        elif isinstance(value, array):
+            out[name] = (value.typecode, value.tobytes())
+        else:
+            out[name] = value
+    return out
+
+
+def _recorded(bag, topic):
+    return [m.data for m in BagReader(bag).messages(topics=[topic])]
+
+
+def _raw_subscriber(graph, topic, type_name, latched=False):
+    """A raw subscription collecting ``(bytes, monotonic time)``."""
+    from ebf_identifier.nodes.typesupport import message_class
+    from ebf_identifier.nodes.typesupport import qos_profile
+    got = []
+    graph.node.create_subscription(
+        message_class(type_name), topic, lambda data: got.append((data, time.monotonic())),
+        qos_profile('reliable', 'transient_local' if latched else 'volatile', 1000), raw=True)
+    return got
+
+
+def _replayer(procs, *params):
+    argv = ['-m', 'ebf_identifier.nodes.replayer', '--ros-args']
+    for p in params:
+        argv += ['-p', p]
+    return procs.start('replayer', python(*argv))
+
+
+def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, procs, graph):
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from rclpy.serialization import deserialize_message
+    recorded_estimates = _recorded(recorded.bag, topics.ESTIMATE)
+    assert len(recorded_estimates) == recorded.estimates > 0
+    estimates = _raw_subscriber(graph, topics.ESTIMATE,
+                                'ebf_identifier_msgs/msg/IdentifierEstimate')
+    samples = _raw_subscriber(graph, topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample')
+    procs.start('identifier', python('-m', 'ebf_identifier.nodes.identifier', '--ros-args',
+                                     '--params-file', str(recorded.run_dir / 'scenario.yaml')))
+    # subscribers of the samples: the identifier and this test
+    rep = _replayer(procs, f'bag:={recorded.bag}', 'mode:=fast', 'wait_for_subscribers:=2',
+                    'settle_time:=1.0')
+    done = graph.spin_until(
+        lambda: rep.poll() is not None and len(estimates) >= len(recorded_estimates), 120)
+    assert rep.poll() == 0, procs.log('replayer')
+    assert done, f'{len(estimates)}/{len(recorded_estimates)} estimates'
+    assert 'exclude_estimates' in procs.log('replayer')
+    # nothing lost, nothing duplicated, every sample published exactly as recorded
+    assert [d for d, _ in samples] == _recorded(recorded.bag, topics.SAMPLE)
+    live = [_fields(deserialize_message(d, IdentifierEstimate)) for d in recorded_estimates]
+    again = [_fields(deserialize_message(d, IdentifierEstimate)) for d, _ in estimates]
+    assert [e['index'] for e in again] == [e['index'] for e in live]
+    for old, new in zip(live, again):
+        assert new == old, f'estimate {old["index"]} differs'
+
+
+def test_timed_replay_is_byte_identical_and_scaled_by_rate(recorded, procs, graph):
+    reader = BagReader(recorded.bag)
+    infos = {t.name: t for t in reader.topics()}
+    assert set(infos) == set(topics.RECORDED)
+    got = {name: _raw_subscriber(graph, name, info.type, latched=any(
+        q['durability'] == 'transient_local' for q in info.offered_qos))
+        for name, info in infos.items()}
+    rep = _replayer(procs, f'bag:={recorded.bag}', 'rate:=2.0', 'wait_for_subscribers:=1',
+                    'settle_time:=1.0')
+    graph.spin_until(lambda: rep.poll() is not None
+                     and all(len(got[t]) >= infos[t].count for t in infos), 120)
+    assert rep.poll() == 0, procs.log('replayer')
+    for name in infos:  # the estimates too: timed mode republishes them
+        assert [d for d, _ in got[name]] == _recorded(recorded.bag, name), name
+    log_times = [m.log_time for m in reader.messages(topics=[topics.SAMPLE])]
+    recorded_span = (log_times[-1] - log_times[0]) * 1e-9
+    replayed_span = got[topics.SAMPLE][-1][1] - got[topics.SAMPLE][0][1]
+    assert recorded_span > 1.0
+    # half the recorded duration, loosely (wall-clock times are never asserted tightly)
+    assert 0.35 * recorded_span < replayed_span < 0.8 * recorded_span, (
+        replayed_span, recorded_span)
+
+
+def test_topic_of_a_type_not_installed_is_skipped_with_a_warning(tmp_path, procs, graph):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    bag = tmp_path / 'mixed'
+    with BagWriter(bag) as writer:
+        writer.add_topic('/fake', 'nonexistent_msgs/msg/Foo', [], type_hash='',
+                         definition=('ros2msg', 'int32 a\n'))
+        writer.add_topic('/chatter', 'std_msgs/msg/String', [])
+        sent = []
+        for i in range(5):
+            t = 1_700_000_000_000_000_000 + i * 10_000_000
+            writer.write('/fake', b'\x00\x01\x00\x00' + i.to_bytes(4, 'little'), t, t)
+            sent.append(serialize_message(String(data=f'hello {i}')))
+            writer.write('/chatter', sent[-1], t + 1, t + 1)
+    got = _raw_subscriber(graph, '/chatter', 'std_msgs/msg/String')
+    rep = _replayer(procs, f'bag:={bag}', 'wait_for_subscribers:=1')
+    graph.spin_until(lambda: rep.poll() is not None and len(got) >= 5, 60)
+    log = procs.log('replayer')
+    assert rep.poll() == 0, log
+    assert [d for d, _ in got] == sent
+    warning = next(line for line in log.splitlines() if 'WARN' in line and '/fake' in line)
+    assert 'nonexistent_msgs/msg/Foo' in warning and 'not installed' in warning
