@@ -178,15 +178,15 @@ def coefficients_figure(data: dict, plant, name: str, names, sub: np.ndarray,
     k = max(len(names), 1)
     ncols = min(3, k)
     nrows = math.ceil(k / ncols)
-    fig, axes = _figure(nrows, ncols, f'{name}: varying elements of G and H beside the '
-                                      f'reference ({reference_kind})')
+    fig, axes = _figure(nrows, ncols, f'{name}: varying elements of G and H vs. time')
+    ref_label = f'reference: {reference_kind.split(" along")[0]}'
     t = data['t']
     for j, el in enumerate(names):
         ax = axes.flat[j]
         which, r, c = element_index(el, plant.n, plant.m)
         series = (data['G'] if which == 'G' else data['H'])[:, r, c]
         ax.plot(t, series, color=_ID, label=f'{el} identifier')
-        ax.plot(t[sub], reference[:, j], color=_PLANT, ls='--', lw=1.0, label='reference')
+        ax.plot(t[sub], reference[:, j], color=_PLANT, ls='--', lw=1.0, label=ref_label)
         ax.set_ylabel(f'{el} ({element_unit(el, plant)})')
         _legend(ax)
     if not names:
