@@ -1,0 +1,158 @@
+"""Benchmark of the node graph against a bare rclpy relay on the same machine, same run.
+
+1. Realtime latency: samples published at 100 Hz; latency = source timestamp of the answer
+   (the estimate, or the relayed message) minus the sample's publication time, both on the
+   system clock of this machine. p50 and p99, identifier node against the bare relay.
+2. Fast throughput: a flow-controlled driver (8 samples in flight, as the plant simulator's
+   fast mode) pushes samples through the identifier node and through the relay; samples per
+   second, and the whole graph (plant_simulator + identifier + monitor, no recorder) from
+   the orchestrator.
+3. Resident memory of each node against the bare relay (a bare rclpy node).
+
+Goals (issue): p50 latency within 1.5x of the relay's; fast-mode throughput at least half the
+relay's. Run: ``tools/env.sh python bench/bench_graph.py``.
+"""
+
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+import numpy as np
+import psutil
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from ebf_identifier import topics  # noqa: E402
+from ebf_identifier.core.scenario import load_scenario  # noqa: E402
+from ebf_identifier.core.simulate import simulate_plant  # noqa: E402
+from ebf_identifier.orchestrate import run_scenario  # noqa: E402
+from ebf_identifier.ros2run import get_executable_path  # noqa: E402
+from tests.integration.graph import node_env  # noqa: E402
+from tests.integration.graph import Processes  # noqa: E402
+from tests.integration.graph import RclpyGraph  # noqa: E402
+
+DOMAIN = 77
+SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'
+
+
+def samples(n):
+    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.core.simulate import PlantSample
+    sc = load_scenario(SCENARIO).with_parameters(**{'simulation.duration': n * 0.01})
+    s = simulate_plant(sc)
+    return [sample_msg(PlantSample(index=int(i), t=float(t), x_abs=xa, u_abs=ua, x=x, u=u),
+                       'bench') for i, t, xa, ua, x, u in zip(
+        s['index'], s['t'], s['x_abs'], s['u_abs'], s['x'], s['u'])]
+
+
+class Driver:
+    """Publishes samples on ``out_topic`` and listens for answers on ``in_topic``."""
+
+    def __init__(self, graph, out_topic, in_topic, in_type):
+        from ebf_identifier_msgs.msg import PlantSample
+        from ebf_identifier.nodes import qos
+        self.graph = graph
+        self.pub = graph.node.create_publisher(PlantSample, out_topic, qos.STREAM)
+        self.sent = {}
+        self.latency = {}
+        self.acked = -1
+        self.sub = graph.node.create_subscription(in_type, in_topic, self.on_answer, qos.STREAM)
+
+    def on_answer(self, msg, info):
+        self.latency[msg.index] = (info['source_timestamp'] - self.sent[msg.index]) * 1e-9
+        self.acked = max(self.acked, msg.index)
+
+    def wait_ready(self, timeout=30.0):
+        assert self.graph.spin_until(lambda: self.pub.get_subscription_count() >= 1, timeout)
+        self.graph.spin_until(lambda: False, 1.0)
+
+    def publish(self, msg):
+        self.sent[msg.index] = time.time_ns()
+        self.pub.publish(msg)
+
+    def realtime(self, msgs, rate=100.0):
+        t0 = time.monotonic()
+        for k, msg in enumerate(msgs):
+            while time.monotonic() < t0 + k / rate:
+                self.graph.spin(0.0005)
+            self.publish(msg)
+        self.graph.spin_until(lambda: len(self.latency) >= len(msgs), 5.0)
+        lat = np.array([self.latency[m.index] for m in msgs if m.index in self.latency]) * 1e3
+        return np.percentile(lat, 50), np.percentile(lat, 99), len(lat)
+
+    def fast(self, msgs, window=8):
+        self.latency.clear()
+        self.acked = msgs[0].index - 1
+        k = 0
+        t0 = time.monotonic()
+        while k < len(msgs) or self.acked < msgs[-1].index:
+            while k < len(msgs) and msgs[k].index - self.acked <= window:
+                self.publish(msgs[k])
+                k += 1
+            self.graph.spin(0.01)
+            if time.monotonic() - t0 > 120:
+                break
+        return len(self.latency) / (time.monotonic() - t0)
+
+
+def rss_mb(proc):
+    return psutil.Process(proc.pid).memory_info().rss / 2 ** 20
+
+
+def main():
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_'))
+    procs = Processes(tmp, node_env(DOMAIN))
+    graph = RclpyGraph(DOMAIN, 'bench_driver')
+    msgs = samples(3000)
+    try:
+        relay = procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')])
+        ident = procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
+                                           '--ros-args', '--params-file', str(SCENARIO)])
+        d_relay = Driver(graph, '/bench/in', '/bench/out', PlantSample)
+        d_ident = Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate)
+        d_relay.wait_ready()
+        d_ident.wait_ready()
+        r50, r99, rn = d_relay.realtime(msgs[:1000])
+        i50, i99, inn = d_ident.realtime(msgs[:1000])
+        mem = {'bare relay (bare rclpy node)': rss_mb(relay), 'identifier': rss_mb(ident)}
+        r_rate = d_relay.fast(msgs[1000:])
+        i_rate = d_ident.fast(msgs[1000:])
+        procs.stop('identifier')
+        procs.stop('relay')
+        sim = procs.start('plant_simulator', [
+            str(get_executable_path('ebf_identifier', 'plant_simulator')), '--ros-args',
+            '--params-file', str(SCENARIO), '-p', 'wait_timeout:=1000.0'])
+        rec = procs.start('recorder', [str(get_executable_path('ebf_identifier', 'recorder')),
+                                       '--ros-args', '-p', f'output:={tmp}/bag'])
+        time.sleep(4.0)
+        mem['plant_simulator'] = rss_mb(sim)
+        mem['recorder'] = rss_mb(rec)
+    finally:
+        graph.close()
+        procs.close()
+    result = run_scenario('ebf_sinusoid', mode='fast', out_root=tmp / 'runs', domain_id=DOMAIN,
+                          record=False, echo=lambda *a: None)
+    times = result.estimate_times
+    g_rate = (len(times) - 1) / (times[-1] - times[0])
+    print('realtime latency at 100 Hz, sample publication -> answer publication (ms)')
+    print(f'  bare relay   p50 {r50:6.3f}  p99 {r99:6.3f}  ({rn} samples)')
+    print(f'  identifier   p50 {i50:6.3f}  p99 {i99:6.3f}  ({inn} samples)')
+    print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.5), p99 {i99 / r99:.2f}')
+    print('fast mode throughput (samples/s, 8 in flight)')
+    print(f'  bare relay                 {r_rate:8.0f}')
+    print(f'  identifier node            {i_rate:8.0f}   ratio {i_rate / r_rate:.2f} (goal >= 0.5)')
+    print(f'  whole graph (orchestrator) {g_rate:8.0f}   ratio {g_rate / r_rate:.2f}')
+    print('resident memory (MiB)')
+    base = mem['bare relay (bare rclpy node)']
+    for name, mb in mem.items():
+        print(f'  {name:30s} {mb:7.1f}   ratio {mb / base:.2f}')
+
+
+if __name__ == '__main__':
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    main()
