@@ -89,7 +89,7 @@ def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, p
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from rclpy.serialization import deserialize_message
     recorded_estimates = _recorded(recorded.bag, topics.ESTIMATE)
-    assert len(recorded_estimates) == recorded.estimates > 0
+    assert len(recorded_estimates) == len(_recorded(recorded.bag, topics.SAMPLE)) > 0
     estimates = _raw_subscriber(graph, topics.ESTIMATE,
                                 'ebf_identifier_msgs/msg/IdentifierEstimate')
     samples = _raw_subscriber(graph, topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample')
