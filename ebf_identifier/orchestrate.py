@@ -147,9 +147,10 @@ class _Monitor:
         self.estimate_times: list[float] = []     # steady-clock receive times, s
         self.status = None
         self.RunStatus = RunStatus
-        self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample, qos.STREAM)
+        self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample,
+                                      qos.STREAM_DEEP)
         self.node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self._on_estimate,
-                                      qos.STREAM)
+                                      qos.STREAM_DEEP)
         self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
 
     def _on_sample(self, msg):

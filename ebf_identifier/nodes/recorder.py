@@ -48,11 +48,14 @@ from ebf_identifier.bag import adapt_request_to_offers
 from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
+from ebf_identifier.nodes import lifecycle
+from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
 
-#: History depth of the recording subscriptions: 10 s of a 100 Hz stream.
-RECORD_DEPTH = 1000
+#: History depth of the recording subscriptions (reader side): 200 s of a 100 Hz stream, so a
+#: recorder that falls behind loses nothing (see ebf_identifier.nodes.qos).
+RECORD_DEPTH = KEEP_EVERYTHING_DEPTH
 
 #: How often (s) a pending chunk is checked for its flush period when no message arrives.
 FLUSH_CHECK_PERIOD = 0.25
@@ -235,12 +238,12 @@ def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None)
     :param args: rclpy arguments (None: ``sys.argv``).
     :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
     """
-    rclpy.init(args=args)
+    lifecycle.init(args=args)
     node = None
     code = 0
     try:
         node = Recorder(parameter_overrides=parameter_overrides or [])
-        rclpy.spin(node)
+        lifecycle.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except UserError as exc:
