@@ -22,6 +22,7 @@ The rules (section II of the thesis):
 import bisect
 from dataclasses import dataclass
 from dataclasses import field
+import math
 import re
 from typing import Sequence
 
@@ -37,6 +38,10 @@ class ConfigError(ValueError):
 _ELEMENT = re.compile(r'^([gh])(\d)(\d)$|^([gh])_(\d+)_(\d+)$')
 _GAIN_ELEMENT = re.compile(r'^(gamma|lambda)_?(\d)(\d)$|^(gamma|lambda)_(\d+)_(\d+)$')
 _KEY = re.compile(r'^([xu])(\d+)$')
+#: Default per-element limit of |x_i| and |u_j| (an "absurd" perturbation) and largest
+#: accepted value of any limit or bound (so that products of them stay finite).
+_DEFAULT_MAX = 1e6
+_LIMIT = 1e100
 
 
 def element_index(name: str, n: int, m: int) -> tuple[str, int, int]:
@@ -107,6 +112,8 @@ class Schedule:
             raise ConfigError(
                 f'{where}: expected lower and values of the same non-zero length, got '
                 f'{len(lower)} and {len(values)}')
+        if not all(math.isfinite(v) for v in lower):
+            raise ConfigError(f'{where}.lower: expected finite bounds, got {list(lower)}')
         if lower[0] != 0.0:
             raise ConfigError(f'{where}.lower: expected the first band to start at 0.0, '
                               f'got {lower[0]!r}')
@@ -142,17 +149,31 @@ class Schedule:
 
 def _float_tuple(values, name: str) -> tuple[float, ...]:
     try:
+        if isinstance(values, (str, bytes)):
+            raise TypeError
         arr = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(f'{name}: expected a list of numbers, got {values!r}') from None
     return tuple(float(v) for v in arr)
+
+
+def _array(value, name: str) -> np.ndarray:
+    """Any array-like of numbers as a float array, or a ConfigError naming ``name``."""
+    if isinstance(value, (str, bytes)):
+        raise ConfigError(f'{name}: expected a matrix of numbers, got {value!r}')
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f'{name}: expected a matrix of numbers, got {value!r}') from None
 
 
 def _matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
     """Coerce to a float matrix of ``shape``: accepts (r, c) nested or flat row-major."""
     try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(
             f'{name}: expected a {shape[0]} x {shape[1]} matrix of numbers, got '
             f'{value!r}') from None
@@ -192,6 +213,22 @@ class IdentifierConfig:
     :param integrator: ``'rk4'`` or ``'hamming'``.
     :param error_floor: per state, the smallest denominator of the normalised error (units
         of the state); defaults to 1e-6 for every state.
+    :param dt: nominal sample period, s (``None``: unknown; gaps are then found from the
+        sample indices alone).
+    :param max_gap: the longest interval between two accepted samples that is integrated
+        over, in multiples of ``dt`` (or of index steps when ``dt`` is ``None``); after a
+        longer one the integration starts again at the new sample (see
+        :class:`~ebf_identifier.core.identifier.Identifier`).
+    :param x_max: per state, the largest plausible ``|x_i|`` (units of the state); a sample
+        beyond it is rejected (``'envelope'``). A scalar applies to every state; ``None``:
+        1e6 each.
+    :param u_max: per input, the largest plausible ``|u_j|``, as ``x_max``.
+    :param bound: divergence bound: when an element of ``y``, ``G`` or ``H`` exceeds it in
+        magnitude (or any state becomes non-finite) the identifier goes back to a good state.
+    :param on_divergence: ``'last'`` (G, H of the last good checkpoint) or ``'initial'``
+        (G0, H0); ``y`` and ``x_linear`` restart at the sample.
+    :param checkpoint_interval: accepted samples between two checkpoints of G, H for
+        ``on_divergence='last'``.
     """
 
     C: np.ndarray
@@ -204,6 +241,13 @@ class IdentifierConfig:
     schedules: tuple[Schedule, ...] = ()
     integrator: str = 'rk4'
     error_floor: np.ndarray | None = None
+    dt: float | None = None
+    max_gap: float = 10.0
+    x_max: np.ndarray | float | None = None
+    u_max: np.ndarray | float | None = None
+    bound: float = 1e6
+    on_divergence: str = 'last'
+    checkpoint_interval: int = 100
     mask_G: np.ndarray = field(init=False, repr=False)
     mask_H: np.ndarray = field(init=False, repr=False)
     gamma_base: np.ndarray = field(init=False, repr=False)
@@ -211,13 +255,13 @@ class IdentifierConfig:
     _table: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        C = np.array(self.C, dtype=float) if not isinstance(self.C, str) else self.C
-        if isinstance(C, str) or C.ndim != 2 or C.shape[0] != C.shape[1] or C.shape[0] < 1:
+        C = _array(self.C, 'C')
+        if C.ndim != 2 or C.shape[0] != C.shape[1] or C.shape[0] < 1:
             raise ConfigError(
                 f'C: expected a square n x n matrix, got shape {getattr(C, "shape", C)}')
         n = C.shape[0]
-        H0 = np.array(self.H0, dtype=float)
-        if H0.ndim != 2 or H0.shape[0] != n:
+        H0 = _array(self.H0, 'H0')
+        if H0.ndim != 2 or H0.shape[0] != n or H0.shape[1] < 1:
             raise ConfigError(f'H0: expected shape {n} x m (n from C), got shape '
                               f'{" x ".join(map(str, H0.shape)) or "scalar"}')
         m = H0.shape[1]
@@ -309,13 +353,62 @@ class IdentifierConfig:
             table.append((is_g, r, c, kind == 'x', j, sch.lower, sch.values,
                           float((mask_G if is_g else mask_H)[r, c])))
         set_(self, '_table', tuple(table))
-        floor = np.full(n, 1e-6) if self.error_floor is None else np.array(
-            self.error_floor, dtype=float).ravel()
+        floor = np.full(n, 1e-6) if self.error_floor is None else _array(
+            self.error_floor, 'error_floor').ravel()
         if floor.shape != (n,) or not np.all(np.isfinite(floor)) or np.any(floor <= 0):
             raise ConfigError(f'error_floor: expected {n} finite values > 0, got '
                               f'{np.asarray(self.error_floor).tolist()}')
         floor.setflags(write=False)
         set_(self, 'error_floor', floor)
+        self._check_guard(n, m)
+
+    def _check_guard(self, n: int, m: int) -> None:
+        """Validate the sample limits and the divergence guard."""
+        set_ = object.__setattr__
+        if self.dt is not None:
+            if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (
+                    math.isfinite(self.dt) and self.dt > 0.0):
+                raise ConfigError(f'dt: expected a finite sample period > 0 s or None, got '
+                                  f'{self.dt!r}')
+            set_(self, 'dt', float(self.dt))
+        for name, lo in (('max_gap', 1.0), ('bound', 0.0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                    math.isfinite(v) and (v >= lo if name == 'max_gap' else v > lo)
+                    and v <= _LIMIT):
+                raise ConfigError(f'{name}: expected a finite number in '
+                                  f'{"[" if name == "max_gap" else "("}{lo:g}, {_LIMIT:g}], '
+                                  f'got {v!r}')
+            set_(self, name, float(v))
+        if max(np.abs(self.G0).max(), np.abs(self.H0).max()) > self.bound:
+            raise ConfigError(f'bound: expected at least max |G0|, |H0| = '
+                              f'{max(np.abs(self.G0).max(), np.abs(self.H0).max()):.6g} (the '
+                              f'initial values must be inside it), got {self.bound:.6g}')
+        for name, size in (('x_max', n), ('u_max', m)):
+            v = getattr(self, name)
+            default = min(_DEFAULT_MAX, self.bound)
+            try:
+                arr = np.full(size, default) if v is None else np.broadcast_to(
+                    np.asarray(v, dtype=float).ravel() if np.ndim(v) else float(v),
+                    (size,)).copy()
+            except (TypeError, ValueError):
+                raise ConfigError(f'{name}: expected a number or {size} numbers, got '
+                                  f'{v!r}') from None
+            if not np.all((arr > 0.0) & (arr <= _LIMIT)):
+                raise ConfigError(f'{name}: expected values in (0, {_LIMIT:g}], got '
+                                  f'{arr.tolist()}')
+            if name == 'x_max' and np.any(arr > self.bound):
+                raise ConfigError(f'x_max: expected values <= bound ({self.bound:.6g}: y '
+                                  f'restarts at x), got {arr.tolist()}')
+            arr.setflags(write=False)
+            set_(self, name, arr)
+        if self.on_divergence not in ('last', 'initial'):
+            raise ConfigError(f"on_divergence: expected 'last' or 'initial', got "
+                              f'{self.on_divergence!r}')
+        ci = self.checkpoint_interval
+        if isinstance(ci, bool) or not isinstance(ci, (int, np.integer)) or not 1 <= ci <= 10**9:
+            raise ConfigError(f'checkpoint_interval: expected an integer in 1..1e9, got {ci!r}')
+        set_(self, 'checkpoint_interval', int(ci))
 
     @property
     def n(self) -> int:
@@ -342,7 +435,8 @@ class IdentifierConfig:
         """Return a copy with ``changes`` applied and validated by the same rules."""
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
-            'error_floor')}
+            'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'bound', 'on_divergence',
+            'checkpoint_interval')}
         unknown = set(changes) - set(kwargs)
         if unknown:
             raise ConfigError(f'unknown identifier setting(s): {sorted(unknown)}; expected '

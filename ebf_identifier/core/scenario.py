@@ -98,6 +98,21 @@ PARAMETERS: tuple[Parameter, ...] = (
        'the normalised error (units of the state); empty: 1e-6 each'),
     _P('identifier.schedules', 'string_array', [], 'Scheduled gain elements (Table 2), e.g. '
        '[gamma_11]; each needs identifier.schedule.<name>.{key,lower,values}'),
+    # robustness (docs/failure.md)
+    _P('identifier.limits.x_max', 'double_array', [], 'Per state, the largest plausible '
+       '|x_i| (units of the state); a sample beyond it is rejected (envelope); one value: '
+       'every state; empty: 1e6 each'),
+    _P('identifier.limits.u_max', 'double_array', [], 'Per input, the largest plausible '
+       '|u_j|, as identifier.limits.x_max'),
+    _P('identifier.limits.max_gap', 'double', 10.0, 'Longest gap between samples integrated '
+       'over, in multiples of simulation.dt; after a longer one y and x_linear restart at '
+       'the sample (G, H kept)'),
+    _P('identifier.guard.bound', 'double', 1e6, 'Divergence bound on |y|, |G|, |H| elements; '
+       'beyond it (or non-finite) the identifier goes back to a good state'),
+    _P('identifier.guard.reset', 'string', 'last', "Where the divergence guard goes back to: "
+       "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
+    _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
+       'of G, H for identifier.guard.reset = last'),
 )
 
 #: Parameters that depend on the plant model.
@@ -347,6 +362,32 @@ def _require_choice(name, value, choices):
         raise ConfigError(f'{name}: expected one of {sorted(choices)}, got {value!r}')
 
 
+#: IdentifierConfig fields whose parameter is not ``identifier.<field>``
+_CONFIG_FIELD_PARAMS = {
+    'x_max': 'identifier.limits.x_max', 'u_max': 'identifier.limits.u_max',
+    'max_gap': 'identifier.limits.max_gap', 'bound': 'identifier.guard.bound',
+    'on_divergence': 'identifier.guard.reset',
+    'checkpoint_interval': 'identifier.guard.checkpoint_interval',
+    'dt': 'simulation.dt',
+}
+
+#: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
+MAX_SAMPLES = 10**8
+
+
+def _choice_param(name, value, choices):
+    if value not in choices:
+        raise ConfigError(f'{name}: expected one of {list(choices)}, got {value!r}')
+
+
+def _program_error(exc: Exception) -> str:
+    """A program's ValueError with its field named as the scenario parameter."""
+    names = {'index': 'input', 'u_target': 'target'}
+    return re.sub(r'\b(?:\w+Program\.)?(\w+): ',
+                  lambda mt: f'program.{names.get(mt.group(1), mt.group(1))}: ', str(exc),
+                  count=1)
+
+
 def _positive(name, value):
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(f'{name}: expected a finite value > 0, got {value!r}')
@@ -384,6 +425,11 @@ def from_parameters(flat: dict) -> Scenario:
     if values['simulation.duration'] < values['simulation.dt']:
         raise ConfigError(f'simulation.duration: expected >= simulation.dt '
                           f'({values["simulation.dt"]}), got {values["simulation.duration"]}')
+    if values['simulation.duration'] / values['simulation.dt'] > MAX_SAMPLES:
+        raise ConfigError(f'simulation.duration: expected at most {MAX_SAMPLES:g} samples '
+                          f'(duration / dt), got {values["simulation.duration"]} / '
+                          f'{values["simulation.dt"]} = '
+                          f'{values["simulation.duration"] / values["simulation.dt"]:.6g}')
     for name in ('simulation.integrator', 'identifier.integrator'):
         _require_choice(name, values[name], ('rk4', 'hamming'))
     if not re.match(r'^[A-Za-z0-9_.-]+$', values['scenario.name']):
@@ -427,7 +473,7 @@ def from_parameters(flat: dict) -> Scenario:
     try:
         make_program(kind, u_ref=plant.u_ref, **program_params)
     except ValueError as exc:
-        raise ConfigError(f'program: {exc}') from None
+        raise ConfigError(_program_error(exc)) from None
     # ---- identifier
     def mat(name, shape, default):
         vals = values[name]
@@ -460,15 +506,32 @@ def from_parameters(flat: dict) -> Scenario:
         except ConfigError as exc:
             raise ConfigError(f'identifier.{exc}') from None
     floor = values['identifier.error_floor'] or None
+    _choice_param('identifier.guard.reset', values['identifier.guard.reset'],
+                  ('last', 'initial'))
+    limits = {}
+    for key, size in (('x_max', n), ('u_max', m)):
+        vals = values[f'identifier.limits.{key}']
+        if len(vals) not in (0, 1, size):
+            raise ConfigError(f'identifier.limits.{key}: expected 0, 1 or {size} values, got '
+                              f'{len(vals)}')
+        limits[key] = (vals[0] if len(vals) == 1 else vals) if vals else None
     try:
         config = IdentifierConfig(
             C=mat('identifier.C', (n, n), None), P=mat('identifier.P', (n, n), None),
             Gamma=mat('identifier.Gamma', (n, n), None),
             Lambda=mat('identifier.Lambda', (n, m), None), G0=G0, H0=H0,
             vary=tuple(values['identifier.vary']), schedules=tuple(schedules),
-            integrator=values['identifier.integrator'], error_floor=floor)
+            integrator=values['identifier.integrator'], error_floor=floor,
+            dt=values['simulation.dt'], max_gap=values['identifier.limits.max_gap'],
+            bound=values['identifier.guard.bound'],
+            on_divergence=values['identifier.guard.reset'],
+            checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)
     except ConfigError as exc:
         msg = str(exc)
+        for field_name, param in _CONFIG_FIELD_PARAMS.items():
+            if msg.startswith(field_name + ':'):
+                msg = param + msg[len(field_name):]
+                break
         raise ConfigError(msg if msg.startswith('identifier.') else f'identifier.{msg}') from None
     return Scenario(
         name=values['scenario.name'], description=values['scenario.description'],
