@@ -112,3 +112,25 @@ class RclpyGraph:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
+
+
+def recorded_run(out_root, domain: int, scenario: str = 'spring_stiffness_step'):
+    """A real recorded run of ``scenario`` on its own domain (RunResult with .bag, .results)."""
+    from ebf_identifier.orchestrate import run_scenario
+    return run_scenario(scenario, mode='fast', out_root=out_root, domain_id=domain,
+                        echo=lambda *a: None)
+
+
+def message_fields(msg) -> dict:
+    """Every field of a message, arrays as their bytes: equal dicts are bit-for-bit equal."""
+    import array
+    out = {}
+    for name in msg.get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(value, 'get_fields_and_field_types'):
+            out[name] = message_fields(value)
+        elif isinstance(value, array.array):
+            out[name] = (value.typecode, value.tobytes())
+        else:
+            out[name] = value
+    return out

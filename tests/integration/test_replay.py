@@ -9,7 +9,6 @@ One run of ``spring_stiffness_step`` (fast mode, recorded) per module; then:
 Domains: 90 for the recording run, 94-96 for the tests (fixed, per test).
 """
 
-from array import array
 import time
 
 import pytest
@@ -17,7 +16,9 @@ import pytest
 from ebf_identifier import topics
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
+from tests.integration.graph import message_fields
 from tests.integration.graph import python
+from tests.integration.graph import recorded_run
 
 pytestmark = pytest.mark.integration
 
@@ -35,32 +36,8 @@ def domain(request):
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """A real recorded run (RunResult). Retried once: the recorder can exit 1 on SIGINT when
-    rclpy's spin races the context shutdown (RCLError "failed to initialize wait set"), a
-    recorder bug outside what this module tests."""
-    from ebf_identifier.orchestrate import RunFailed
-    from ebf_identifier.orchestrate import run_scenario
-    out = tmp_path_factory.mktemp('runs')
-    try:
-        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
-                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
-    except RunFailed:
-        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
-                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
-
-
-def _fields(msg) -> dict:
-    """Every field of a message, arrays as their bytes: equal dicts are bit-for-bit equal."""
-    out = {}
-    for name in msg.get_fields_and_field_types():
-        value = getattr(msg, name)
-        if hasattr(value, 'get_fields_and_field_types'):
-            out[name] = _fields(value)
-        elif isinstance(value, array):
-            out[name] = (value.typecode, value.tobytes())
-        else:
-            out[name] = value
-    return out
+    """A real recorded run (RunResult)."""
+    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN)
 
 
 def _recorded(bag, topic):
@@ -105,8 +82,8 @@ def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, p
     assert 'exclude_estimates' in procs.log('replayer')
     # nothing lost, nothing duplicated, every sample published exactly as recorded
     assert [d for d, _ in samples] == _recorded(recorded.bag, topics.SAMPLE)
-    live = [_fields(deserialize_message(d, IdentifierEstimate)) for d in recorded_estimates]
-    again = [_fields(deserialize_message(d, IdentifierEstimate)) for d, _ in estimates]
+    live = [message_fields(deserialize_message(d, IdentifierEstimate)) for d in recorded_estimates]
+    again = [message_fields(deserialize_message(d, IdentifierEstimate)) for d, _ in estimates]
     assert [e['index'] for e in again] == [e['index'] for e in live]
     for old, new in zip(live, again):
         assert new == old, f'estimate {old["index"]} differs'

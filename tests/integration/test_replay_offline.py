@@ -5,7 +5,6 @@ domain 91, so those tests are marked integration); the error cases run the comma
 a subprocess, as a user does.
 """
 
-from array import array
 import subprocess
 import sys
 
@@ -17,36 +16,18 @@ from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
 from ebf_identifier.errors import UserError
 from ebf_identifier.results import load_results
+from tests.integration.graph import message_fields
+from tests.integration.graph import recorded_run
+
+pytestmark = pytest.mark.integration
 
 RUN_DOMAIN = 91
 
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """A real recorded run (RunResult); retried once for the recorder's shutdown race (see
-    tests/integration/test_replay.py)."""
-    from ebf_identifier.orchestrate import RunFailed
-    from ebf_identifier.orchestrate import run_scenario
-    out = tmp_path_factory.mktemp('runs')
-    try:
-        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
-                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
-    except RunFailed:
-        return run_scenario('spring_stiffness_step', mode='fast', out_root=out,
-                            domain_id=RUN_DOMAIN, echo=lambda *a: None)
-
-
-def _fields(msg) -> dict:
-    out = {}
-    for name in msg.get_fields_and_field_types():
-        value = getattr(msg, name)
-        if hasattr(value, 'get_fields_and_field_types'):
-            out[name] = _fields(value)
-        elif isinstance(value, array):
-            out[name] = (value.typecode, value.tobytes())
-        else:
-            out[name] = value
-    return out
+    """A real recorded run (RunResult)."""
+    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN)
 
 
 def _estimates(bag) -> list:
@@ -64,7 +45,7 @@ def test_recorded_configuration_reproduces_the_recorded_estimates(recorded, tmp_
     live, again = _estimates(recorded.bag), _estimates(bag)
     assert len(again) == len(live) > 0
     for old, new in zip(live, again):   # every field, bit for bit
-        assert _fields(new) == _fields(old), f'estimate {old.index} differs'
+        assert message_fields(new) == message_fields(old), f'estimate {old.index} differs'
     # the returned arrays are what the live run's monitor collected, exactly (on a loaded
     # machine the monitor may miss a few estimates: compare the ones it has)
     monitor, _, _ = load_results(recorded.results)
