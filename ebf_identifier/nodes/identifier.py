@@ -10,6 +10,30 @@ Subscribes to ``/ebf/plant/sample``; for each sample it updates the core
 ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: samples in, estimates out,
 rejected samples by reason, gaps, largest error, status.
 
+Faults (docs/failure.md):
+
+- a bad sample (wrong length, non-finite, stamp or index not increasing, beyond
+  ``identifier.limits``) is rejected by the core and changes nothing; it is counted by reason
+  (``rejected_<reason>``) and the status is WARN;
+- samples missing (lost, or the node was down) are counted (``samples_missed``, also in
+  every estimate); a gap beyond ``identifier.limits.max_gap`` restarts the integration
+  (``gap_restarts``);
+- a divergence (``identifier.guard``) sends G, H back to a good state; the status is ERROR
+  with the sample index (a message is published at once, at most every 0.2 s);
+- what the node could not keep up with: ``lag_max_ms`` / ``lag_mean_ms`` (receive time minus
+  source time of the samples in the last period) and ``samples_missed`` (samples the reader
+  queue dropped show as index gaps).
+
+Restart without loss of the estimate: the plant simulator keeps the last estimate it has
+received and, when estimates stop for ``stall_timeout``, publishes it on
+:data:`RESUME_TOPIC` (``IdentifierEstimate``, transient-local depth 1). A started identifier
+whose first sample is not sample 0 is joining a run: it waits up to ``resume_timeout`` s
+(buffering samples) for that message and resumes from it
+(:meth:`~ebf_identifier.core.identifier.Identifier.resume`: G, H, y, x_linear, samples_missed,
+gains_revision continue; samples missed in between are counted). Without it, it starts from
+G0, H0 and says so. The identifier itself cannot keep this message: a transient-local
+sample dies with its writer, and the point is to survive SIGKILL.
+
 The gains (``identifier.C``, ``identifier.P``, ``identifier.Gamma``, ``identifier.Lambda``,
 ``identifier.vary``, schedule values) can be changed while it runs with a parameter set;
 the change is validated by the core's rules, rejected with the reason if invalid, and
@@ -18,6 +42,7 @@ applied at the next sample boundary (visible in ``gamma_gains``, ``lambda_gains`
 """
 
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -26,7 +51,6 @@ from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
@@ -36,8 +60,19 @@ from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.conversions import estimate_msg
+from ebf_identifier.nodes.conversions import estimate_to_arrays
 from ebf_identifier.nodes.conversions import sample_to_arrays
+from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
+from ebf_identifier.nodes.params import node_main
+
+#: The last estimate of a run, latched, for a restarted identifier (held by the plant
+#: simulator, which outlives the identifier).
+RESUME_TOPIC = '/ebf/identifier/resume'
+#: Samples held while a joining identifier waits for the resume message.
+_BUFFER_MAX = 1000
+#: Least time between two immediate ERROR diagnostics (divergences).
+_ERROR_DIAG_PERIOD = 0.2
 
 #: parameters that may change while running (everything else describes structure)
 _LIVE_PREFIXES = ('identifier.C', 'identifier.P', 'identifier.Gamma', 'identifier.Lambda',
@@ -50,34 +85,79 @@ class IdentifierNode(Node):
     def __init__(self, **kwargs):
         super().__init__('identifier', **kwargs)
         self.scenario = declare_scenario(self)
-        self.diag_period = self.declare_parameter('diagnostics_period', 1.0, ParameterDescriptor(
-            description='s between /diagnostics messages', read_only=True)).value
+        d = ParameterDescriptor
+        self.diag_period = declare_node_parameter(self, 'diagnostics_period', 1.0, d(
+            description='s between /diagnostics messages', read_only=True), low=0.01)
+        self.resume_enabled = declare_node_parameter(self, 'resume', True, d(
+            description='joining a run (first sample not 0): resume from the last estimate '
+                        f'on {RESUME_TOPIC}', read_only=True))
+        self.resume_timeout = declare_node_parameter(self, 'resume_timeout', 3.0, d(
+            description='s to wait for the resume message before starting from G0, H0',
+            read_only=True), low=0.0)
         self.core = self.scenario.make_identifier()
         self.samples_in = 0
         self.estimates_out = 0
         self.rejected: dict[str, int] = {}
-        self.gaps = 0
         self.max_abs_error = np.zeros(self.core.config.n)
         self.last_index = None
         self.last_problem = ''
+        self.resumed_from = None          # index of the estimate resumed from
+        self._resume_msg = None
+        self._buffer: list = []
+        self._waiting_since = None
+        self._div_reported = 0
+        self._last_error_diag = -1.0
+        self._lag_max = 0.0
+        self._lag_max_run = 0.0
+        self._lag_sum = 0.0
+        self._lag_n = 0
         self.pub_estimate = self.create_publisher(IdentifierEstimate, topics.ESTIMATE,
                                                   qos.STREAM)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
-        self.create_subscription(PlantSample, topics.SAMPLE, self.on_sample, qos.STREAM)
+        if self.resume_enabled:
+            self.create_subscription(IdentifierEstimate, RESUME_TOPIC, self.on_resume,
+                                     qos.LATCHED)
+        self.create_subscription(PlantSample, topics.SAMPLE, self._on_sample_info, qos.STREAM)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(self.diag_period, self.publish_diagnostics)
+        self.create_timer(0.1, self._check_resume_wait)
         self.get_logger().info(
             f'scenario {self.scenario.name}: n = {self.core.config.n}, m = '
             f'{self.core.config.m}, varying {self.core.config.varying()}, integrator '
             f'{self.core.config.integrator}')
 
-    def on_sample(self, msg: PlantSample):
+    def _on_sample_info(self, msg: PlantSample, info) -> None:
+        # two arguments: rclpy then passes the message info (source/receive timestamps)
+        self.on_sample(msg, info)
+
+    def on_sample(self, msg: PlantSample, info=None):
         """One sample in, one estimate out (or a counted rejection)."""
         self.samples_in += 1
+        if info is not None:
+            lag = (info.get('received_timestamp', 0) - info.get('source_timestamp', 0)) * 1e-6
+            if 0.0 <= lag < 1e9:
+                self._lag_max = max(self._lag_max, lag)
+                self._lag_max_run = max(self._lag_max_run, lag)
+                self._lag_sum += lag
+                self._lag_n += 1
+        if not self.core.started and msg.index > 0 and self.resume_enabled:
+            # joining a run: resume from the last estimate if it comes (or has come)
+            self._buffer.append(msg)
+            del self._buffer[:-_BUFFER_MAX]
+            if self._waiting_since is None:
+                self._waiting_since = time.monotonic()
+                self.get_logger().info(
+                    f'first sample is {msg.index}, not 0: joining a running experiment; '
+                    f'waiting up to {self.resume_timeout} s for the last estimate on '
+                    f'{RESUME_TOPIC}')
+            if self._resume_msg is not None:
+                self._start_buffered()
+            return
+        self._process(msg)
+
+    def _process(self, msg: PlantSample):
         index, t, x, u = sample_to_arrays(msg)
-        if self.last_index is not None and index > self.last_index + 1:
-            self.gaps += 1
         try:
             est = self.core.update(t, x, u, index=index)
         except SampleRejected as exc:
@@ -88,6 +168,61 @@ class IdentifierNode(Node):
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         self.pub_estimate.publish(estimate_msg(est, msg.header.stamp, msg.header.frame_id))
         self.estimates_out += 1
+        if self.core.divergences > self._div_reported:
+            now = time.monotonic()
+            if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
+                self._last_error_diag = now
+                self.get_logger().error(f'divergence at sample {self.core.last_divergence[0]}: '
+                                        f'{self.core.last_divergence[1]}; back to a good state')
+                self.publish_diagnostics()
+
+    # ------------------------------------------------------------------ restart
+    def on_resume(self, msg: IdentifierEstimate):
+        """The last estimate of the run (latched, from the plant simulator)."""
+        if self.core.started:
+            return
+        n, m = self.core.config.n, self.core.config.m
+        if (msg.n, msg.m) != (n, m) or msg.header.frame_id != self.scenario.name:
+            self.get_logger().warn(
+                f'ignoring the resume estimate: it is for {msg.header.frame_id!r} with n, m = '
+                f'{msg.n}, {msg.m}; this node runs {self.scenario.name!r} with {n}, {m}')
+            return
+        self._resume_msg = msg
+        if self._buffer:
+            self._start_buffered()
+
+    def _start_buffered(self):
+        """Resume from the resume message (if usable), then take the buffered samples."""
+        msg, buffered = self._resume_msg, self._buffer
+        self._buffer = []
+        if msg is not None and not self.core.started:
+            try:
+                a = estimate_to_arrays(msg)
+                self.core.resume(index=a['index'], t=a['t'], x=a['y'] - a['e'], u=None,
+                                 G=a['G'], H=a['H'], y=a['y'], x_linear=a['x_linear'],
+                                 samples_missed=a['samples_missed'],
+                                 gains_revision=a['gains_revision'])
+            except ValueError as exc:
+                self.get_logger().warn(f'cannot resume from the last estimate ({exc}); '
+                                       f'starting from G0, H0')
+            else:
+                self.resumed_from = int(msg.index)
+                self.last_index = int(msg.index)
+                first = buffered[0].index if buffered else msg.index + 1
+                self.get_logger().warn(
+                    f'resumed from the estimate of sample {msg.index} (G, H continue); first '
+                    f'new sample {first}: {max(first - msg.index - 1, 0)} samples missed')
+        for sample in buffered:
+            self._process(sample)
+
+    def _check_resume_wait(self):
+        if self._waiting_since is None or self.core.started or not self._buffer:
+            return
+        if time.monotonic() - self._waiting_since >= self.resume_timeout:
+            self.get_logger().warn(
+                f'no resume estimate on {RESUME_TOPIC} after {self.resume_timeout} s: '
+                f'starting from G0, H0 at sample {self._buffer[0].index}')
+            self._start_buffered()
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """Validate a run-time gain change with the core's rules; apply it next sample."""
@@ -114,23 +249,45 @@ class IdentifierNode(Node):
 
     def publish_diagnostics(self):
         """``/diagnostics``: counters and the state of the identifier."""
+        core = self.core
         rejected = sum(self.rejected.values())
-        if rejected:
-            level, message = DiagnosticStatus.WARN, f'{rejected} samples rejected'
+        if core.divergences > self._div_reported:
+            index, why = core.last_divergence
+            level = DiagnosticStatus.ERROR
+            message = (f'divergence at sample {index}: {why}; back to a good state '
+                       f'({core.divergences} in all)')
+            self._div_reported = core.divergences
+        elif rejected or core.gaps:
+            level = DiagnosticStatus.WARN
+            message = ', '.join(part for part in (
+                f'{rejected} samples rejected' if rejected else '',
+                f'{core.samples_missed} samples missed' if core.samples_missed else '')
+                if part) or 'identifying'
         elif self.samples_in == 0:
             level, message = DiagnosticStatus.OK, 'waiting for samples'
         else:
             level, message = DiagnosticStatus.OK, 'identifying'
         values = [
             ('samples_in', self.samples_in), ('estimates_out', self.estimates_out),
-            ('rejected', rejected), ('gaps', self.gaps),
+            ('rejected', rejected), ('gaps', core.gaps),
+            ('samples_missed', core.samples_missed), ('gap_restarts', core.gap_restarts),
+            ('divergences', core.divergences),
             ('last_index', -1 if self.last_index is None else self.last_index),
-            ('gains_revision', self.core.gains_revision),
-            ('integrator_restarts', self.core.integrator_restarts),
+            ('gains_revision', core.gains_revision),
+            ('integrator_restarts', core.integrator_restarts),
+            ('resumed_from', -1 if self.resumed_from is None else self.resumed_from),
+            ('lag_max_ms', f'{self._lag_max:.3f}'),
+            ('lag_max_run_ms', f'{self._lag_max_run:.3f}'),
+            ('lag_mean_ms', f'{self._lag_sum / self._lag_n:.3f}' if self._lag_n else '0'),
+            ('buffered', len(self._buffer)),
         ]
+        self._lag_max, self._lag_sum, self._lag_n = 0.0, 0.0, 0
         values += [(f'rejected_{k}', v) for k, v in sorted(self.rejected.items())]
         values += [(f'max_abs_error_x{i + 1}', f'{v:.6g}')
                    for i, v in enumerate(self.max_abs_error)]
+        if core.last_divergence is not None:
+            values.append(('last_divergence_index', core.last_divergence[0]))
+            values.append(('last_divergence', core.last_divergence[1]))
         if self.last_problem:
             values.append(('last_rejection', self.last_problem))
         status = DiagnosticStatus(
@@ -143,25 +300,15 @@ class IdentifierNode(Node):
 
 
 def main(args=None):
-    """Run the identifier until SIGINT."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = IdentifierNode()
+    """Run the identifier until SIGINT; exit 2 with one line on stderr for a bad config."""
+    def run(node):
         rclpy.spin(node)
-    except ConfigError as exc:
-        print(f'identifier: invalid scenario: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            if node.context.ok():
-                node.publish_diagnostics()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        return 0
+
+    def finish(node):
+        if node.context.ok():
+            node.publish_diagnostics()
+    return node_main('identifier', IdentifierNode, run, args=args, finish=finish)
 
 
 if __name__ == '__main__':

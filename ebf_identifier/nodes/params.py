@@ -7,9 +7,13 @@ Every node of the graph takes the same scenario file (``--ros-args --params-file
 core's validator. A bad value makes the node refuse to start, naming the parameter.
 """
 
+import math
+import re
+
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 
@@ -92,3 +96,85 @@ def _undeclared_scenario_overrides(node, declared) -> list[str]:
     overrides = getattr(node, '_parameter_overrides', {}) or {}
     return sorted(name for name in overrides
                   if name.startswith(_SECTIONS) and name not in declared)
+
+
+def declare_node_parameter(node, name: str, default, descriptor, *, low=None, high=None,
+                           choices=None):
+    """Declare one node setting (not a scenario parameter) and check its type and range.
+
+    :raises ConfigError: naming the parameter, the expected and the actual value.
+    """
+    try:
+        value = node.declare_parameter(name, default, descriptor).value
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        raise ConfigError(f'{name}: expected {type(default).__name__} like {default!r}, '
+                          f'{_short(exc)}') from None
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not type(default):
+        raise ConfigError(f'{name}: expected {type(default).__name__} like {default!r}, got '
+                          f'{value!r}')
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f'{name}: expected a finite number, got {value!r}')
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ConfigError(f'{name}: expected {"" if low is None else f"{low} <= "}{name}'
+                          f'{"" if high is None else f" <= {high}"}, got {value!r}')
+    if choices is not None and value not in choices:
+        raise ConfigError(f'{name}: expected one of {list(choices)}, got {value!r}')
+    return value
+
+
+def _short(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split())
+    return text if len(text) <= 200 else text[:197] + '...'
+
+
+def node_main(prog: str, factory, run, *, args=None, finish=None,
+              interrupted_code: int = 0) -> int:
+    """The Jazzy demo shape of every node's ``main``, with one-line errors for bad input.
+
+    ``rclpy.init`` (which parses ``--params-file``), ``factory()`` (which declares and
+    validates the parameters) and ``run(node) -> exit code``. A bad parameter file or value
+    ends as one line ``<prog>: invalid scenario: ...`` on stderr and exit code 2, never a
+    traceback; SIGINT ends with 0 (or what ``run`` returned). ``finish(node)`` runs before
+    the node is destroyed. After SIGINT the exit code is the node's ``interrupted_code``
+    attribute if it has one, else ``interrupted_code``.
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    try:
+        from rclpy._rclpy_pybind11 import RCLError
+    except ImportError:  # pragma: no cover
+        RCLError = RuntimeError
+    node = None
+    code = 0
+    try:
+        try:
+            rclpy.init(args=args)
+        except (RCLError, RuntimeError, ValueError) as exc:
+            # rcl's message ends in source locations (", at /project/src/parse.c:782")
+            text = re.sub(r', at \S+:\d+', '', str(exc))
+            raise ConfigError(f'cannot start ROS (bad --ros-args or parameter file?): '
+                              f'{_short(text)}') from None
+        try:
+            node = factory()
+        except (InvalidParameterTypeException, InvalidParameterValueException,
+                ParameterUninitializedException, RCLError) as exc:
+            raise ConfigError(_short(exc)) from None
+        code = run(node)
+    except ConfigError as exc:
+        print(f'{prog}: invalid scenario: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = getattr(node, 'interrupted_code', interrupted_code)
+    finally:
+        if node is not None:
+            try:
+                if finish is not None:
+                    finish(node)
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -20,12 +20,27 @@ Pacing (parameter ``mode``):
   identifier's acknowledgement). With the reliable depth-1000 stream QoS and ``window`` well
   below 1000, no subscriber that keeps up with the identifier loses a sample.
 
+Identifier restarts (docs/failure.md). The simulator keeps the last estimate it received
+(it subscribes to the estimates in both modes; in realtime mode from the first sample on).
+When none has come for ``stall_timeout`` s it publishes that estimate once on
+:data:`~ebf_identifier.nodes.identifier.RESUME_TOPIC` (transient-local depth 1), so that an
+identifier started again mid-run resumes from it. In fast mode a stall would otherwise be a
+deadlock -- the window is full and only new estimates open it -- so while stalled it lets one
+sample past the window every ``trickle_period`` s: a restarted identifier gets new samples,
+acknowledges them, and the window opens again. The samples that went to the dead
+identifier are missed; the restarted one counts them. Only after ``ack_timeout`` s without
+any estimate does the run fail.
+
+The plant leaving its validity envelope (or becoming non-finite) stops the run before
+that sample is published: status FAILED with the reason, exit code 1.
+
 Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions to the
 sample topic and ``wait_for_estimate_subscribers`` to the estimate topic exist (the
 orchestrator sets them: identifier, monitor, recorder), then ``settle_time`` more seconds for
 DDS matching, or fails after ``wait_timeout``.
 """
 
+import functools
 import sys
 import time
 
@@ -36,19 +51,20 @@ from ebf_identifier_msgs.msg import RunStatus
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
-from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.conversions import description_msg
 from ebf_identifier.nodes.conversions import sample_msg
 from ebf_identifier.nodes.conversions import status_msg
+from ebf_identifier.nodes.identifier import RESUME_TOPIC
+from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
+from ebf_identifier.nodes.params import node_main
 
 MODES = ('realtime', 'fast')
 
@@ -60,40 +76,51 @@ class PlantSimulator(Node):
         super().__init__('plant_simulator', **kwargs)
         self.scenario = declare_scenario(self)
         d = ParameterDescriptor
-        self.mode = self.declare_parameter('mode', 'realtime', d(
+        p = functools.partial(declare_node_parameter, self)
+        self.mode = p('mode', 'realtime', d(
             description="'realtime' (one sample per dt of wall-clock time) or 'fast' (as "
                         'fast as possible, flow-controlled by the estimates)',
-            read_only=True)).value
-        if self.mode not in MODES:
-            raise ConfigError(f'mode: expected one of {list(MODES)}, got {self.mode!r}')
-        self.window = self.declare_parameter('window', 8, d(
+            read_only=True), choices=MODES)
+        self.window = p('window', 8, d(
             description='fast mode: samples published ahead of the last estimate',
-            read_only=True)).value
-        if not 1 <= self.window <= qos.STREAM_DEPTH // 4:
-            raise ConfigError(f'window: expected 1..{qos.STREAM_DEPTH // 4}, got {self.window}')
-        self.wait_samples = self.declare_parameter('wait_for_sample_subscribers', 1, d(
+            read_only=True), low=1, high=qos.STREAM_DEPTH // 4)
+        self.wait_samples = p('wait_for_sample_subscribers', 1, d(
             description='subscriptions to the sample topic to wait for before starting',
-            read_only=True)).value
-        self.wait_estimates = self.declare_parameter('wait_for_estimate_subscribers', 0, d(
+            read_only=True), low=0)
+        self.wait_estimates = p('wait_for_estimate_subscribers', 0, d(
             description='subscriptions to the estimate topic to wait for (this node counts '
-                        'in fast mode)', read_only=True)).value
-        self.settle_time = self.declare_parameter('settle_time', 0.5, d(
+                        'in fast mode)', read_only=True), low=0)
+        self.settle_time = p('settle_time', 0.5, d(
             description='s to wait after the subscribers appeared (DDS endpoint matching)',
-            read_only=True)).value
-        self.wait_timeout = self.declare_parameter('wait_timeout', 30.0, d(
-            description='s to wait for subscribers before failing', read_only=True)).value
-        self.ack_timeout = self.declare_parameter('ack_timeout', 10.0, d(
+            read_only=True), low=0.0)
+        self.wait_timeout = p('wait_timeout', 30.0, d(
+            description='s to wait for subscribers before failing', read_only=True), low=0.0)
+        self.ack_timeout = p('ack_timeout', 10.0, d(
             description='fast mode: s without an estimate before the run fails',
-            read_only=True)).value
+            read_only=True), low=0.0)
+        self.stall_timeout = p('stall_timeout', 0.5, d(
+            description='s without an estimate after which the last one is published for a '
+                        'restarting identifier (and, fast mode, samples trickle out)',
+            read_only=True), low=0.01)
+        self.trickle_period = p('trickle_period', 0.1, d(
+            description='fast mode, while no estimate comes: s between samples let past '
+                        'the window', read_only=True), low=0.01)
 
         self.sim = PlantSimulation(self.scenario)
         self.pub_sample = self.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
         self.pub_desc = self.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
         self.pub_status = self.create_publisher(RunStatus, topics.STATUS, qos.LATCHED)
+        self.pub_resume = self.create_publisher(IdentifierEstimate, RESUME_TOPIC, qos.LATCHED)
         self.pub_desc.publish(description_msg(self.scenario, self.sim.plant))
         self.published = 0
         self.acked = -1
+        self.trickled = 0
+        self.resume_published = 0
         self.exit_code = None
+        self.failure = ''
+        self._last_estimate = None
+        self._stalled = False
+        self._last_trickle = 0.0
         self._next = None            # next sample to publish
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._t_start = None
@@ -118,9 +145,15 @@ class PlantSimulator(Node):
             samples_total=self.sim.samples_total, t=t, frame_id=self.scenario.name,
             message=message))
 
+    @property
+    def interrupted_code(self) -> int:
+        """Exit code after SIGINT: 130 while running, else the run's own."""
+        return 130 if self.exit_code is None else self.exit_code
+
     def _finish(self, code, state, message):
         if self.exit_code is not None:
             return
+        self.failure = message if code else ''
         self._status(state, message)
         (self.get_logger().info if code == 0 else self.get_logger().error)(message)
         self.exit_code = code
@@ -169,10 +202,15 @@ class PlantSimulator(Node):
         self._t_start = self._steady.now().nanoseconds
         self._last_ack_time = now
         if self.mode == 'realtime':
+            # the last estimate, for a restarting identifier (subscribed only now, so as not
+            # to count as one of the estimate subscribers waited for)
+            self.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.on_estimate,
+                                     qos.STREAM)
             self._tick = self.create_timer(self.scenario.dt, self.on_tick, clock=self._steady)
+            self._watchdog = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
             self.on_tick()
         else:
-            self._tick = self.create_timer(0.1, self.on_fast_watchdog, clock=self._steady)
+            self._tick = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
             self._pump()
 
     def on_tick(self):
@@ -198,47 +236,66 @@ class PlantSimulator(Node):
                          f'acknowledged')
 
     def on_estimate(self, msg):
-        """An estimate acknowledges its sample (fast mode)."""
+        """An estimate acknowledges its sample (fast mode) and is kept for a restart."""
         if msg.index > self.acked:
             self.acked = msg.index
             self._last_ack_time = time.monotonic()
-        if self._t_start is not None and self.exit_code is None:
+            self._last_estimate = msg
+            if self._stalled:
+                self._stalled = False
+                self.get_logger().info(f'estimates again (sample {msg.index}); '
+                                       f'{self.trickled} samples trickled out meanwhile')
+        if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
             self._pump()
 
-    def on_fast_watchdog(self):
-        """Fast: fail when the identifier stops answering."""
-        if self.exit_code is None and time.monotonic() - self._last_ack_time > self.ack_timeout:
+    def on_watchdog(self):
+        """No estimate for a while: publish the last one for a restart; fast: trickle, fail."""
+        if self.exit_code is not None or self._last_ack_time is None:
+            return
+        now = time.monotonic()
+        quiet = now - self._last_ack_time
+        if quiet > self.stall_timeout and not self._stalled and (
+                self._next is not None or self.mode == 'fast'):
+            self._stalled = True
+            if self._last_estimate is not None:
+                self.pub_resume.publish(self._last_estimate)
+                self.resume_published += 1
+            self.get_logger().warn(
+                f'no estimate for {quiet:.2f} s (last acknowledged sample {self.acked}); '
+                f'last estimate published on {RESUME_TOPIC} for a restart'
+                + ('; letting samples trickle out' if self.mode == 'fast' else ''))
+        if self.mode != 'fast':
+            return
+        if quiet > self.ack_timeout:
             self._tick.cancel()
             self._finish(1, RunStatus.FAILED,
                          f'no estimate for {self.ack_timeout} s (last acknowledged sample '
                          f'{self.acked}, published {self.published})')
+            return
+        if self._stalled and self._next is not None and \
+                now - self._last_trickle >= self.trickle_period:
+            self._last_trickle = now
+            self.trickled += 1
+            self._publish_next()
+        elif self._next is None and self.acked >= self.published - 1:
+            self._pump()
 
 
 def main(args=None):
-    """Run the plant simulator until its program ends; exit 0, or 1 on failure."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlantSimulator()
+    """Run the plant simulator until its program ends; exit 0, 1 on failure, 2 bad config."""
+    def run(node):
         while rclpy.ok() and node.exit_code is None:
             rclpy.spin_once(node, timeout_sec=0.1)
         code = node.exit_code or 0
+        if code:
+            print(f'plant_simulator: {node.failure}', file=sys.stderr)
         # let the latched status and the last samples reach the subscribers
         deadline = time.monotonic() + 2.0
         for pub in (node.pub_status, node.pub_sample):
             pub.wait_for_all_acked(rclpy.duration.Duration(
                 seconds=max(0.0, deadline - time.monotonic())))
-    except ConfigError as exc:
-        print(f'plant_simulator: invalid scenario: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130 if node is None or node.exit_code is None else node.exit_code
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        return code
+    return node_main('plant_simulator', PlantSimulator, run, args=args, interrupted_code=130)
 
 
 if __name__ == '__main__':
