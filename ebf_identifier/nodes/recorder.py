@@ -19,6 +19,11 @@ Parameters (all read once at start):
 - ``compression`` (``zstd`` | ``none``): MCAP chunk compression.
 - ``output_root`` (string): if set, ``output`` (relative to it, or absolute) must resolve inside
   it, symlinks included.
+- ``if_exists`` (``new`` | ``fail``): what to do when ``output`` already exists -- a recorder
+  restarted into the same run (after a crash or a stop). ``new`` (default) records into a new
+  bag beside it, ``<output>-2`` (then ``-3``, ...), so the first bag is never touched and stays
+  readable (recovered up to its last chunk if the recorder was killed); ``fail`` refuses.
+  Nothing is ever overwritten.
 - ``discovery_period`` (double, s): how often the graph is polled for new publishers.
 
 Run: ``ros2 run ebf_identifier recorder --ros-args -p output:=runs/run1`` or
@@ -86,6 +91,18 @@ def resolve_output(output: str, output_root: str = '') -> Path:
     return resolved
 
 
+def next_free_output(output: Path) -> Path:
+    """``output`` if nothing is there, else the first free ``<output>-2``, ``-3``, ... beside it.
+
+    A dangling symlink counts as taken, so the new bag can never be written through a link.
+    """
+    candidate, k = output, 1
+    while candidate.exists() or candidate.is_symlink():
+        k += 1
+        candidate = output.with_name(f'{output.name}-{k}')
+    return candidate
+
+
 def _qos_from_offers(offers: list) -> QoSProfile:
     adapted = adapt_request_to_offers(offers)
     return qos_profile(adapted['reliability'], adapted['durability'], RECORD_DEPTH)
@@ -103,6 +120,16 @@ class Recorder(Node):
         self._declare_parameters()
         output = resolve_output(self.get_parameter('output').value,
                                 self.get_parameter('output_root').value)
+        if_exists = self.get_parameter('if_exists').value
+        if if_exists not in ('new', 'fail'):
+            raise UserError(f"parameter 'if_exists' must be new or fail, not {if_exists!r}")
+        if if_exists == 'new':
+            first = output
+            output = next_free_output(output)
+            if output != first:
+                self.get_logger().warning(
+                    f'{first} exists (a restart within the same run?): recording into a new '
+                    f'bag {output}; the first one is left as it is')
         compression = self.get_parameter('compression').value
         if compression not in ('zstd', 'none'):
             raise UserError(f"parameter 'compression' must be zstd or none, not {compression!r}")
@@ -128,7 +155,8 @@ class Recorder(Node):
 
     def _declare_parameters(self) -> None:
         self.declare_parameter('output', '', ParameterDescriptor(
-            description='Bag directory to create (required); must not exist.', read_only=True))
+            description='Bag directory to create (required); if it exists, see if_exists.',
+            read_only=True))
         self.declare_parameter('topics', list(topic_names.RECORDED), ParameterDescriptor(
             description='Topics to record.', read_only=True))
         self.declare_parameter('topic_regex', '', ParameterDescriptor(
@@ -137,6 +165,9 @@ class Recorder(Node):
             description='MCAP chunk compression: zstd or none.', read_only=True))
         self.declare_parameter('output_root', '', ParameterDescriptor(
             description="If set, output must resolve inside this directory ('' = anywhere).",
+            read_only=True))
+        self.declare_parameter('if_exists', 'new', ParameterDescriptor(
+            description="If output exists: 'new' (record into <output>-2, -3, ...) or 'fail'.",
             read_only=True))
         self.declare_parameter('discovery_period', 0.5, ParameterDescriptor(
             description='Seconds between polls of the graph for new publishers.',
@@ -264,7 +295,7 @@ def main(args: Optional[list] = None) -> int:
     return run(args=args)
 
 
-__all__ = ['Recorder', 'main', 'resolve_output', 'run']
+__all__ = ['Recorder', 'main', 'next_free_output', 'resolve_output', 'run']
 
 if __name__ == '__main__':
     sys.exit(main())
