@@ -157,6 +157,20 @@ def _float_tuple(values, name: str) -> tuple[float, ...]:
     return tuple(float(v) for v in arr)
 
 
+def _names(value, name: str) -> tuple:
+    """A name or a list of names as a tuple of str, or a ConfigError naming ``name``."""
+    if isinstance(value, str):
+        return (value,)
+    try:
+        names = tuple(value)
+    except TypeError:
+        raise ConfigError(f'{name}: expected a list of element names, got {value!r}') from None
+    bad = [v for v in names if not isinstance(v, str)]
+    if bad:
+        raise ConfigError(f'{name}: expected element names such as g11, got {bad[0]!r}')
+    return names
+
+
 def _array(value, name: str) -> np.ndarray:
     """Any array-like of numbers as a float array, or a ConfigError naming ``name``."""
     if isinstance(value, (str, bytes)):
@@ -294,11 +308,15 @@ class IdentifierConfig:
                 raise ConfigError(
                     f'{name}: expected every gain >= 0, got {name}[{r}][{c}] = {float(g[r, c])!r} '
                     f'({"gamma" if name == "Gamma" else "lambda"}_{r + 1}{c + 1})')
-        if self.integrator not in ('rk4', 'hamming'):
+        if not isinstance(self.integrator, str) or self.integrator not in ('rk4', 'hamming'):
             raise ConfigError(f"integrator: expected 'rk4' or 'hamming', got "
                               f'{self.integrator!r}')
         # schedules
-        scheds = tuple(self.schedules)
+        try:
+            scheds = tuple(self.schedules)
+        except TypeError:
+            raise ConfigError(f'schedules: expected a list of Schedule objects, got '
+                              f'{self.schedules!r}') from None
         seen = set()
         for s in scheds:
             if not isinstance(s, Schedule):
@@ -320,7 +338,7 @@ class IdentifierConfig:
         mask_G = np.ones((n, n))
         mask_H = np.ones((n, m))
         if self.vary is not None:
-            vary = tuple(self.vary) if not isinstance(self.vary, str) else (self.vary,)
+            vary = _names(self.vary, 'vary')
             mask_G[:] = 0.0
             mask_H[:] = 0.0
             for name in vary:

@@ -248,13 +248,16 @@ def parse_parameter_file(path) -> dict:
         text = path.read_text()
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read the scenario file ({exc.strerror})') from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'{path}: not a text (UTF-8) file: byte {exc.start} is '
+                          f'{exc.object[exc.start:exc.start + 1]!r}') from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark else ''
-        raise ConfigError(f'{path}: invalid YAML{where}: '
-                          f'{getattr(exc, "problem", exc)}') from None
+        problem = ' '.join(str(getattr(exc, 'problem', None) or exc).split())
+        raise ConfigError(f'{path}: invalid YAML{where}: {problem}') from None
     if not isinstance(doc, dict) or '/**' not in doc:
         raise ConfigError(f"{path}: expected a ROS 2 parameter file with a '/**:' section "
                           f"holding 'ros__parameters:', got top-level keys "
@@ -438,6 +441,15 @@ def from_parameters(flat: dict) -> Scenario:
     # ---- plant
     model = values['plant.model']
     plant_params = {p.name.split('.', 1)[1]: values[p.name] for p in PLANT_PARAMETERS[model]}
+    if model == 'spring':
+        for key in ('eps1', 'eps2'):
+            v = plant_params[key]
+            if not (math.isfinite(v) and 0.0 <= v < 1.0):
+                raise ConfigError(f'plant.{key}: expected 0 <= {key} < 1 (eq. 33), got {v!r}')
+    for key in ('thrust_input', 'pitch_sign'):
+        if key in plant_params:
+            _choice_param(f'plant.{key}', plant_params[key],
+                          ('T', 'CT') if key == 'thrust_input' else ('S', 'U'))
     from ebf_identifier.core.linearize import jacobians
     from ebf_identifier.core.plants import make_plant
     try:
