@@ -4,6 +4,8 @@ SAMPLE = '/ebf/plant/sample'
 DESCRIPTION = '/ebf/plant/description'
 STATUS = '/ebf/plant/status'
 ESTIMATE = '/ebf/identifier/estimate'
+#: the last estimate the plant simulator received, latched, for a restarted identifier
+RESUME = '/ebf/identifier/resume'
 DIAGNOSTICS = '/diagnostics'
 
 #: What the recorder records by default.

@@ -58,6 +58,7 @@ from rcl_interfaces.msg import SetParametersResult
 from ebf_identifier import topics
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import SampleRejected
+from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.conversions import estimate_msg
 from ebf_identifier.nodes.conversions import estimate_to_arrays
@@ -68,7 +69,7 @@ from ebf_identifier.nodes.params import node_main
 
 #: The last estimate of a run, latched, for a restarted identifier (held by the plant
 #: simulator, which outlives the identifier).
-RESUME_TOPIC = '/ebf/identifier/resume'
+RESUME_TOPIC = topics.RESUME
 #: Samples held while a joining identifier waits for the resume message.
 _BUFFER_MAX = 1000
 #: Least time between two immediate ERROR diagnostics (divergences).
@@ -302,7 +303,7 @@ class IdentifierNode(Node):
 def main(args=None):
     """Run the identifier until SIGINT; exit 2 with one line on stderr for a bad config."""
     def run(node):
-        rclpy.spin(node)
+        lifecycle.spin(node)
         return 0
 
     def finish(node):

@@ -57,6 +57,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from ebf_identifier import topics
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
+from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.conversions import description_msg
 from ebf_identifier.nodes.conversions import sample_msg
@@ -284,8 +285,9 @@ class PlantSimulator(Node):
 def main(args=None):
     """Run the plant simulator until its program ends; exit 0, 1 on failure, 2 bad config."""
     def run(node):
-        while rclpy.ok() and node.exit_code is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        lifecycle.spin(node, done=lambda: node.exit_code is not None)
+        if lifecycle.stop_requested():
+            return 130          # node_main reports the node's interrupted_code
         code = node.exit_code or 0
         if code:
             print(f'plant_simulator: {node.failure}', file=sys.stderr)
