@@ -91,10 +91,10 @@ def percent_error(err: np.ndarray, x: np.ndarray) -> np.ndarray:
 
     Also NaN where the quotient overflows (``x_i`` subnormal): never infinite.
     """
-    out = np.full(np.shape(err), np.nan)
-    with np.errstate(over='ignore', invalid='ignore'):
-        np.divide(100.0 * err, x, out=out, where=x != 0.0)
-    out[np.isinf(out)] = np.nan
+    with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+        out = 100.0 * err / x
+    # x_i = 0 gives inf or nan (0/0), an overflow inf: all undefined
+    out[~np.isfinite(out)] = np.nan
     return out
 
 
@@ -268,17 +268,18 @@ class Identifier:
     def _rhs(self, s, x, u, gamma, lam):
         n, m = self._n, self._m
         cfg = self.config
+        sg, sh, sl = self._sg, self._sh, self._sl
         e = s[:n] - x
         Pe = cfg.P @ e
         out = np.empty_like(s)
         # ydot = C (y - x) + G x + H u                       (26)
-        out[:n] = cfg.C @ e + s[self._sg].reshape(n, n) @ x + s[self._sh].reshape(n, m) @ u
+        out[:n] = cfg.C @ e + s[sg].reshape(n, n) @ x + s[sh].reshape(n, m) @ u
         # Gdot = -Gamma (*) (P e x^T)                        (30)
-        out[self._sg] = (gamma * (Pe[:, None] * -x)).ravel()
+        np.multiply(gamma, np.multiply.outer(Pe, -x), out=out[sg].reshape(n, n))
         # Hdot = -Lambda (*) (P e u^T)                       (31)
-        out[self._sh] = (lam * (Pe[:, None] * -u)).ravel()
+        np.multiply(lam, np.multiply.outer(Pe, -u), out=out[sh].reshape(n, m))
         # linear model: x_lin_dot = A x_lin + B u
-        out[self._sl] = self.A @ s[self._sl] + self.B @ u
+        out[sl] = self.A @ s[sl] + self.B @ u
         return out
 
     # ------------------------------------------------------------------ samples
@@ -437,14 +438,16 @@ class Identifier:
         el = xl - x
         np.maximum(self._peak, np.abs(x), out=self._peak)
         denom = np.maximum(self._peak, self.config.error_floor)
+        pe = percent_error(np.stack((e, el)), x)
         return Estimate(
             index=index, t=t,
             G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
             y=y, e=e, x_linear=xl, e_linear=el,
-            percent_error=percent_error(e, x), percent_error_linear=percent_error(el, x),
+            percent_error=pe[0], percent_error_linear=pe[1],
             normalized_error=100.0 * e / denom, normalized_error_linear=100.0 * el / denom,
             lyapunov=float(e @ self.config.P @ e),
-            gamma=np.array(gamma), lam=np.array(lam),
+            # gains() returns the config's read-only arrays or fresh ones: no copy needed
+            gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed)
 
     def update(self, t: float, x, u, index: int | None = None) -> Estimate:
