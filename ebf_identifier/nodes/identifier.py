@@ -50,7 +50,6 @@ from diagnostic_msgs.msg import KeyValue
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult

@@ -159,7 +159,7 @@ class Replayer(Node):
         self.get_logger().info(
             f'replaying {self.reader.path} ({self.mode}'
             + (f', rate {self.rate:g}' if self.mode == 'timed' else f', window {self.window}')
-            + f'): ' + ', '.join(sorted(self._pubs)))
+            + '): ' + ', '.join(sorted(self._pubs)))
 
     def _declare_parameters(self) -> None:
         d = ParameterDescriptor

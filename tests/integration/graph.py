@@ -134,3 +134,19 @@ def message_fields(msg) -> dict:
         else:
             out[name] = value
     return out
+
+
+def scenario_copy(tmp_path, name, **changes) -> pathlib.Path:
+    """A copy of a shipped scenario with some ``section.key`` values changed (or added)."""
+    import yaml
+    doc = yaml.safe_load((REPO / 'config' / f'{name}.yaml').read_text())
+    params = doc['/**']['ros__parameters']
+    for dotted, value in changes.items():
+        node = params
+        *parents, last = dotted.split('.')
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[last] = value
+    path = tmp_path / f'{name}-copy.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    return path

@@ -6,7 +6,6 @@ in-process rclpy node on the test's private domain (``graph``).
 """
 
 import math
-import pathlib
 import re
 import signal
 import subprocess
@@ -22,28 +21,13 @@ from ebf_identifier.core.scenario import load_scenario
 from ebf_identifier.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
-from tests.integration.graph import wait_until
+from tests.integration.graph import scenario_copy
 
 pytestmark = pytest.mark.integration
 
 
 def exe(name):
     return str(get_executable_path('ebf_identifier', name))
-
-
-def scenario_copy(tmp_path, name, **changes) -> pathlib.Path:
-    """A copy of a shipped scenario with some dotted values changed."""
-    doc = yaml.safe_load((REPO / 'config' / f'{name}.yaml').read_text())
-    params = doc['/**']['ros__parameters']
-    for dotted, value in changes.items():
-        node = params
-        *parents, last = dotted.split('.')
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[last] = value
-    path = tmp_path / f'{name}-copy.yaml'
-    path.write_text(yaml.safe_dump(doc))
-    return path
 
 
 class Listener:

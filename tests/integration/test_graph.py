@@ -1,7 +1,6 @@
 """The node graph end to end: plant_simulator, identifier (and monitor) as separate processes."""
 
 import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -9,7 +8,6 @@ import time
 
 import numpy as np
 import pytest
-import yaml
 
 from ebf_identifier.core.scenario import load_scenario
 from ebf_identifier.orchestrate import run_scenario
@@ -17,24 +15,10 @@ from ebf_identifier.results import load_results
 from ebf_identifier.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
+from tests.integration.graph import scenario_copy
 from tests.integration.graph import wait_until
 
 pytestmark = pytest.mark.integration
-
-
-def scenario_copy(tmp_path, name, **changes) -> pathlib.Path:
-    """A copy of a shipped scenario with some ``section.key`` values changed."""
-    doc = yaml.safe_load((REPO / 'config' / f'{name}.yaml').read_text())
-    params = doc['/**']['ros__parameters']
-    for dotted, value in changes.items():
-        node = params
-        *parents, last = dotted.split('.')
-        for p in parents:
-            node = node[p]
-        node[last] = value
-    path = tmp_path / f'{name}.yaml'
-    path.write_text(yaml.safe_dump(doc))
-    return path
 
 
 @pytest.mark.parametrize('name', ['spring_stiffness_input_step', 'ebf_sinusoid'])

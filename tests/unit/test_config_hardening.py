@@ -12,7 +12,6 @@ import subprocess
 
 import numpy as np
 import pytest
-import yaml
 from hypothesis import given
 from hypothesis import HealthCheck
 from hypothesis import settings

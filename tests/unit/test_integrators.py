@@ -34,7 +34,7 @@ PROBLEMS = {
 
 def integrate(name, fun, y0, t_end, h):
     integ = make_integrator(name)
-    y, t = y0.copy(), 0.0
+    y = y0.copy()
     steps = int(round(t_end / h))
     for k in range(steps):
         y = integ.step(fun, k * h, y, h)
