@@ -66,13 +66,19 @@ def _jacobian_central(plant, t, z, n):
     return np.stack(cols, axis=-1)
 
 
-def _full_jacobian(plant, t, x, u, method):
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
+def _as_xu(plant, x, u, who: str, xname: str = 'x', uname: str = 'u'):
+    """``x``, ``u`` as float arrays (copies), checked against the plant's n and m."""
+    x = np.array(x, dtype=float)
+    u = np.array(u, dtype=float)
     if x.shape != (plant.n,):
-        raise ValueError(f'jacobians: x must have shape ({plant.n},), got {x.shape}')
+        raise ValueError(f'{who}: {xname} must have shape ({plant.n},), got {x.shape}')
     if u.shape != (plant.m,):
-        raise ValueError(f'jacobians: u must have shape ({plant.m},), got {u.shape}')
+        raise ValueError(f'{who}: {uname} must have shape ({plant.m},), got {u.shape}')
+    return x, u
+
+
+def _full_jacobian(plant, t, x, u, method):
+    x, u = _as_xu(plant, x, u, 'jacobians')
     z = np.concatenate([x, u])
     if method == 'complex':
         return _jacobian_complex(plant, t, z, plant.n)
@@ -175,12 +181,7 @@ def trim(plant, x_guess, u_guess, *, free_states: Sequence, free_inputs: Sequenc
     :raises TrimError: no convergence (singular Jacobian, no descent, non-finite values or
         ``max_iter`` reached); the message gives the residual.
     """
-    x = np.array(x_guess, dtype=float)
-    u = np.array(u_guess, dtype=float)
-    if x.shape != (plant.n,):
-        raise ValueError(f'trim: x_guess must have shape ({plant.n},), got {x.shape}')
-    if u.shape != (plant.m,):
-        raise ValueError(f'trim: u_guess must have shape ({plant.m},), got {u.shape}')
+    x, u = _as_xu(plant, x_guess, u_guess, 'trim', 'x_guess', 'u_guess')
     sx = _resolve(free_states, plant.state_names, 'state')
     su = _resolve(free_inputs, plant.input_names, 'input')
     if len(sx) + len(su) != plant.n:

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
+from ebf_identifier.core.scenario import flatten
 from ebf_identifier.errors import UserError
 
 WIDTH, HEIGHT = 900, 500
@@ -47,18 +48,6 @@ def png_size(path: pathlib.Path) -> tuple[int, int]:
     pixels = zlib.decompress(b''.join(b for k, b in chunks if k == b'IDAT'))
     assert len(pixels) > size[1], f'{path}: no image data'
     return size
-
-
-def flatten(tree: dict, prefix: str = '') -> dict:
-    """Nested parameter maps -> dotted names (as rcl does)."""
-    out = {}
-    for key, value in tree.items():
-        name = f'{prefix}{key}'
-        if isinstance(value, dict):
-            out.update(flatten(value, name + '.'))
-        else:
-            out[name] = value
-    return out
 
 
 def subsample(n: int) -> np.ndarray:
