@@ -94,6 +94,12 @@ class IdentifierNode(Node):
         self.resume_timeout = declare_node_parameter(self, 'resume_timeout', 3.0, d(
             description='s to wait for the resume message before starting from G0, H0',
             read_only=True), low=0.0)
+        self.join_settle = declare_node_parameter(self, 'join_settle', 0.5, d(
+            description='joining a run: s after start before the first estimate is published, '
+                        'so the subscribers of the estimates (recorder, plant simulator, tools) '
+                        'have matched this new publisher and miss none', read_only=True),
+            low=0.0)
+        self._created = time.monotonic()
         self.core = self.scenario.make_identifier()
         self.samples_in = 0
         self.estimates_out = 0
@@ -151,10 +157,13 @@ class IdentifierNode(Node):
                     f'first sample is {msg.index}, not 0: joining a running experiment; '
                     f'waiting up to {self.resume_timeout} s for the last estimate on '
                     f'{RESUME_TOPIC}')
-            if self._resume_msg is not None:
+            if self._resume_msg is not None and self._settled():
                 self._start_buffered()
             return
         self._process(msg)
+
+    def _settled(self) -> bool:
+        return time.monotonic() - self._created >= self.join_settle
 
     def _process(self, msg: PlantSample):
         index, t, x, u = sample_to_arrays(msg)
@@ -188,7 +197,7 @@ class IdentifierNode(Node):
                 f'{msg.n}, {msg.m}; this node runs {self.scenario.name!r} with {n}, {m}')
             return
         self._resume_msg = msg
-        if self._buffer:
+        if self._buffer and self._settled():
             self._start_buffered()
 
     def _start_buffered(self):
@@ -218,7 +227,9 @@ class IdentifierNode(Node):
     def _check_resume_wait(self):
         if self._waiting_since is None or self.core.started or not self._buffer:
             return
-        if time.monotonic() - self._waiting_since >= self.resume_timeout:
+        if self._resume_msg is not None and self._settled():
+            self._start_buffered()
+        elif time.monotonic() - self._waiting_since >= self.resume_timeout:
             self.get_logger().warn(
                 f'no resume estimate on {RESUME_TOPIC} after {self.resume_timeout} s: '
                 f'starting from G0, H0 at sample {self._buffer[0].index}')

@@ -46,7 +46,7 @@ class Listener:
         self.status = None
         node = graph.node
         node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.raw.append,
-                                 qos.STREAM, raw=True)
+                                 qos.STREAM_DEEP, raw=True)
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                  qos.DIAGNOSTICS)
         node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
@@ -261,7 +261,7 @@ def test_plant_leaving_its_envelope_fails_clearly(procs, graph, tmp_path, name, 
     path = scenario_copy(tmp_path, name, **changes)
     listen = Listener(graph)
     samples = []
-    graph.node.create_subscription(PlantSample, topics.SAMPLE, samples.append, qos.STREAM)
+    graph.node.create_subscription(PlantSample, topics.SAMPLE, samples.append, qos.STREAM_DEEP)
     proc = subprocess.Popen([exe('plant_simulator'), '--ros-args', '--params-file', str(path),
                              '-p', 'mode:=realtime', '-p', 'settle_time:=0.2'],
                             env=procs.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -47,11 +47,13 @@ def _recorded(bag, topic):
 def _raw_subscriber(graph, topic, type_name, latched=False):
     """A raw subscription collecting ``(bytes, monotonic time)``."""
     from ebf_identifier.nodes.typesupport import message_class
+    from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
     from ebf_identifier.nodes.typesupport import qos_profile
     got = []
     graph.node.create_subscription(
         message_class(type_name), topic, lambda data: got.append((data, time.monotonic())),
-        qos_profile('reliable', 'transient_local' if latched else 'volatile', 1000), raw=True)
+        qos_profile('reliable', 'transient_local' if latched else 'volatile',
+                    KEEP_EVERYTHING_DEPTH), raw=True)
     return got
 
 
