@@ -63,6 +63,7 @@ from ebf_identifier import topics as topic_names
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.qos_yaml import normalize_profile
 from ebf_identifier.errors import UserError
+from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
@@ -328,14 +329,20 @@ def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None)
     :param args: rclpy arguments (None: ``sys.argv``).
     :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
     """
-    rclpy.init(args=args)
+    lifecycle.init(args=args)
     node = None
     code = 0
     try:
         node = Replayer(parameter_overrides=parameter_overrides or [])
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
-        code = node.play(lambda timeout: executor.spin_once(timeout_sec=timeout))
+
+        def spin(timeout):
+            # SIGINT/SIGTERM only set a flag (lifecycle): stop here, with a valid context
+            if lifecycle.stop_requested():
+                raise KeyboardInterrupt
+            executor.spin_once(timeout_sec=timeout)
+        code = node.play(spin)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0 if node is not None and node.loop else 130
     except UserError as exc:
