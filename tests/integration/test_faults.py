@@ -425,15 +425,15 @@ def test_a_bad_node_parameter_is_one_line(domain, node, arg, message):
 @pytest.mark.slow
 def test_identifier_under_ten_times_the_nominal_rate_survives_and_reports(procs, graph,
                                                                          tmp_path):
-    """1 kHz (10x the EBF's 100 Hz) for 20 s from a publisher process (bench/bench_load.py
-    runs 60 s and checks the memory bound): the node stays up and its diagnostics count
-    what it could not keep up with."""
+    """1 kHz (10x the EBF's 100 Hz) for 60 s from a publisher process: the node stays up and
+    its diagnostics count what it could not keep up with. The memory bound is a benchmark
+    (bench/bench_load.py); this test only prints the resident memory."""
     import psutil
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     listen = Listener(graph)
     ident = procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
                                        str(path)])
-    seconds = 20.0
+    seconds = 60.0
     report = tmp_path / 'publisher.json'
     pub = procs.start('publisher', [sys.executable, str(REPO / 'bench' / 'bench_load.py'),
                                     'publish', '--rate', '1000', '--seconds', str(seconds),
