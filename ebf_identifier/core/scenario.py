@@ -361,7 +361,8 @@ def to_yaml(flat: dict) -> str:
 
 
 def _require_choice(name, value, choices):
-    if value not in choices:
+    # every choice is a string; anything else (a list, a map) is wrong, not a crash
+    if not isinstance(value, str) or value not in choices:
         raise ConfigError(f'{name}: expected one of {sorted(choices)}, got {value!r}')
 
 
@@ -379,7 +380,7 @@ MAX_SAMPLES = 10**8
 
 
 def _choice_param(name, value, choices):
-    if value not in choices:
+    if not isinstance(value, str) or value not in choices:
         raise ConfigError(f'{name}: expected one of {list(choices)}, got {value!r}')
 
 

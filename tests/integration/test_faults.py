@@ -196,11 +196,29 @@ def test_divergence_is_an_error_in_diagnostics_and_nothing_non_finite_is_publish
 # ------------------------------------------------------------------ identifier restart
 def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     """SIGKILL at a third of a fast run, start again: the run completes, G, H continue from
-    the last published estimate (not G0), and the missed samples are reported."""
+    the last published estimate (not G0), and the missed samples are reported.
+
+    The test's own subscription may discover the new identifier's publisher late on a loaded
+    machine and miss its first estimates, so continuity is checked by computation: the core
+    resumed from the very estimate the plant simulator latched (recorded by the test) and fed
+    the same samples reproduces, bit for bit, every estimate the new identifier published
+    that the test received.
+    """
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.nodes import qos
+    from ebf_identifier.nodes.conversions import estimate_to_arrays
+    from ebf_identifier.nodes.conversions import sample_to_arrays
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     scenario = load_scenario(path)
     total = scenario.samples_total
     listen = Listener(graph)
+    samples: dict = {}
+    resumes: list = []
+    graph.node.create_subscription(PlantSample, topics.SAMPLE,
+                                   lambda m: samples.setdefault(m.index, m), qos.STREAM_DEEP)
+    graph.node.create_subscription(IdentifierEstimate, topics.RESUME, resumes.append,
+                                   qos.LATCHED)
     ident_cmd = [exe('identifier'), '--ros-args', '--params-file', str(path)]
     procs.start('identifier', ident_cmd)
     procs.start('plant_simulator', [exe('plant_simulator'), '--ros-args', '--params-file',
@@ -217,12 +235,13 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     procs.start('identifier-2', ident_cmd)
     assert graph.spin_until(lambda: sim.poll() is not None, 180.0), procs.log('plant_simulator')
     assert sim.returncode == 0, procs.log('plant_simulator')
-    graph.spin_until(lambda: listen.last_index() >= total - 1, 10.0)
+    graph.spin_until(lambda: listen.last_index() >= total - 1 and len(samples) >= total, 10.0)
 
     log = procs.log('identifier-2')
-    found = re.search(r'resumed from the estimate of sample (\d+)', log)
+    found = re.search(r'resumed from the estimate of sample (\d+) \(G, H continue\); first '
+                      r'new sample (\d+): (\d+) samples missed', log)
     assert found, log
-    resumed = int(found.group(1))
+    resumed, first_new, missed = map(int, found.groups())
     before = {e.index: e for e in listen.estimates if e.samples_missed == 0}
     after = [e for e in listen.estimates if e.samples_missed > 0]
     # It resumes from the last estimate the plant simulator received. The test saw
@@ -230,19 +249,39 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     # a SIGKILL between two deliveries can leave the plant simulator one behind this test.
     assert resumed in before and max(before) - 1 <= resumed, (resumed, killed_at, max(before))
     assert resumed >= killed_at - 1
-    first = after[0]
-    last_published = before[resumed]
-    # G, H continue from the last published estimate, not from G0
-    assert np.array_equal(first.g, last_published.g) and np.array_equal(first.h,
-                                                                           last_published.h)
+    # the estimate resumed from is the one published: the latched copy equals it
+    latched = [m for m in resumes if m.index == resumed]
+    assert latched and latched[-1] == before[resumed]
     G0 = scenario.identifier.G0.ravel()
-    assert np.abs(np.array(first.g) - G0).max() > 1e-6
+    assert np.abs(np.array(before[resumed].g) - G0).max() > 1e-6     # it had moved from G0
     # the missed samples are counted: everything between the two
-    assert first.samples_missed == first.index - resumed - 1 > 0
-    assert after[-1].index == total - 1 and after[-1].samples_missed == first.samples_missed
-    assert [e.index for e in after] == list(range(first.index, total))
+    assert missed == first_new - resumed - 1 > 0
+    assert after and after[-1].index == total - 1
+    assert all(e.samples_missed == missed for e in after)
+    assert all(e.index >= first_new for e in after)
+    # continuity, by computation: resume the core exactly as the node does, feed it the
+    # same samples, and compare with every estimate of the new identifier the test has
+    a = estimate_to_arrays(latched[-1])
+    core = scenario.make_identifier()
+    core.resume(index=a['index'], t=a['t'], x=a['y'] - a['e'], u=None, G=a['G'], H=a['H'],
+                y=a['y'], x_linear=a['x_linear'], samples_missed=a['samples_missed'],
+                gains_revision=a['gains_revision'])
+    seen = {e.index: e for e in after}
+    checked = 0
+    for k in range(first_new, total):
+        index, t, x, u = sample_to_arrays(samples[k])
+        est = core.update(t, x, u, index=index)
+        if k == first_new:
+            # the first new estimate starts from the resumed G, H (not G0)
+            assert np.array_equal(est.G, a['G']) and np.array_equal(est.H, a['H'])
+        if k in seen:
+            assert np.array_equal(est.G.ravel(), np.array(seen[k].g)), k
+            assert np.array_equal(est.y, np.array(seen[k].y)), k
+            checked += 1
+    assert checked >= 0.9 * (total - first_new), (checked, total - first_new)
     print(f'killed at estimate {killed_at}, resumed from {resumed}, first new sample '
-          f'{first.index}: {first.samples_missed} samples missed; plant simulator: '
+          f'{first_new}: {missed} samples missed; {checked} estimates after the restart '
+          f'reproduced bit for bit; plant simulator: '
           + ' | '.join(line.split(']: ')[-1] for line in procs.log('plant_simulator')
                        .splitlines() if 'trickled' in line or 'no estimate' in line))
 
