@@ -18,6 +18,7 @@ from typing import Mapping
 import yaml
 
 from ebf_identifier.bag.errors import BagError
+from ebf_identifier.bag.files import load_yaml
 
 #: The keys of one profile, in rosbag2's order.
 KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan', 'liveliness',
@@ -42,6 +43,11 @@ INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 DISCOVERED_HISTORY = {'history': 'unknown', 'depth': 0}
 
 
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + '...'
+
+
 def _get(profile: Any, key: str) -> Any:
     if isinstance(profile, Mapping):
         return profile.get(key)
@@ -63,7 +69,7 @@ def _policy(key: str, value: Any, default: str) -> str:
         raise BagError(f'QoS {key}: {value} is not one of the rmw values 0..{len(names) - 1}')
     text = str(value).lower()
     if text not in names:
-        raise BagError(f'QoS {key}: {value!r} is not one of {", ".join(names)}')
+        raise BagError(f'QoS {key}: {_short(value)} is not one of {", ".join(names)}')
     return text
 
 
@@ -73,14 +79,14 @@ def _duration(key: str, value: Any) -> dict:
     if isinstance(value, Mapping):
         try:
             ns = int(value['sec']) * 10**9 + int(value['nsec'])
-        except (KeyError, TypeError, ValueError):
-            raise BagError(f'QoS {key}: {value!r} is not {{sec, nsec}}') from None
+        except (KeyError, TypeError, ValueError, OverflowError):
+            raise BagError(f'QoS {key}: {_short(value)} is not {{sec, nsec}}') from None
     elif hasattr(value, 'nanoseconds'):
         ns = int(value.nanoseconds)
     elif isinstance(value, int) and not isinstance(value, bool):
         ns = value
     else:
-        raise BagError(f'QoS {key}: {value!r} is not a duration')
+        raise BagError(f'QoS {key}: {_short(value)} is not a duration')
     ns = min(max(ns, 0), INFINITE_NS)
     return {'sec': ns // 10**9, 'nsec': ns % 10**9}
 
@@ -97,8 +103,8 @@ def normalize_profile(profile: Any) -> dict:
     depth = _get(profile, 'depth')
     try:
         depth = int(depth or 0)
-    except (TypeError, ValueError):
-        raise BagError(f'QoS depth: {depth!r} is not an integer') from None
+    except (TypeError, ValueError, OverflowError):
+        raise BagError(f'QoS depth: {_short(depth)} is not an integer') from None
     out = {
         'history': _policy('history', _get(profile, 'history'), 'system_default'),
         'depth': depth,
@@ -150,17 +156,13 @@ def parse_profiles(text: Any) -> list[dict]:
     if text is None or text == '':
         return []
     if isinstance(text, str):
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise BagError(f'offered_qos_profiles is not YAML: {str(exc).splitlines()[0]}') \
-                from None
+        data = load_yaml(text, 'offered_qos_profiles')
     else:
         data = text
     if data is None:
         return []
     if not isinstance(data, list) or not all(isinstance(p, Mapping) for p in data):
-        raise BagError(f'offered_qos_profiles is not a sequence of maps: {str(data)[:80]!r}')
+        raise BagError(f'offered_qos_profiles is not a sequence of maps: {_short(data)}')
     return [normalize_profile(p) for p in data]
 
 
