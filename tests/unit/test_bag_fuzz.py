@@ -1,11 +1,18 @@
-"""A valid bag mutated and truncated 600 ways (fixed seed): ``info``, BagReader and the offline
+"""Valid bags mutated and truncated 600 ways (fixed seed): ``info``, BagReader and the offline
 replayer only ever fail with a clear one-line error (BagError / UserError) or succeed --
 never another exception, a traceback or a hang.
 
-Most mutations run in-process (fast); a sample of 20 runs the command line as subprocesses to
-check exit codes and stderr.
+The valid bags are the same bytes on every run: fixed messages, fixed stamps, and chunks closed
+by size only (the writer's wall-clock flush is pushed out of reach), so
+and every numbered case is the same mutation of the same file everywhere. Three chunkings (zstd in chunks of 4 KiB and
+1 KiB, uncompressed in 4 KiB) put chunk boundaries, indexes and CRCs in different places.
+
+No ROS graph is needed (messages are serialised by rclpy's typesupport alone). Most mutations
+run in-process; a sample of 20 runs the command line as subprocesses to check exit codes and
+stderr.
 """
 
+import hashlib
 import os
 import pathlib
 import random
@@ -21,52 +28,85 @@ from ebf_identifier.bag import BagError
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
 from ebf_identifier.bag import format_info
+from ebf_identifier.bag import message_definition
 from ebf_identifier.errors import UserError
-
-pytestmark = pytest.mark.integration     # needs the built interface package (rclpy serialize)
 
 SEED = 20261213
 MUTATIONS = 600
 SUBPROCESS_SAMPLE = 20
 PER_CASE_TIMEOUT = 20.0        # s, in-process (SIGALRM)
 
+#: The valid bags: name -> (compression, chunk size in bytes).
+CHUNKINGS = {'zstd': ('zstd', 4096), 'none': ('none', 4096), 'zstd1k': ('zstd', 1024)}
+
+#: Longer than any run: chunks are closed by size alone, never by wall time.
+NO_TIME_FLUSH = 1e9
+
+SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
+ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
+
 
 class Hang(Exception):
     pass
 
 
-@pytest.fixture(scope='module')
-def valid_bags(tmp_path_factory):
-    """Two small bags of a spring run (zstd and uncompressed), several chunks each."""
-    from rclpy.serialization import serialize_message
+def _write_valid_bags(root: pathlib.Path) -> dict:
+    """Small bags of a spring run, one per :data:`CHUNKINGS` entry, several chunks each.
+
+    Messages are encoded by mcap_ros2 from the installed definitions: rclpy's
+    serialize_message() leaves the CDR alignment padding uninitialised, so its bytes (and every
+    compressed chunk after them) would differ from one process to the next.
+    """
+    from mcap_ros2._dynamic import serialize_dynamic
     from ebf_identifier.core.scenario import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes.conversions import estimate_msg
     from ebf_identifier.nodes.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
-    root = tmp_path_factory.mktemp('valid')
+    encoders = {}
+    for name in (SAMPLE_TYPE, ESTIMATE_TYPE):
+        encoders.update(serialize_dynamic(name, message_definition(name)[1]))
     offer = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
               'durability': 'volatile'}]
     bags = {}
-    for compression in ('zstd', 'none'):
-        path = root / f'bag_{compression}'
+    for key, (compression, chunk_size) in CHUNKINGS.items():
+        path = root / f'bag_{key}'
         core = scenario.make_identifier()
         custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario.to_yaml()}
-        with BagWriter(path, compression=compression, chunk_size=4096,
-                       custom_data=custom) as w:
-            w.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', offer)
-            w.add_topic(topics.ESTIMATE, 'ebf_identifier_msgs/msg/IdentifierEstimate', offer)
+        with BagWriter(path, compression=compression, chunk_size=chunk_size,
+                       flush_period=NO_TIME_FLUSH, custom_data=custom) as w:
+            w.add_topic(topics.SAMPLE, SAMPLE_TYPE, offer)
+            w.add_topic(topics.ESTIMATE, ESTIMATE_TYPE, offer)
             for k, s in enumerate(PlantSimulation(scenario)):
                 if k >= 150:
                     break
                 msg = sample_msg(s, scenario.name)
                 t_ns = 10**18 + k * 10**7
-                w.write(topics.SAMPLE, serialize_message(msg), t_ns, t_ns)
+                w.write(topics.SAMPLE, encoders[SAMPLE_TYPE](msg), t_ns, t_ns)
                 est = core.update(s.t, s.x, s.u, index=k)
-                w.write(topics.ESTIMATE, serialize_message(
+                w.write(topics.ESTIMATE, encoders[ESTIMATE_TYPE](
                     estimate_msg(est, msg.header.stamp, scenario.name)), t_ns + 1, t_ns + 1)
-        bags[compression] = path
+        bags[key] = path
     return bags
+
+
+def _digest(bag: pathlib.Path) -> str:
+    return hashlib.sha256(b''.join(p.read_bytes() for p in sorted(bag.iterdir()))).hexdigest()
+
+
+@pytest.fixture(scope='module')
+def valid_bags(tmp_path_factory):
+    return _write_valid_bags(tmp_path_factory.mktemp('valid'))
+
+
+def test_fuzz_input_is_the_same_bytes_on_every_run(valid_bags, tmp_path):
+    """Written again (later, at another wall time), every valid bag is byte for byte equal."""
+    again = _write_valid_bags(tmp_path)
+    for key, bag in valid_bags.items():
+        assert _digest(again[key]) == _digest(bag), key
+    chunks = {key: len(BagReader(bag).files[0].chunks) for key, bag in valid_bags.items()}
+    assert all(n >= 4 for n in chunks.values()), chunks
+    assert chunks['zstd1k'] > chunks['zstd'], chunks
 
 
 def mutations(bags):
@@ -74,7 +114,7 @@ def mutations(bags):
     rng = random.Random(SEED)
     out = []
     for i in range(MUTATIONS):
-        key = 'zstd' if i % 2 == 0 else 'none'
+        key = list(CHUNKINGS)[i % len(CHUNKINGS)]
         mcap = bags[key] / f'{bags[key].name}_0.mcap'
         meta = bags[key] / 'metadata.yaml'
         data = bytearray(mcap.read_bytes())
