@@ -7,7 +7,7 @@ by size only (the writer's wall-clock flush is pushed out of reach), so
 and every numbered case is the same mutation of the same file everywhere. Three chunkings (zstd in chunks of 4 KiB and
 1 KiB, uncompressed in 4 KiB) put chunk boundaries, indexes and CRCs in different places.
 
-No ROS graph is needed (messages are serialised by rclpy's typesupport alone). Most mutations
+No ROS graph is needed (messages are encoded from the installed definitions). Most mutations
 run in-process; a sample of 20 runs the command line as subprocesses to check exit codes and
 stderr.
 """
