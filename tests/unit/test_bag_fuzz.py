@@ -2,10 +2,11 @@
 replayer only ever fail with a clear one-line error (BagError / UserError) or succeed --
 never another exception, a traceback or a hang.
 
-The valid bags are the same bytes on every run: fixed messages, fixed stamps, and chunks closed
-by size only (the writer's wall-clock flush is pushed out of reach), so
-and every numbered case is the same mutation of the same file everywhere. Three chunkings (zstd in chunks of 4 KiB and
-1 KiB, uncompressed in 4 KiB) put chunk boundaries, indexes and CRCs in different places.
+The valid bags are the same bytes on every run: fixed messages, fixed stamps, CDR with zeroed
+padding, and chunks closed by size only (the writer's wall-clock flush is pushed out of reach),
+so every numbered case is the same mutation of the same file everywhere. Three chunkings (zstd
+in chunks of 4 KiB and 1 KiB, uncompressed in 4 KiB) put chunk boundaries, indexes and CRCs in
+different places.
 
 No ROS graph is needed (messages are encoded from the installed definitions). Most mutations
 run in-process; a sample of 20 runs the command line as subprocesses to check exit codes and
