@@ -108,7 +108,7 @@ class BagReader:
                     raise BagError(f'{where}: {name!r} is not in {path}')
                 files.append(file)
             return files
-        found = [inside(path, p.name, f'{path}: {p.name}') for p in path.glob('*.mcap')]
+        found = [inside(path, p.name, str(p)) for p in path.glob('*.mcap')]
         split = sorted((int(m.group(1)), p) for p in found
                        if (m := _SPLIT_FILE.match(p.name)))
         if split:

@@ -10,6 +10,7 @@ import json
 import os
 from pathlib import Path
 import re
+import resource
 import struct
 import subprocess
 import sys
@@ -43,7 +44,8 @@ SECRET = b'TOPSECRET-CONTENT-OF-ANOTHER-FILE\n'
 BOMB_SIZE = 3 * 2**29
 #: Peak memory the reader may reach on it (KiB): far below the chunk, above Python's own.
 BOMB_RSS_LIMIT_KIB = 300 * 1024
-#: Address space given to the measured child, so a failing reader cannot take the machine.
+#: Address space given to the measured child, so a failing reader cannot take the machine
+#: (and 120 s of CPU time: the timeouts nest inside pytest's, so no child is left behind).
 CHILD_ADDRESS_SPACE = 2 * 2**30
 
 
@@ -95,7 +97,14 @@ def _env() -> dict:
 
 def _cli(*args, cwd=None, timeout=60) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, '-m', 'ebf_identifier', *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, cwd=cwd, env=_env())
+                          capture_output=True, text=True, timeout=timeout, cwd=cwd, env=_env(),
+                          preexec_fn=_limit_child)
+
+
+def _limit_child() -> None:
+    """A reader that fails a case must not take the machine: 2 GiB, 120 s of CPU."""
+    resource.setrlimit(resource.RLIMIT_AS, (CHILD_ADDRESS_SPACE, CHILD_ADDRESS_SPACE))
+    resource.setrlimit(resource.RLIMIT_CPU, (120, 120))
 
 
 def _one_line_error(result: subprocess.CompletedProcess, command: str) -> str:
@@ -260,7 +269,8 @@ MEASURE = textwrap.dedent('''\
     import json, resource, subprocess, sys
     def limit():
         resource.setrlimit(resource.RLIMIT_AS, (int(sys.argv[1]), int(sys.argv[1])))
-    out = subprocess.run(sys.argv[2:], capture_output=True, text=True, timeout=300,
+        resource.setrlimit(resource.RLIMIT_CPU, (120, 120))
+    out = subprocess.run(sys.argv[2:], capture_output=True, text=True, timeout=150,
                          preexec_fn=limit)
     print(json.dumps({'returncode': out.returncode, 'stdout': out.stdout, 'stderr': out.stderr,
                       'maxrss_kib': resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}))
@@ -276,8 +286,9 @@ def test_decompression_bomb_is_refused_in_bounded_memory(stated, tmp_path):
     # measured in a fresh process: RUSAGE_CHILDREN then covers the reader alone
     run = subprocess.run([sys.executable, '-c', MEASURE, str(CHILD_ADDRESS_SPACE),
                           sys.executable, '-m', 'ebf_identifier', 'info', str(bomb)],
-                         capture_output=True, text=True, timeout=360, env=_env(), check=True)
+                         capture_output=True, text=True, timeout=200, env=_env(), check=True)
     result = json.loads(run.stdout)
+    assert result['maxrss_kib'] < BOMB_RSS_LIMIT_KIB, result['maxrss_kib']
     line = _one_line_error(subprocess.CompletedProcess(
         [], result['returncode'], result['stdout'], result['stderr']), 'info')
     if stated == 'absurd':
@@ -285,7 +296,6 @@ def test_decompression_bomb_is_refused_in_bounded_memory(stated, tmp_path):
         assert f'uncompressed size {BOMB_SIZE} bytes is over the limit' in line, line
     else:
         assert 'decompresses to more than 4096 bytes, its header says 4096' in line, line
-    assert result['maxrss_kib'] < BOMB_RSS_LIMIT_KIB, result['maxrss_kib']
 
 
 # ---------------------------------------------------------------------------- the chunk index
@@ -320,10 +330,10 @@ def test_chunk_offset_past_the_file_is_never_seeked_to(tmp_path):
     expected = [m.data for m in BagReader(bag).messages()]
     _patch_chunk_index(bag, 16, lambda old: 2**50)  # chunk_start_offset
     reader = BagReader(bag)
+    assert [m.data for m in reader.messages()] == expected
     assert reader.recovered
     assert 'summary unreadable (chunk index points outside the data section' \
         in reader.warnings[0]
-    assert [m.data for m in reader.messages()] == expected
 
 
 def test_chunk_whose_header_disagrees_with_its_index_is_corrupt(tmp_path):
