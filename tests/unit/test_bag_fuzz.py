@@ -6,7 +6,8 @@ The valid bags are the same bytes on every run: fixed messages, fixed stamps, CD
 padding, and chunks closed by size only (the writer's wall-clock flush is pushed out of reach),
 so every numbered case is the same mutation of the same file everywhere. Three chunkings (zstd
 in chunks of 4 KiB and 1 KiB, uncompressed in 4 KiB) put chunk boundaries, indexes and CRCs in
-different places.
+different places. (Case ``257-zstd1k-flip`` flips a high bit of a chunk index's offset: a reader
+that seeks there without checking gets ``OSError: [Errno 22]`` on ext4.)
 
 No ROS graph is needed (messages are encoded from the installed definitions). Most mutations
 run in-process; a sample of 20 runs the command line as subprocesses to check exit codes and
