@@ -3,7 +3,8 @@
 Each subcommand is a module in :mod:`ebf_identifier.commands` with ``HELP`` (one line),
 ``add_arguments(parser)`` and ``main(args) -> int`` (the ros2cli verb shape). Errors that
 users cause (bad scenario, bad bag, bad path) are :class:`ebf_identifier.errors.UserError`
-and end as one line on stderr with exit code 2, never a traceback.
+and end as one line on stderr with exit code 2 (or the error's ``exit_code``, e.g. 128 +
+signal for a run a signal stopped), never a traceback; Ctrl-C anywhere else ends with 130.
 """
 
 import argparse
@@ -39,7 +40,7 @@ def main(argv=None) -> int:
         return int(args._main(args) or 0)
     except UserError as exc:
         print(f'ebf_identifier {args.command}: error: {exc}', file=sys.stderr)
-        return 2
+        return int(getattr(exc, 'exit_code', 2))
     except KeyboardInterrupt:
         print(f'ebf_identifier {args.command}: interrupted', file=sys.stderr)
         return 130

@@ -8,6 +8,11 @@ estimates. When the plant simulator has finished (exit 0) and every estimate has
 stops the other nodes with SIGINT and returns a :class:`RunResult` with the summary; if any
 node fails it stops the rest and raises :class:`RunFailed` with that node's last log lines.
 
+Signals. SIGINT, SIGTERM and SIGHUP stop a run in order (plant simulator, identifier,
+recorder), the results collected so far are written and returned marked partial
+(:attr:`RunResult.stopped_by`), and the command exits 128 + the signal number; the nodes
+die with the orchestrator even if it is killed. See :mod:`ebf_identifier.node_processes`.
+
 Everything a run writes goes to a new folder ``<out>/<scenario>-<date>-<time>/``:
 ``<scenario>/`` (the bag), ``logs/<node>.log``, ``scenario.yaml`` (the file it ran),
 ``results.npz`` (what the monitor saw) and, when the report issue's code is present, the report.
@@ -19,7 +24,6 @@ import os
 import pathlib
 import shutil
 import signal
-import subprocess
 import time
 
 import numpy as np
@@ -28,10 +32,13 @@ from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
+from ebf_identifier.node_processes import NodeProcesses
+from ebf_identifier.node_processes import StopSignals
 from ebf_identifier.results import save_results
 from ebf_identifier.ros2run import ros2_run_command
 
-__all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'format_summary', 'run_scenario']
+__all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'RunStopped',
+           'fastdds_profile', 'format_summary', 'run_scenario']
 
 #: The ROS domain a run uses unless told otherwise (not 0, the domain of every default node).
 DEFAULT_DOMAIN_ID = 47
@@ -41,6 +48,16 @@ STOP_TIMEOUT = 4.0
 
 class RunFailed(UserError):
     """A node of the run failed; the message names it and quotes its last log lines."""
+
+
+class RunStopped(UserError):
+    """A signal stopped the run before there was anything to write; exit 128 + signal."""
+
+    def __init__(self, signum: int, message: str):
+        super().__init__(message)
+        self.signum = signum
+        #: the command's exit code, as a shell reports a process ended by ``signum``
+        self.exit_code = 128 + signum
 
 
 @dataclass
@@ -60,6 +77,23 @@ class RunResult:
     estimate_count: int = 0
     #: steady-clock receive time of each estimate at the monitor, s
     estimate_times: np.ndarray | None = None
+    #: the signal that stopped the run early (the results are then partial), else None
+    stopped_by: int | None = None
+    #: samples the scenario has, and samples with their estimate in the results
+    samples_total: int = 0
+    collected: int = 0
+
+    @property
+    def partial(self) -> bool:
+        """Whether a signal stopped the run before the plant simulator finished."""
+        return self.stopped_by is not None
+
+    def partial_note(self) -> str:
+        """One line saying the results are partial (``''`` for a complete run)."""
+        if not self.partial:
+            return ''
+        return (f'PARTIAL: stopped by {signal.Signals(self.stopped_by).name}; results hold '
+                f'{self.collected} of {self.samples_total} samples with their estimates')
 
 
 def _new_run_dir(out_root: pathlib.Path, name: str) -> pathlib.Path:
@@ -80,46 +114,6 @@ def _tail(path: pathlib.Path, lines: int = 15) -> str:
     except OSError:
         return '(no log)'
     return '\n'.join('    ' + line for line in text[-lines:]) or '    (empty log)'
-
-
-class _Processes:
-    """The node processes of a run: start, watch, stop (SIGINT, then SIGKILL)."""
-
-    def __init__(self, env, log_dir: pathlib.Path):
-        self.env, self.log_dir = env, log_dir
-        self.procs: dict[str, subprocess.Popen] = {}
-        self.logs: dict[str, pathlib.Path] = {}
-
-    def start(self, name: str, argv: list[str]) -> None:
-        log = self.log_dir / f'{name}.log'
-        self.logs[name] = log
-        with open(log, 'wb') as fh:
-            self.procs[name] = subprocess.Popen(
-                argv, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL, start_new_session=True)
-
-    def failed(self) -> tuple[str, int] | None:
-        for name, p in self.procs.items():
-            code = p.poll()
-            if code is not None and code != 0:
-                return name, code
-        return None
-
-    def stop(self, names=None) -> None:
-        names = list(self.procs) if names is None else names
-        live = [self.procs[n] for n in names if self.procs[n].poll() is None]
-        for p in live:
-            try:
-                p.send_signal(signal.SIGINT)
-            except ProcessLookupError:
-                pass
-        deadline = time.monotonic() + STOP_TIMEOUT
-        for p in live:
-            try:
-                p.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
 
 
 class _Monitor:
@@ -253,65 +247,113 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST' if localhost_only else 'SUBNET')
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    profile = fastdds_profile() if localhost_only else None
+    if profile is not None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
+        # the monitor (this process) and the nodes bind to loopback only (docs/failure.md)
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] \
+            = str(profile)
     params = ['--ros-args', '--params-file', str(path)]
-    procs = _Processes(env, run_dir / 'logs')
-    monitor = _Monitor(domain_id)
+    procs = NodeProcesses(env, run_dir / 'logs', STOP_TIMEOUT)
     bag = run_dir / scenario.name if record else None
-    t_start = time.monotonic()
-    try:
-        if record:
-            procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
-                '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
-        procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
-        # who must be listening before the first sample: identifier, monitor (, recorder)
-        subs_sample = 2 + int(record)
-        subs_estimate = 1 + int(record) + int(mode == 'fast')
-        procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
-            *params, '-p', f'mode:={mode}',
-            '-p', f'wait_for_sample_subscribers:={subs_sample}',
-            '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
-        echo(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
-             f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
-        sim = procs.procs['plant_simulator']
-        total = scenario.samples_total
-        last_report = time.monotonic()
-        t_sim_end = None
-        while True:
-            monitor.spin(0.05)
+    say = _quiet_on_closed_terminal(echo)
+    with StopSignals() as stop:
+        monitor = _Monitor(domain_id)
+        t_start = time.monotonic()
+        try:
+            _start_nodes(procs, params, mode, record, bag, run_dir)
+            say(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
+                f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
+            _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, say)
+            # in this order: no new sample, the last estimate, then the bag is closed
+            procs.stop(['plant_simulator', 'identifier', 'recorder'])
             bad = procs.failed()
-            if bad:
+            if bad and stop.signum is None:
                 name, code = bad
-                raise RunFailed(f'node {name} failed (exit code {code}); its last log lines '
-                                f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
-            if sim.poll() == 0:
-                # finished: wait until every estimate has arrived (at most 5 s more)
-                t_sim_end = t_sim_end or time.monotonic()
-                if len(monitor.estimates) >= total or time.monotonic() - t_sim_end > 5.0:
-                    break
-            if time.monotonic() - t_start > timeout:
-                raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
-                                f'/{total} estimates)')
-            if time.monotonic() - last_report > 5.0:
-                last_report = time.monotonic()
-                echo(f'  {len(monitor.estimates)}/{total} estimates')
-        procs.stop(['identifier'] + (['recorder'] if record else []))
-        bad = procs.failed()
-        if bad:
-            name, code = bad
-            raise RunFailed(f'node {name} failed on shutdown (exit code {code}); its last log '
-                            f'lines ({procs.logs[name]}):\n{_tail(procs.logs[name])}')
-        data = _collect(monitor, scenario, plant)
-    finally:
-        procs.stop()
-        monitor.close()
+                raise RunFailed(f'node {name} failed on shutdown (exit code {code}); its last '
+                                f'log lines ({procs.logs[name]}):\n{_tail(procs.logs[name])}')
+            try:
+                data = _collect(monitor, scenario, plant)
+            except RunFailed as exc:
+                if stop.signum is None:
+                    raise
+                raise RunStopped(stop.signum, f'stopped by {signal.Signals(stop.signum).name} '
+                                 f'({exc}); nothing to write, bag in {run_dir}') from None
+        finally:
+            procs.stop()
+            monitor.close()
     elapsed = time.monotonic() - t_start
     results = save_results(run_dir / 'results.npz', data, scenario.to_yaml(), 'live')
     errors, coeffs = summarise(data, scenario, plant)
-    if len(data['index']) != scenario.samples_total:
-        echo(f'warning: {len(data["index"])} of {scenario.samples_total} samples have an '
-             f'estimate')
+    if len(data['index']) != scenario.samples_total and stop.signum is None:
+        say(f'warning: {len(data["index"])} of {scenario.samples_total} samples have an '
+            f'estimate')
     return RunResult(run_dir=run_dir, bag=bag, results=results, samples=len(monitor.samples),
                      estimates=len(monitor.estimates), errors=errors, coefficients=coeffs,
                      elapsed=elapsed, sample_count=monitor.sample_count,
                      estimate_count=monitor.estimate_count,
-                     estimate_times=np.array(monitor.estimate_times))
+                     estimate_times=np.array(monitor.estimate_times), stopped_by=stop.signum,
+                     samples_total=scenario.samples_total, collected=len(data['index']))
+
+
+def _start_nodes(procs, params, mode, record, bag, run_dir) -> None:
+    """Recorder, identifier, then the plant simulator (which waits for its listeners)."""
+    if record:
+        procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
+            '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
+    procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
+    # who must be listening before the first sample: identifier, monitor (, recorder)
+    subs_sample = 2 + int(record)
+    subs_estimate = 1 + int(record) + int(mode == 'fast')
+    procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
+        *params, '-p', f'mode:={mode}',
+        '-p', f'wait_for_sample_subscribers:={subs_sample}',
+        '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
+
+
+def _watch(procs, monitor, total, timeout, t_start, stop, say) -> None:
+    """Spin the monitor until the plant has finished and every estimate is in, or a stop.
+
+    :raises RunFailed: a node failed, or the run took longer than ``timeout`` s.
+    """
+    sim = procs.procs['plant_simulator']
+    last_report = time.monotonic()
+    t_sim_end = None
+    while stop.signum is None:
+        monitor.spin(0.05)
+        bad = procs.failed()
+        if bad and stop.signum is None:
+            name, code = bad
+            raise RunFailed(f'node {name} failed (exit code {code}); its last log lines '
+                            f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
+        if sim.poll() == 0:
+            # finished: wait until every estimate has arrived (at most 5 s more)
+            t_sim_end = t_sim_end or time.monotonic()
+            if len(monitor.estimates) >= total or time.monotonic() - t_sim_end > 5.0:
+                return
+        if time.monotonic() - t_start > timeout:
+            raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
+                            f'/{total} estimates)')
+        if time.monotonic() - last_report > 5.0:
+            last_report = time.monotonic()
+            say(f'  {len(monitor.estimates)}/{total} estimates')
+
+
+def _quiet_on_closed_terminal(echo):
+    """``echo`` that ignores a closed terminal (after SIGHUP writing to it fails with EIO)."""
+    def say(text):
+        try:
+            echo(text)
+        except OSError:
+            pass
+    return say
+
+
+def fastdds_profile() -> pathlib.Path | None:
+    """The shipped Fast DDS profile that binds every transport to loopback, if installed.
+
+    ``config/fastdds/localhost_only.xml`` (installed to ``share/ebf_identifier/config``);
+    see docs/failure.md, "The network".
+    """
+    from ebf_identifier.core.scenario import config_dir
+    path = config_dir() / 'fastdds' / 'localhost_only.xml'
+    return path if path.is_file() else None

@@ -7,7 +7,9 @@
 # Sets what the PyPI ROS 2 wheels do not: AMENT_PREFIX_PATH (the project's install/ and the
 # venv), LD_LIBRARY_PATH and PYTHONPATH for the built interface package, PATH with the venv
 # and the node executables (install/lib/ebf_identifier). Security defaults, unless already
-# set: discovery limited to this machine and ROS domain 47.
+# set: discovery limited to this machine, ROS domain 47 and, with LOCALHOST discovery, the
+# Fast DDS profile config/fastdds/localhost_only.xml (UDP on loopback only; set
+# FASTRTPS_DEFAULT_PROFILES_FILE= empty to turn it off). See docs/failure.md, "The network".
 _ebf_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 _ebf_venv=${EBF_VENV:-$_ebf_root/.venv}
 if [ ! -x "$_ebf_venv/bin/python" ] || [ ! -d "$_ebf_root/install" ]; then
@@ -24,6 +26,9 @@ else
   export PYTHONPATH=$_ebf_root/install/lib/$_ebf_py/site-packages:$_ebf_root/build/colcon/ebf_identifier
   export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
   export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-47}
+  if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE+set}" ]; then
+    export FASTRTPS_DEFAULT_PROFILES_FILE=$_ebf_root/config/fastdds/localhost_only.xml
+  fi
   export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
   unset _ebf_py
 fi

@@ -25,20 +25,28 @@ def add_arguments(parser):
 
 
 def main(args) -> int:
-    """Run, print the summary and where everything is."""
+    """Run, print the summary and where everything is; 128 + signal if a signal stopped it.
+
+    The summary is also written to ``summary.txt`` in the run folder, first (a terminal that
+    hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
+    """
     from ebf_identifier.core.scenario import load_scenario
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
                           localhost_only=not args.subnet, timeout=args.timeout)
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
-    print()
-    print(format_summary(scenario, result.errors, result.coefficients))
-    print()
-    print(f'{result.estimates} estimates for {result.samples} samples in {result.elapsed:.1f} s')
-    print(f'run folder: {result.run_dir}')
+    lines = ([result.partial_note(), ''] if result.partial else []) + [
+        format_summary(scenario, result.errors, result.coefficients), '',
+        f'{result.estimates} estimates for {result.samples} samples in {result.elapsed:.1f} s',
+        f'run folder: {result.run_dir}']
     if result.bag is not None:
-        print(f'bag:        {result.bag}   (inspect: python -m ebf_identifier info {result.bag})')
-    print(f'results:    {result.results}')
+        lines.append(f'bag:        {result.bag}   (inspect: python -m ebf_identifier info '
+                     f'{result.bag})')
+    lines.append(f'results:    {result.results}')
+    (result.run_dir / 'summary.txt').write_text('\n'.join(lines) + '\n')
+    _print('\n' + '\n'.join(lines))
+    if result.partial:
+        return 128 + result.stopped_by
     if not args.no_report:
         try:
             from ebf_identifier import report
@@ -46,5 +54,13 @@ def main(args) -> int:
             report = None
         if report is not None:
             out = report.write_report(result.results, result.run_dir / 'report')
-            print(f'report:     {out}')
+            _print(f'report:     {out}')
     return 0
+
+
+def _print(text: str) -> None:
+    """Print, unless the terminal is gone (after SIGHUP a write to it fails)."""
+    try:
+        print(text, flush=True)
+    except OSError:
+        pass
