@@ -26,7 +26,9 @@ else
   export PYTHONPATH=$_ebf_root/install/lib/$_ebf_py/site-packages:$_ebf_root/build/colcon/ebf_identifier
   export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
   export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-47}
-  if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE+set}" ]; then
+  if [ -n "${FASTRTPS_DEFAULT_PROFILES_FILE+set}" ] && [ -z "$FASTRTPS_DEFAULT_PROFILES_FILE" ]; then
+    unset FASTRTPS_DEFAULT_PROFILES_FILE      # set empty: no profile (Fast DDS logs an error for '')
+  elif [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE+set}" ]; then
     export FASTRTPS_DEFAULT_PROFILES_FILE=$_ebf_root/config/fastdds/localhost_only.xml
   fi
   export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}

@@ -1,0 +1,144 @@
+"""LOCALHOST discovery is not isolation; the shipped Fast DDS profile is (network namespaces).
+
+Two network namespaces made by the test, joined by a veth pair with addresses the test
+assigns (10.200.<k>.1/30 and .2/30); nothing touches the host's interfaces. In the first an
+``identifier`` node runs as ``ebf_identifier run`` starts it (ROS_AUTOMATIC_DISCOVERY_RANGE=
+LOCALHOST); in the second a rogue participant names the first's address in ROS_STATIC_PEERS
+and publishes samples on the identifier's topic.
+
+(a) Without the profile the identifier's sockets are bound to 0.0.0.0, the rogue's
+    announcement reaches it, and the rogue's publisher matches the identifier's subscription
+    (so its samples are delivered): the weakness docs/failure.md describes.
+(b) With ``config/fastdds/localhost_only.xml`` (the default of tools/env.sh and ``run``) every
+    socket it receives on is bound to 127.0.0.1 and the rogue never matches.
+
+Needs root (``ip netns add``); skipped with the reason otherwise.
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tests.integration.graph import node_env
+from tests.integration.graph import REPO
+from tests.integration.graph import wait_until
+
+PROFILE = REPO / 'config' / 'fastdds' / 'localhost_only.xml'
+#: s the rogue tries to match (a match takes one announcement period, about 3 s)
+MATCH_TIMEOUT = 20.0
+
+ROGUE = '''
+import sys, time
+import rclpy
+from ebf_identifier import topics
+from ebf_identifier.nodes import qos
+from ebf_identifier_msgs.msg import PlantSample
+rclpy.init()
+node = rclpy.create_node('rogue')
+pub = node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM_DEEP)
+deadline = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < deadline:
+    pub.publish(PlantSample(index=1000000000, x=[0.0, 0.0], u=[0.0]))
+    rclpy.spin_once(node, timeout_sec=0.1)
+    if pub.get_subscription_count() > 0:
+        print('matched', flush=True)
+        sys.exit(0)
+print('no match', flush=True)
+sys.exit(1)
+'''
+
+
+def _ip(*args, check=True) -> subprocess.CompletedProcess:
+    return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
+
+
+@pytest.fixture
+def netns():
+    """Two namespaces joined by a veth pair: yields (victim ns, rogue ns, victim address)."""
+    if os.geteuid() != 0:
+        pytest.skip('network namespaces need root (ip netns add)')
+    k = os.getpid() % 250
+    a, b = f'ebf_victim_{os.getpid()}', f'ebf_rogue_{os.getpid()}'
+    try:
+        _ip('netns', 'add', a)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        pytest.skip(f'ip netns add failed: {getattr(exc, "stderr", exc)}')
+    try:
+        _ip('netns', 'add', b)
+        _ip('-n', a, 'link', 'add', 'veth_v', 'type', 'veth', 'peer', 'name', 'veth_r',
+            'netns', b)
+        _ip('-n', a, 'addr', 'add', f'10.200.{k}.1/30', 'dev', 'veth_v')
+        _ip('-n', b, 'addr', 'add', f'10.200.{k}.2/30', 'dev', 'veth_r')
+        for ns, dev in ((a, 'veth_v'), (b, 'veth_r')):
+            _ip('-n', ns, 'link', 'set', dev, 'up')
+            _ip('-n', ns, 'link', 'set', 'lo', 'up')
+        yield a, b, f'10.200.{k}.1'
+    finally:
+        _ip('netns', 'del', b, check=False)     # the veth pair goes with it
+        _ip('netns', 'del', a, check=False)
+
+
+def _udp_sockets(ns: str, pid: int) -> list[str]:
+    """Local addresses of the UDP sockets of ``pid`` in namespace ``ns`` (``ss -ulpn``)."""
+    out = _ip('netns', 'exec', ns, 'ss', '-Hulpn').stdout
+    return [line.split()[3] for line in out.splitlines() if f'pid={pid},' in line]
+
+
+def _without_profile(env: dict) -> dict:
+    return {k: v for k, v in env.items() if k != 'FASTRTPS_DEFAULT_PROFILES_FILE'}
+
+
+def _rtps_ports(domain: int) -> range:
+    """The RTPS well-known ports of ``domain`` (RTPS 9.6.1.1: 7400 + 250 d + 0..2 p + 11)."""
+    base = 7400 + 250 * domain
+    return range(base, base + 250)
+
+
+@pytest.mark.parametrize('with_profile', [False, True], ids=['no_profile', 'profile'])
+def test_rogue_in_other_namespace(netns, domain, tmp_path, with_profile):
+    victim_ns, rogue_ns, victim_addr = netns
+    env = _without_profile(node_env(domain))
+    if with_profile:
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
+    exe = subprocess.run([sys.executable, '-c', 'from ebf_identifier.ros2run import '
+                          'ros2_run_command as c; print(c("ebf_identifier", "identifier")[0])'],
+                         env=env, capture_output=True, text=True, check=True).stdout.strip()
+    log = open(tmp_path / 'identifier.log', 'wb')
+    victim = subprocess.Popen(
+        ['ip', 'netns', 'exec', victim_ns, exe, '--ros-args', '--params-file',
+         str(REPO / 'config' / 'spring_stiffness_step.yaml')],
+        env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    log.close()
+    rogue = None
+    try:
+        ports = _rtps_ports(domain)
+
+        def rtps_sockets():
+            return [s for s in _udp_sockets(victim_ns, victim.pid)
+                    if int(s.rsplit(':', 1)[1]) in ports]
+        assert wait_until(lambda: len(rtps_sockets()) >= 2 or victim.poll() is not None,
+                          timeout=30.0, interval=0.1), _udp_sockets(victim_ns, victim.pid)
+        assert victim.poll() is None, (tmp_path / 'identifier.log').read_text()
+        hosts = {s.rsplit(':', 1)[0] for s in rtps_sockets()}
+        # what the identifier receives RTPS traffic on
+        assert hosts == ({'127.0.0.1'} if with_profile else {'0.0.0.0'}), rtps_sockets()
+
+        rogue_env = dict(_without_profile(env), ROS_STATIC_PEERS=victim_addr,
+                         ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+        rogue = subprocess.run(
+            ['ip', 'netns', 'exec', rogue_ns, sys.executable, '-c', ROGUE, str(MATCH_TIMEOUT)],
+            env=rogue_env, capture_output=True, text=True, timeout=MATCH_TIMEOUT + 30)
+        if with_profile:
+            assert rogue.returncode == 1 and 'no match' in rogue.stdout, rogue.stdout
+        else:
+            assert rogue.returncode == 0 and 'matched' in rogue.stdout, \
+                rogue.stdout + rogue.stderr
+    finally:
+        victim.terminate()
+        try:
+            victim.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            victim.kill()
+            victim.wait()
