@@ -3,7 +3,8 @@
 :func:`run_scenario` starts the recorder, the identifier and the plant simulator as separate
 processes -- each resolved as ``ros2 run ebf_identifier <exe>`` would resolve it and given
 the scenario's parameter file -- on a private ROS domain with discovery limited to this
-machine (unless told otherwise). An in-process monitor node watches the status, samples and
+machine and, through ``config/fastdds/localhost_only.xml``, every socket it receives on bound
+to loopback (unless told otherwise; docs/failure.md, "The network"). An in-process monitor node watches the status, samples and
 estimates. When the plant simulator has finished (exit 0) and every estimate has arrived, it
 stops the other nodes with SIGINT and returns a :class:`RunResult` with the summary; if any
 node fails it stops the rest and raises :class:`RunFailed` with that node's last log lines.
@@ -226,7 +227,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :param out_root: folder under which the run folder is made.
     :param domain_id: ROS domain (default :data:`DEFAULT_DOMAIN_ID`).
     :param record: start the recorder.
-    :param localhost_only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (else SUBNET).
+    :param localhost_only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the loopback Fast DDS
+        profile (unless FASTRTPS_DEFAULT_PROFILES_FILE is set); else SUBNET, without it.
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     """
@@ -247,11 +249,12 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST' if localhost_only else 'SUBNET')
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
-    profile = fastdds_profile() if localhost_only else None
-    if profile is not None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
-        # the monitor (this process) and the nodes bind to loopback only (docs/failure.md)
-        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] \
-            = str(profile)
+    _choose_fastdds_profile(env, localhost_only)
+    # the monitor (this process) reads it too, when its participant is created
+    if 'FASTRTPS_DEFAULT_PROFILES_FILE' in env:
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = env['FASTRTPS_DEFAULT_PROFILES_FILE']
+    else:
+        os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
     params = ['--ros-args', '--params-file', str(path)]
     procs = NodeProcesses(env, run_dir / 'logs', STOP_TIMEOUT)
     bag = run_dir / scenario.name if record else None
@@ -346,6 +349,30 @@ def _quiet_on_closed_terminal(echo):
         except OSError:
             pass
     return say
+
+
+def _choose_fastdds_profile(env: dict, localhost_only: bool) -> None:
+    """Set FASTRTPS_DEFAULT_PROFILES_FILE in ``env`` as docs/failure.md, "The network", says.
+
+    LOCALHOST discovery: the shipped loopback profile unless the user has set one; set empty,
+    none (removed, as Fast DDS logs an error for an empty name). Subnet discovery: never the
+    shipped loopback profile (it would keep every node on this machine), a user's own stays.
+    """
+    name = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+    current = env.get(name)
+    if current == '':
+        del env[name]
+    elif current is None and localhost_only:
+        profile = fastdds_profile()
+        if profile is not None:
+            env[name] = str(profile)
+    elif current is not None and not localhost_only and _is_loopback_profile(current):
+        del env[name]
+
+
+def _is_loopback_profile(path: str) -> bool:
+    p = pathlib.Path(path)
+    return p.name == 'localhost_only.xml' and p.parent.name == 'fastdds'
 
 
 def fastdds_profile() -> pathlib.Path | None:

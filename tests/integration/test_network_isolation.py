@@ -97,8 +97,14 @@ def _rtps_ports(domain: int) -> range:
 
 
 @pytest.mark.parametrize('with_profile', [False, True], ids=['no_profile', 'profile'])
-def test_rogue_in_other_namespace(netns, domain, tmp_path, with_profile):
+def test_rogue_in_other_namespace(netns, tmp_path, with_profile):
     victim_ns, rogue_ns, victim_addr = netns
+    # Outside the suite's domains (1..59): with those, the rogue of (a) missed in 2 runs of 5
+    # while other tests ran on the machine -- presumably they took the low participant ids of
+    # the domain (Fast DDS's shared-memory locks are not per network namespace), so the
+    # identifier's ports lay beyond the ones the rogue tries. The namespaces' own port ranges
+    # are empty, so a domain above 101 meets no ephemeral port there.
+    domain = 150 + os.getpid() % 80
     env = _without_profile(node_env(domain))
     if with_profile:
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
@@ -125,8 +131,9 @@ def test_rogue_in_other_namespace(netns, domain, tmp_path, with_profile):
         # what the identifier receives RTPS traffic on
         assert hosts == ({'127.0.0.1'} if with_profile else {'0.0.0.0'}), rtps_sockets()
 
+        # LOCALHOST adds the static peer too, and tries 32 participant ports on it
         rogue_env = dict(_without_profile(env), ROS_STATIC_PEERS=victim_addr,
-                         ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         rogue = subprocess.run(
             ['ip', 'netns', 'exec', rogue_ns, sys.executable, '-c', ROGUE, str(MATCH_TIMEOUT)],
             env=rogue_env, capture_output=True, text=True, timeout=MATCH_TIMEOUT + 30)
