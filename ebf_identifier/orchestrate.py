@@ -4,10 +4,11 @@
 processes -- each resolved as ``ros2 run ebf_identifier <exe>`` would resolve it and given
 the scenario's parameter file -- on a private ROS domain with discovery limited to this
 machine and, through ``config/fastdds/localhost_only.xml``, every socket it receives on bound
-to loopback (unless told otherwise; docs/failure.md, "The network"). An in-process monitor node watches the status, samples and
-estimates. When the plant simulator has finished (exit 0) and every estimate has arrived, it
-stops the other nodes with SIGINT and returns a :class:`RunResult` with the summary; if any
-node fails it stops the rest and raises :class:`RunFailed` with that node's last log lines.
+to loopback (unless told otherwise; docs/failure.md, "The network"). An in-process monitor
+node watches the status, samples and estimates. When the plant simulator has finished (exit
+0) and every estimate has arrived, it stops the other nodes with SIGINT and returns a
+:class:`RunResult` with the summary; if any node fails it stops the rest and raises
+:class:`RunFailed` with that node's last log lines.
 
 Signals. SIGINT, SIGTERM and SIGHUP stop a run in order (plant simulator, identifier,
 recorder), the results collected so far are written and returned marked partial

@@ -66,7 +66,8 @@ def run(tmp_path, domain):
     out = tmp_path / 'stdout.txt'
     err = tmp_path / 'stderr.txt'
     root = tmp_path / 'runs'
-    env = node_env(domain)
+    # no profile named: the orchestrator picks the installed loopback profile itself
+    env = {k: v for k, v in node_env(domain).items() if k != 'FASTRTPS_DEFAULT_PROFILES_FILE'}
     with open(out, 'wb') as fo, open(err, 'wb') as fe:
         proc = subprocess.Popen(
             [sys.executable, '-m', 'ebf_identifier', 'run', str(scenario), '--mode', 'realtime',
@@ -141,8 +142,22 @@ def test_signal_stops_nodes_finishes_bag_writes_partial_results(run, signum, cod
     assert f'PARTIAL: stopped by {name}' in run['out'].read_text()
 
 
+def _environ(pid: int) -> dict:
+    raw = pathlib.Path(f'/proc/{pid}/environ').read_bytes()
+    return dict(item.split('=', 1) for item in raw.decode(errors='replace').split('\0')
+                if '=' in item)
+
+
 def test_sigkill_of_orchestrator_stops_every_node(run):
     proc = run['proc']
+    # the nodes of an installed run use the installed Fast DDS loopback profile
+    from ebf_identifier.ros2run import get_package_prefix
+    installed = (get_package_prefix('ebf_identifier') / 'share' / 'ebf_identifier' / 'config'
+                 / 'fastdds' / 'localhost_only.xml')
+    source = REPO / 'config' / 'fastdds' / 'localhost_only.xml'
+    assert installed.read_text() == source.read_text()
+    for pid in run['nodes']:
+        assert _environ(pid)['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(installed)
     proc.send_signal(signal.SIGKILL)
     assert proc.wait(timeout=10.0) == -signal.SIGKILL
     # the kernel sends every node SIGTERM (parent-death signal): all stop by themselves
