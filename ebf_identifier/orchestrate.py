@@ -87,7 +87,7 @@ class RunResult:
 
     @property
     def partial(self) -> bool:
-        """Whether a signal stopped the run before the plant simulator finished."""
+        """Whether a signal stopped the run (the results hold what was collected until then)."""
         return self.stopped_by is not None
 
     def partial_note(self) -> str:
@@ -232,6 +232,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         profile (unless FASTRTPS_DEFAULT_PROFILES_FILE is set); else SUBNET, without it.
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
+    :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
+        are stopped and the bag is finished all the same).
     """
     from ebf_identifier.core.scenario import find_scenario
     from ebf_identifier.core.scenario import load_scenario
