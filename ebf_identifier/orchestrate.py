@@ -28,6 +28,7 @@ from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
+from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
 from ebf_identifier.ros2run import ros2_run_command
 
@@ -64,12 +65,7 @@ class RunResult:
 
 def _new_run_dir(out_root: pathlib.Path, name: str) -> pathlib.Path:
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    base = out_root / f'{name}-{stamp}'
-    run_dir, k = base, 1
-    while run_dir.exists():
-        k += 1
-        run_dir = pathlib.Path(f'{base}-{k}')
-    run_dir.mkdir(parents=True)
+    run_dir = fresh_dir(out_root / f'{name}-{stamp}')
     (run_dir / 'logs').mkdir()
     return run_dir
 

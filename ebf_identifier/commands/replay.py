@@ -91,7 +91,7 @@ def _offline(args: argparse.Namespace) -> int:
         raise UserError(f'{", ".join(given)}: for a replay onto topics, not with --offline')
     if not args.out:
         raise UserError('--offline needs --out DIR (the folder for the new bag)')
-    from ebf_identifier.replay import Progress
+    from ebf_identifier.progress import Progress
     from ebf_identifier.replay import parse_set
     from ebf_identifier.replay import reidentify
     from ebf_identifier.results import save_results

@@ -57,6 +57,7 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
+from ebf_identifier.paths import fresh_path
 
 #: History depth of the recording subscriptions (reader side): 200 s of a 100 Hz stream, so a
 #: recorder that falls behind loses nothing (see ebf_identifier.nodes.qos).
@@ -91,18 +92,6 @@ def resolve_output(output: str, output_root: str = '') -> Path:
     return resolved
 
 
-def next_free_output(output: Path) -> Path:
-    """``output`` if nothing is there, else the first free ``<output>-2``, ``-3``, ... beside it.
-
-    A dangling symlink counts as taken, so the new bag can never be written through a link.
-    """
-    candidate, k = output, 1
-    while candidate.exists() or candidate.is_symlink():
-        k += 1
-        candidate = output.with_name(f'{output.name}-{k}')
-    return candidate
-
-
 def _qos_from_offers(offers: list) -> QoSProfile:
     adapted = adapt_request_to_offers(offers)
     return qos_profile(adapted['reliability'], adapted['durability'], RECORD_DEPTH)
@@ -125,7 +114,7 @@ class Recorder(Node):
             raise UserError(f"parameter 'if_exists' must be new or fail, not {if_exists!r}")
         if if_exists == 'new':
             first = output
-            output = next_free_output(output)
+            output = fresh_path(output)
             if output != first:
                 self.get_logger().warning(
                     f'{first} exists (a restart within the same run?): recording into a new '
@@ -295,7 +284,7 @@ def main(args: Optional[list] = None) -> int:
     return run(args=args)
 
 
-__all__ = ['Recorder', 'main', 'next_free_output', 'resolve_output', 'run']
+__all__ = ['Recorder', 'main', 'resolve_output', 'run']
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -67,7 +67,7 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
-from ebf_identifier.replay import Progress
+from ebf_identifier.progress import Progress
 
 MODES = ('timed', 'fast')
 

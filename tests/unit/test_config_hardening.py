@@ -268,12 +268,3 @@ def test_recorder_output_stays_inside_its_root(tmp_path, output, link, ok):
     else:
         with pytest.raises(UserError):
             resolve_output(output, str(root))
-
-
-def test_recorder_restart_picks_a_new_bag_and_never_a_link(tmp_path):
-    from ebf_identifier.nodes.recorder import next_free_output
-    bag = tmp_path / 'bag'
-    assert next_free_output(bag) == bag
-    bag.mkdir()
-    (tmp_path / 'bag-2').symlink_to(tmp_path / 'nowhere')        # dangling: taken
-    assert next_free_output(bag) == tmp_path / 'bag-3'
