@@ -1,5 +1,7 @@
 """``ebf_identifier reproduce``: every thesis experiment offline, reports, docs/reproduction.md."""
 
+from ebf_identifier.reproduce import reproduce
+
 HELP = ('run every scenario in config/ with the offline sampled core, write each report and '
         'the reproduction document (thesis results vs. measured, with verdicts)')
 
@@ -19,7 +21,6 @@ def add_arguments(parser):
 
 def main(args) -> int:
     """Run, judge, write; print one verdict per experiment."""
-    from ebf_identifier.reproduce import reproduce
     doc = reproduce(args.out, args.doc, duration_scale=args.duration_scale)
     print(f'document: {doc}')
     return 0

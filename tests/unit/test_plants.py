@@ -16,7 +16,7 @@ from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.plants import transition_target
 from ebf_identifier.core.programs import make_program
 
-# Table 1 of the thesis, copied from /work/shared/reference/thesis_tables.yaml (ebf_stol.table_1).
+# Table 1 of the thesis, copied from the shared reference thesis_tables.yaml (ebf_stol.table_1).
 # State order (V, gamma, q, theta), input order (C_T, delta_e, delta_f).
 TABLE_1_A = np.array([[-0.04990, -5.61796, 0.0, -26.53200],
                       [0.00089, -1.11252, 0.0, 1.11252],

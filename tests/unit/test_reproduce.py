@@ -101,6 +101,8 @@ def test_sampled_core_and_sources_are_stated():
     text = COMMITTED.read_text()
     assert 'offline sampled core' in text and 'run_sampled' in text
     assert 'OCR' in text and 'git commit:' in text and '- date:' in text
+    assert 'A Scheme for Identification of a Set of Nonlinear Equations' in text
+    assert '`thesis_tables.yaml`' in text and '`config/claims/thesis.yaml`' in text
 
 
 @pytest.mark.parametrize('args,match', [

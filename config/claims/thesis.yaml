@@ -1,0 +1,150 @@
+# The thesis's reported results, one entry per shipped scenario (config/<scenario>.yaml), and
+# the rule that decides each: read by `ebf_identifier reproduce` (ebf_identifier/reproduce/).
+#
+# Thesis: "A Scheme for Identification of a Set of Nonlinear Equations" (the OCR copy of its
+# text, sections III.D, IV.B, IV.C and the figure list), with the figures transcribed in the
+# shared reference thesis_tables.yaml (reported_results).
+#
+# A claim: `thesis` (what the thesis reports), `where` (section, figures), `criterion` (the
+# rule, in words: it is printed in docs/reproduction.md), `measure` (a function of
+# ebf_identifier/reproduce/measures.py) and its `args`. An argument `compare` names another
+# scenario, `series` a list of them; the measure gets their runs. Claims that several
+# scenarios share are written once under `shared` and used by YAML alias.
+#
+# This file is in a folder of its own because every config/*.yaml is a scenario.
+
+shared:
+  spring_fig4: &spring_fig4
+    thesis: state identification error < 0.15 in every case
+    where: sec. III.D, Fig. 4
+    criterion: max |e_i| < 0.15 for every state
+    measure: max_error_below
+    args: {limit: 0.15}
+  spring_g0: &spring_g0
+    thesis: 'with g21, g22 starting at 0: x2 error peaks about 3 % within 3 s, then < 0.1 %'
+    where: sec. III.D, Fig. 5
+    criterion: peak of |eq. 49| for x2 at t <= 3 s, of the order of 3 %, and < 0.1 % for t > 3 s
+    measure: percent_peak_then_small
+    args: {state: x2, within: 3.0, about: 3.0, after_below: 0.1}
+  g21: &g21
+    thesis: g21 follows the stiffness variation -(1 + x1^2)
+    where: sec. III.D, Fig. 6-8, 13
+    criterion: g21 follows a21 = -(1 + x1^2) (see "follows")
+    measure: follows
+    args: {element: g21, reference: a21}
+  g21_g0: &g21_g0
+    thesis: starting at 0, g21 differs little from -(1 + x1^2) after about 3 s
+    where: sec. III.D, Fig. 7, 13
+    criterion: g21 follows a21 = -(1 + x1^2) (see "follows")
+    measure: follows
+    args: {element: g21, reference: a21}
+  g22: &g22
+    thesis: 'the damping nonlinearity is identified: g22 follows -5 (1 + eps1 x1^2)'
+    where: sec. III.D, Fig. 10, 12, 14
+    criterion: g22 follows a22 = -5 (1 + eps1 x1^2) (see "follows")
+    measure: follows
+    args: {element: g22, reference: a22}
+  input: &input
+    thesis: >-
+      stiffness + input nonlinearities NOT identified: g21, h21 settle on a non-unique
+      solution of eq. 44
+    where: sec. III.D, Fig. 15-18
+    criterion: >-
+      at the end |g21 - a21| > 1 % |a21| and |h21 - b21| > 1 % |b21| (a21 = -(1 + x1^2),
+      b21 = 1 + eps2 x2^2), and |(g21 - a21) x1 + (h21 - b21) u| <= 1e-3 |(g21 - a21) x1|
+    measure: stiffness_input
+    args: {within: 0.01, residual: 1.0e-3}
+  v_transition: &v_transition
+    thesis: >-
+      velocity percent error of the order of 1e-2 % or less while V changes by more than
+      60 ft/s
+    where: sec. IV.C, Fig. 30
+    criterion: >-
+      V falls by > 50 ft/s, and the peak V error 100 max|e_V| / max|x_V| <= 0.032 % (1e-2 %
+      and half a decade)
+    measure: transition_v
+    args: {drop: 50.0, order: 1.0e-2}
+
+scenarios:
+  spring_stiffness_step: [*spring_fig4, *g21]
+  spring_stiffness_ramp: [*spring_fig4, *g21]
+  spring_stiffness_G0_zero_step: [*spring_g0, *g21_g0]
+  spring_stiffness_G0_zero_ramp: [*spring_g0, *g21_g0]
+  spring_stiffness_damping_step: [*spring_fig4, *g21, *g22]
+  spring_stiffness_damping_ramp: [*spring_fig4, *g21, *g22]
+  spring_stiffness_damping_G0_zero_step: [*spring_g0, *g21_g0, *g22]
+  spring_stiffness_damping_G0_zero_ramp: [*spring_g0, *g21_g0, *g22]
+  spring_stiffness_input_step: [*spring_fig4, *input]
+  spring_stiffness_input_ramp:
+    - *spring_fig4
+    - *input
+    - thesis: the equilibrium values of g21 and h21 are the same for the step and the ramp
+      where: sec. III.D, Fig. 15b, 17b
+      criterion: final g21 and h21 of the step and ramp runs within 1 %
+      measure: same_equilibrium
+      args: {compare: spring_stiffness_input_step, within: 0.01}
+  ebf_sinusoid:
+    - thesis: 'velocity: linear model about 3 %, identifier about 0.01 %, a factor 1e-2'
+      where: sec. IV.B, Fig. 23
+      criterion: rms error ratio linear / identifier of V >= 30
+      measure: ratio_at_least
+      args: {state: V, limit: 30.0}
+    - thesis: 'flight-path angle: identifier error one tenth of the linear one'
+      where: sec. IV.B, Fig. 24
+      criterion: rms error ratio of gamma >= 10
+      measure: ratio_at_least
+      args: {state: gamma, limit: 10.0}
+    - thesis: 'pitch rate: errors < 10 % most of the time for both, no significant reduction'
+      where: sec. IV.B, Fig. 25
+      criterion: rms error ratio of q < 3
+      measure: ratio_below
+      args: {state: q, limit: 3.0}
+    - thesis: 'attitude angle: no identifier error'
+      where: sec. IV.B, Fig. 26
+      criterion: max |e_theta| of the identifier <= 1e-3 x the linear model's
+      measure: negligible_error
+      args: {state: theta, factor: 1.0e-3}
+  ebf_transition_row1_six: [*v_transition]
+  ebf_transition_row1_four: [*v_transition]
+  ebf_transition_row1_two:
+    - *v_transition
+    - thesis: 'fewer varying elements give slightly less V error: six > four > two'
+      where: sec. IV.C, Fig. 30a-c
+      criterion: rms V error of the identifier six >= four >= two, all within a factor 3
+      measure: decreasing_error
+      args:
+        series: [ebf_transition_row1_six, ebf_transition_row1_four, ebf_transition_row1_two]
+        labels: [six, four, two]
+        state: V
+        factor: 3.0
+  ebf_transition_rows:
+    - thesis: 'one element per row: V and gamma errors small'
+      where: sec. IV.C, Fig. 39a, 40a
+      criterion: rms error ratio linear / identifier >= 10 for V and gamma
+      measure: ratios_at_least
+      args: {states: [V, gamma], limit: 10.0}
+    - thesis: q percent error often reaches 10 % near zero crossings, otherwise 2-3 %
+      where: sec. IV.C, Fig. 41a
+      criterion: >-
+        max |eq. 49| of q >= 10 %, typical |eq. 49| of q within half a decade of 2-3 %
+        (0.63-9.5 %)
+      measure: percent_peak_and_typical
+      args: {state: q, peak_at_least: 10.0, typical: [2.0, 3.0]}
+  ebf_transition_rows_G0_zero:
+    - thesis: >-
+        non-uniqueness: different initial values lead to different final values when two
+        or more elements of a row vary
+      where: sec. IV.C
+      criterion: some final value differs by > 10 % from the run with Table 1 initial values
+      measure: some_final_differs
+      args: {compare: ebf_transition_rows, above: 0.1}
+    - thesis: only g22 and h22 end as with Table 1 initial values
+      where: sec. IV.C, Fig. 37, 38 vs. 35, 36
+      criterion: exactly g22 and h22 end within 10 % of the Table 1 run
+      measure: same_finals_exactly
+      args: {compare: ebf_transition_rows, elements: [g22, h22], within: 0.1}
+    - thesis: 'mixed: V error decreased, gamma the same, q increased'
+      where: sec. IV.C, Fig. 39-41
+      criterion: 'rms identifier error zero start / Table 1 start: V < 1, gamma 0.5-2, q > 1'
+      measure: mixed_errors
+      args: {compare: ebf_transition_rows}

@@ -1,0 +1,29 @@
+"""Reproduce the thesis: run every shipped scenario, judge its reported results, write the doc.
+
+The thesis is "A Scheme for Identification of a Set of Nonlinear Equations"; the results it
+reports (sections III.D, IV.B, IV.C) are quoted from its text and the shared reference
+``thesis_tables.yaml``. Four parts:
+
+- :mod:`.measures`: the claim measures, pure functions of a run's numbers;
+- :mod:`.claims`: the declarative claims table ``config/claims/thesis.yaml`` (per scenario:
+  the thesis's words, where it says them, the criterion, the measure and its arguments);
+- :mod:`.runner`: runs the scenarios with the offline sampled core and judges them;
+- :mod:`.document`: writes ``docs/reproduction.md`` and copies its figures.
+
+Every verdict is computed: a claim holds or not by its criterion (stated in the document); an
+experiment is *reproduced* if all its claims hold, *not reproduced* if none does, *partly*
+otherwise. Nothing here is tuned to match the thesis.
+"""
+
+from ebf_identifier.reproduce.claims import Claim
+from ebf_identifier.reproduce.claims import load_claims
+from ebf_identifier.reproduce.document import write_doc
+from ebf_identifier.reproduce.measures import Outcome
+from ebf_identifier.reproduce.measures import Run
+from ebf_identifier.reproduce.runner import claims_table
+from ebf_identifier.reproduce.runner import judge
+from ebf_identifier.reproduce.runner import reproduce
+from ebf_identifier.reproduce.runner import run_scenario_offline
+
+__all__ = ['Claim', 'Outcome', 'Run', 'claims_table', 'judge', 'load_claims', 'reproduce',
+           'run_scenario_offline', 'write_doc']

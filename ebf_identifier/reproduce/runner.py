@@ -1,0 +1,136 @@
+"""Run the shipped scenarios offline, judge them by the claims table, write the document.
+
+:func:`reproduce` runs each scenario of ``config/`` with the offline *sampled* core
+(:func:`~ebf_identifier.core.simulate.run_sampled`: the numbers the node graph computes),
+writes its results and report (:mod:`ebf_identifier.report`) under a new folder of ``out``,
+judges the claims of ``config/claims/thesis.yaml`` on the numbers (:func:`judge`) and writes
+the Markdown document (:func:`~.document.write_doc`).
+"""
+
+import datetime
+import math
+import os
+import pathlib
+import subprocess
+import time
+
+import numpy as np
+
+from ebf_identifier import report
+from ebf_identifier.core.scenario import config_dir
+from ebf_identifier.core.scenario import list_scenarios
+from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.core.simulate import run_sampled
+from ebf_identifier.errors import UserError
+from ebf_identifier.paths import fresh_dir
+from ebf_identifier.reproduce.claims import CLAIMS_FILE
+from ebf_identifier.reproduce.claims import load_claims
+from ebf_identifier.reproduce.document import write_doc
+from ebf_identifier.reproduce.measures import Run
+from ebf_identifier.results import from_history
+from ebf_identifier.results import save_results
+
+__all__ = ['claims_table', 'judge', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
+
+
+def claims_table() -> dict:
+    """The shipped claims table (``<scenario folder>/claims/thesis.yaml``), by scenario."""
+    return load_claims(config_dir() / CLAIMS_FILE)
+
+
+def scaled(scenario, duration_scale: float):
+    """The scenario with its duration scaled (whole samples, at least one step)."""
+    if duration_scale == 1.0:
+        return scenario
+    steps = max(1, int(round(scenario.duration * duration_scale / scenario.dt)))
+    return scenario.with_parameters(**{'simulation.duration': steps * scenario.dt})
+
+
+def run_scenario_offline(name: str, out_dir: pathlib.Path, duration_scale: float = 1.0) -> Run:
+    """Run one scenario with the sampled core; write results.npz and the report in out_dir."""
+    t0 = time.monotonic()
+    scenario = scaled(load_scenario(name), duration_scale)
+    plant = scenario.make_plant()
+    with np.errstate(all='ignore'):
+        data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
+    out_dir.mkdir(parents=True)
+    results = save_results(out_dir / 'results.npz', data, scenario.to_yaml(), 'offline-sampled')
+    report.write_report(results, out_dir / 'report')
+    with np.errstate(all='ignore'):
+        summary = report.summarise(data, scenario, plant)
+    return Run(scenario=scenario, plant=plant, data=data, summary=summary,
+               report_dir=out_dir / 'report', elapsed=time.monotonic() - t0)
+
+
+def verdict(outcomes: list) -> str:
+    """*reproduced* if every outcome holds, *not reproduced* if none does, else *partly*."""
+    held = [o.ok is True for o in outcomes]
+    if outcomes and all(held):
+        return 'reproduced'
+    return 'partly' if any(held) else 'not reproduced'
+
+
+def judge(runs: dict, claims: dict) -> list[dict]:
+    """One row per run (in ``runs``' order): its claims' outcomes and the verdict.
+
+    :param runs: scenario name -> :class:`~.measures.Run`.
+    :param claims: scenario name -> its claims (:func:`load_claims`).
+    :returns: dicts with ``name``, ``run``, ``outcomes`` (pairs of claim and outcome),
+        ``verdict`` and ``reasons`` (why claims failed, each once).
+    """
+    rows = []
+    for name, run in runs.items():
+        outcomes = [(c, c.apply(run, runs)) for c in claims.get(name, [])]
+        reasons = [o.reason or 'cannot be judged' for _, o in outcomes if o.ok is not True]
+        rows.append({'name': name, 'run': run, 'outcomes': outcomes,
+                     'verdict': verdict([o for _, o in outcomes]),
+                     'reasons': list(dict.fromkeys(reasons))})
+    return rows
+
+
+def _git(*args) -> str | None:
+    root = pathlib.Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(['git', *args], cwd=root, capture_output=True, text=True,
+                             timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> pathlib.Path:
+    """Run every scenario (or ``names``), judge, write ``doc``; return its path.
+
+    :param out: folder under which a new ``<date>-<time>`` folder holds the runs.
+    :param doc: path of the Markdown document (overwritten: it is generated).
+    :param duration_scale: factor on every scenario's duration (tests use 0.1).
+    :param names: scenario names to run (default: every shipped one).
+    :param echo: where progress lines go.
+    """
+    if not (math.isfinite(duration_scale) and 0.0 < duration_scale <= 1.0):
+        raise UserError(f'--duration-scale: expected 0 < F <= 1, got {duration_scale}')
+    doc = pathlib.Path(doc)
+    if doc.suffix != '.md':
+        raise UserError(f'{doc}: the document must be a .md file')
+    claims = claims_table()
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    base = fresh_dir(pathlib.Path(out) / stamp)
+    t0 = time.monotonic()
+    runs = {}
+    for name in names or list_scenarios():
+        run = run_scenario_offline(name, base / name, duration_scale)
+        runs[name] = run
+        echo(f'  {name}: {len(run.data["t"])} samples, {run.elapsed:.1f} s')
+    rows = judge(runs, claims)
+    commit = _git('rev-parse', 'HEAD') or 'unknown'
+    if _git('status', '--porcelain'):
+        commit += ' (the working tree had uncommitted changes)'
+    scale = '' if duration_scale == 1.0 else f' --duration-scale {duration_scale:g}'
+    meta = {'command': f'python -m ebf_identifier reproduce --out {out} --doc {doc}{scale}',
+            'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),
+            'commit': commit, 'duration_scale': duration_scale,
+            'runtime': time.monotonic() - t0, 'out': os.fspath(base)}
+    path = write_doc(rows, doc, meta)
+    for r in rows:
+        echo(f'{r["name"]:40s} {r["verdict"]}')
+    return path
