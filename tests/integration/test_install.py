@@ -45,6 +45,9 @@ def test_package_prefix_comes_from_the_ament_marker():
     assert (prefix / 'share' / 'ebf_identifier' / 'package.xml').is_file()
     assert sorted(p.name for p in (prefix / 'share' / 'ebf_identifier' / 'config').glob(
         '*.yaml')) == sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
+    claims = prefix / 'share' / 'ebf_identifier' / 'config' / 'claims'    # not scenarios
+    assert sorted(p.name for p in claims.glob('*.yaml')) == sorted(
+        p.name for p in (REPO / 'config' / 'claims').glob('*.yaml'))
 
 
 @pytest.mark.parametrize('exe', console_scripts())
