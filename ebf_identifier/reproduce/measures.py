@@ -83,7 +83,7 @@ def number(v, spec: str = '.3g') -> str:
     return format(v, spec) if isinstance(v, (int, float)) and math.isfinite(v) else str(v)
 
 
-_g = number
+_g = number   # short name for the many formatted values below
 
 
 # ---------------------------------------------------------------------------- shared
