@@ -17,6 +17,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + package_name + '/config/fastdds', sorted(glob('config/fastdds/*.xml'))),
+        ('share/' + package_name + '/config/claims', sorted(glob('config/claims/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
