@@ -1,0 +1,99 @@
+"""Join buffer: samples held while a consumer that joins a running stream waits to start."""
+
+from collections import deque
+
+from ebf_identifier.protocols.gate import GO
+from ebf_identifier.protocols.gate import TIMEOUT
+from ebf_identifier.protocols.gate import WAIT
+
+__all__ = ['JoinBuffer']
+
+
+class JoinBuffer:
+    """Items (samples) held until their consumer may start, bounded, every eviction counted.
+
+    An identifier that joins a running experiment holds the samples it receives until it is
+    *ready* (the resume estimate, or the plant's description, has come) and ``settle`` s
+    have passed since it was created; :meth:`poll` then says :data:`GO`. If it is not ready
+    ``timeout`` s after the first item was held, :meth:`poll` says :data:`TIMEOUT` (start
+    without). Either way :meth:`release` hands the items over, oldest first, and frees the
+    buffer for good.
+
+    At most ``max_count`` items and ``max_bytes`` bytes (as the caller sizes them) are held:
+    beyond either the oldest are evicted, and an item larger than ``max_bytes`` is not held
+    at all. Every one is counted in :attr:`evicted` (and its bytes in
+    :attr:`evicted_bytes`), so no item disappears uncounted: ``held + evicted + released``
+    is every item given to :meth:`hold`.
+
+    :param max_count: most items held, >= 1.
+    :param max_bytes: most bytes held, >= 1.
+    :param timeout: s from the first item held until :data:`TIMEOUT`, >= 0.
+    :param settle: s from ``created`` before anything is released, >= 0.
+    :param created: when the consumer started (s, on the clock ``now`` is on).
+    """
+
+    def __init__(self, *, max_count: int, max_bytes: int, timeout: float, settle: float,
+                 created: float):
+        if max_count < 1 or max_bytes < 1:
+            raise ValueError(f'max_count, max_bytes: expected >= 1, got {max_count!r}, '
+                             f'{max_bytes!r}')
+        if timeout < 0 or settle < 0:
+            raise ValueError(f'timeout, settle: expected >= 0, got {timeout!r}, {settle!r}')
+        self.max_count, self.max_bytes = int(max_count), int(max_bytes)
+        self.timeout, self.settle, self.created = float(timeout), float(settle), created
+        self.evicted = 0
+        self.evicted_bytes = 0
+        self.released = 0
+        #: when the first item was held (None: nothing held yet)
+        self.since: float | None = None
+        self.closed = False
+        self._items: deque = deque()
+        self._bytes = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held."""
+        return self._bytes
+
+    def hold(self, now: float, item, nbytes: int) -> None:
+        """Hold ``item`` (of ``nbytes`` bytes), evicting the oldest beyond the bounds.
+
+        :raises RuntimeError: after :meth:`release` (the buffer is closed).
+        """
+        if self.closed:
+            raise RuntimeError('the join buffer is closed: the consumer has started')
+        if self.since is None:
+            self.since = now
+        nbytes = max(int(nbytes), 0)
+        if nbytes > self.max_bytes:
+            self.evicted += 1
+            self.evicted_bytes += nbytes
+            return
+        self._items.append((item, nbytes))
+        self._bytes += nbytes
+        while len(self._items) > self.max_count or self._bytes > self.max_bytes:
+            _, size = self._items.popleft()
+            self._bytes -= size
+            self.evicted += 1
+            self.evicted_bytes += size
+
+    def poll(self, now: float, ready: bool) -> str:
+        """:data:`WAIT`, :data:`GO` (ready and settled) or :data:`TIMEOUT` (settled, not ready
+        ``timeout`` s after the first item); WAIT while nothing has been held."""
+        if self.closed or self.since is None or now - self.created < self.settle:
+            return WAIT
+        if ready:
+            return GO
+        return TIMEOUT if now - self.since >= self.timeout else WAIT
+
+    def release(self) -> list:
+        """The items held, oldest first; the buffer is then empty and closed."""
+        items = [item for item, _ in self._items]
+        self.released += len(items)
+        self._items.clear()
+        self._bytes = 0
+        self.closed = True
+        return items
