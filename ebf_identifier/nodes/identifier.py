@@ -32,7 +32,20 @@ whose first sample is not sample 0 is joining a run: it waits up to ``resume_tim
 (:meth:`~ebf_identifier.core.identifier.Identifier.resume`: G, H, y, x_linear, samples_missed,
 gains_revision continue; samples missed in between are counted). Without it, it starts from
 G0, H0 and says so. The identifier itself cannot keep this message: a transient-local
-sample dies with its writer, and the point is to survive SIGKILL.
+sample dies with its writer, and the point is to survive SIGKILL. The samples wait in a
+:class:`~ebf_identifier.protocols.JoinBuffer`, bounded in count and bytes; every sample it
+evicts is counted (``join_evicted`` in ``/diagnostics``, and as missed once it starts).
+
+The sample period comes from the plant: ``dt`` of the latched ``/ebf/plant/description``
+(``PlantDescription``). When the scenario's own ``simulation.dt`` disagrees, the node logs an
+error, reports it in ``/diagnostics`` (ERROR naming both values, ``dt_config``/``dt_plant``)
+and uses the plant's, so that no false gaps are counted. A first sample that arrives while a
+plant description is offered but not yet received waits (in the join buffer) for it, at
+most ``resume_timeout`` s; the rare description that arrives after the first sample changes
+the period from the next sample on (as a gain change does, counted in ``gains_revision``).
+
+One clock: timers and waits run on the steady clock; SIGINT, SIGTERM or SIGHUP end the node
+with exit 0 (it runs until it is stopped).
 
 The gains (``identifier.C``, ``identifier.P``, ``identifier.Gamma``, ``identifier.Lambda``,
 ``identifier.vary``, schedule values) can be changed while it runs with a parameter set;
@@ -41,21 +54,25 @@ applied at the next sample boundary (visible in ``gamma_gains``, ``lambda_gains`
 ``gains_revision`` of the estimates).
 """
 
+import dataclasses
 import sys
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 from ebf_identifier_msgs.msg import IdentifierEstimate
+from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
+from rclpy.clock import Clock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
 from ebf_identifier import topics
 from ebf_identifier.core.config import ConfigError
+from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
@@ -64,13 +81,16 @@ from ebf_identifier.nodes.conversions import estimate_to_arrays
 from ebf_identifier.nodes.conversions import sample_to_arrays
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
-from ebf_identifier.nodes.params import node_main
+from ebf_identifier.protocols import GO
+from ebf_identifier.protocols import JoinBuffer
+from ebf_identifier.protocols import TIMEOUT
 
 #: The last estimate of a run, latched, for a restarted identifier (held by the plant
 #: simulator, which outlives the identifier).
 RESUME_TOPIC = topics.RESUME
-#: Samples held while a joining identifier waits for the resume message.
+#: Samples, and bytes of their arrays, held while a joining identifier waits to start.
 _BUFFER_MAX = 1000
+_BUFFER_MAX_BYTES = 1 << 20
 #: Least time between two immediate ERROR diagnostics (divergences).
 _ERROR_DIAG_PERIOD = 0.2
 
@@ -99,8 +119,11 @@ class IdentifierNode(Node):
                         'so the subscribers of the estimates (recorder, plant simulator, tools) '
                         'have matched this new publisher and miss none', read_only=True),
             low=0.0)
-        self._created = time.monotonic()
-        self.core = self.scenario.make_identifier()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
+        #: the plant's sample period from its description (None: not received)
+        self.plant_dt = None
+        self.dt_mismatch = ''
+        self.core = self._make_core()
         self.samples_in = 0
         self.estimates_out = 0
         self.rejected: dict[str, int] = {}
@@ -109,8 +132,9 @@ class IdentifierNode(Node):
         self.last_problem = ''
         self.resumed_from = None          # index of the estimate resumed from
         self._resume_msg = None
-        self._buffer: list = []
-        self._waiting_since = None
+        self.join = JoinBuffer(max_count=_BUFFER_MAX, max_bytes=_BUFFER_MAX_BYTES,
+                               timeout=self.resume_timeout, settle=self.join_settle,
+                               created=self._now())
         self._div_reported = 0
         self._last_error_diag = -1.0
         self._lag_max = 0.0
@@ -124,14 +148,28 @@ class IdentifierNode(Node):
         if self.resume_enabled:
             self.create_subscription(IdentifierEstimate, RESUME_TOPIC, self.on_resume,
                                      qos.LATCHED)
+        self.create_subscription(PlantDescription, topics.DESCRIPTION, self.on_description,
+                                 qos.LATCHED)
         self.create_subscription(PlantSample, topics.SAMPLE, self._on_sample_info, qos.STREAM)
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.create_timer(self.diag_period, self.publish_diagnostics)
-        self.create_timer(0.1, self._check_resume_wait)
+        self.create_timer(self.diag_period, self.publish_diagnostics, clock=self._steady)
+        self.create_timer(0.1, self._check_join, clock=self._steady)
         self.get_logger().info(
             f'scenario {self.scenario.name}: n = {self.core.config.n}, m = '
             f'{self.core.config.m}, varying {self.core.config.varying()}, integrator '
             f'{self.core.config.integrator}')
+
+    def _now(self) -> float:
+        """The steady clock, s."""
+        return self._steady.now().nanoseconds * 1e-9
+
+    def _core_config(self, config):
+        """``config`` with the plant's dt, once it is known."""
+        return config if self.plant_dt is None else dataclasses.replace(config, dt=self.plant_dt)
+
+    def _make_core(self) -> Identifier:
+        return Identifier(self._core_config(self.scenario.identifier), A=self.scenario.A,
+                          B=self.scenario.B)
 
     def _on_sample_info(self, msg: PlantSample, info) -> None:
         # two arguments: rclpy then passes the message info (source/receive timestamps)
@@ -147,23 +185,27 @@ class IdentifierNode(Node):
                 self._lag_max_run = max(self._lag_max_run, lag)
                 self._lag_sum += lag
                 self._lag_n += 1
-        if not self.core.started and msg.index > 0 and self.resume_enabled:
-            # joining a run: resume from the last estimate if it comes (or has come)
-            self._buffer.append(msg)
-            del self._buffer[:-_BUFFER_MAX]
-            if self._waiting_since is None:
-                self._waiting_since = time.monotonic()
+        if not self.core.started and not self.join.closed and (
+                len(self.join) or self._joining(msg) or self._description_pending()):
+            if self.join.since is None:
                 self.get_logger().info(
                     f'first sample is {msg.index}, not 0: joining a running experiment; '
                     f'waiting up to {self.resume_timeout} s for the last estimate on '
-                    f'{RESUME_TOPIC}')
-            if self._resume_msg is not None and self._settled():
-                self._start_buffered()
+                    f'{RESUME_TOPIC}' if self._joining(msg) else
+                    f'first sample {msg.index} before the plant description: waiting up to '
+                    f'{self.resume_timeout} s for it (its dt)')
+            self.join.hold(self._now(), msg, _sample_bytes(msg))
+            self._check_join()
             return
         self._process(msg)
 
-    def _settled(self) -> bool:
-        return time.monotonic() - self._created >= self.join_settle
+    def _joining(self, first: PlantSample) -> bool:
+        """Whether a first sample ``first`` means joining a run that is going on."""
+        return self.resume_enabled and first.index > 0
+
+    def _description_pending(self) -> bool:
+        """A plant description is offered and has not come yet."""
+        return self.plant_dt is None and self.count_publishers(topics.DESCRIPTION) > 0
 
     def _process(self, msg: PlantSample):
         index, t, x, u = sample_to_arrays(msg)
@@ -178,7 +220,7 @@ class IdentifierNode(Node):
         self.pub_estimate.publish(estimate_msg(est, msg.header.stamp, msg.header.frame_id))
         self.estimates_out += 1
         if self.core.divergences > self._div_reported:
-            now = time.monotonic()
+            now = self._now()
             if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
                 self._last_error_diag = now
                 self.get_logger().error(f'divergence at sample {self.core.last_divergence[0]}: '
@@ -197,13 +239,36 @@ class IdentifierNode(Node):
                 f'{msg.n}, {msg.m}; this node runs {self.scenario.name!r} with {n}, {m}')
             return
         self._resume_msg = msg
-        if self._buffer and self._settled():
-            self._start_buffered()
+        self._check_join()
+
+    def on_description(self, msg: PlantDescription):
+        """The plant's description (latched): its dt is the sample period."""
+        dt = float(msg.dt)
+        if not dt > 0 or dt == float('inf'):
+            self.get_logger().warn(f'ignoring the plant description: dt = {dt!r}')
+            return
+        own = self.scenario.dt
+        if round(dt * 1e9) != round(own * 1e9):
+            self.dt_mismatch = (f'simulation.dt = {own!r} s of scenario {self.scenario.name!r} '
+                                f'disagrees with the plant\'s dt = {dt!r} s '
+                                f'({topics.DESCRIPTION}); using the plant\'s')
+            self.get_logger().error(self.dt_mismatch)
+        else:
+            self.dt_mismatch = ''
+        changed = dt != self.plant_dt
+        self.plant_dt = dt
+        if changed and not self.core.started:
+            self.core = self._make_core()
+        elif changed:
+            self.core.set_config(self._core_config(self.scenario.identifier))
+        if self.dt_mismatch:
+            self.publish_diagnostics()
+        self._check_join()
 
     def _start_buffered(self):
         """Resume from the resume message (if usable), then take the buffered samples."""
-        msg, buffered = self._resume_msg, self._buffer
-        self._buffer = []
+        buffered = self.join.release()
+        msg = self._resume_msg if buffered and self._joining(buffered[0]) else None
         if msg is not None and not self.core.started:
             try:
                 a = estimate_to_arrays(msg)
@@ -224,15 +289,27 @@ class IdentifierNode(Node):
         for sample in buffered:
             self._process(sample)
 
-    def _check_resume_wait(self):
-        if self._waiting_since is None or self.core.started or not self._buffer:
+    def _check_join(self):
+        """Start with the held samples once what they wait for has come, or the timeout."""
+        if self.core.started or self.join.closed or not len(self.join):
             return
-        if self._resume_msg is not None and self._settled():
-            self._start_buffered()
-        elif time.monotonic() - self._waiting_since >= self.resume_timeout:
-            self.get_logger().warn(
-                f'no resume estimate on {RESUME_TOPIC} after {self.resume_timeout} s: '
-                f'starting from G0, H0 at sample {self._buffer[0].index}')
+        first = self.join.peek()
+        resume_ok = not self._joining(first) or self._resume_msg is not None
+        description_ok = not self._description_pending()
+        decision = self.join.poll(self._now(), ready=resume_ok and description_ok)
+        if decision == TIMEOUT:
+            if not resume_ok:
+                self.get_logger().warn(
+                    f'no resume estimate on {RESUME_TOPIC} after {self.resume_timeout} s: '
+                    f'starting from G0, H0 at sample {first.index}')
+            if not description_ok:
+                self.get_logger().warn(
+                    f'no plant description after {self.resume_timeout} s: using simulation.dt'
+                    f' = {self.scenario.dt} s of the scenario')
+        if decision in (GO, TIMEOUT):
+            if self.join.evicted:
+                self.get_logger().warn(f'{self.join.evicted} samples evicted from the join '
+                                       f'buffer while waiting (counted as missed)')
             self._start_buffered()
 
     def on_set_parameters(self, params) -> SetParametersResult:
@@ -253,7 +330,7 @@ class IdentifierNode(Node):
             self.get_logger().warn(f'rejected parameter change: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self.scenario = scenario
-        self.core.set_config(scenario.identifier)
+        self.core.set_config(self._core_config(scenario.identifier))
         self.get_logger().info(f'gains changed ({", ".join(sorted(changes))}); in force from '
                                f'the next sample')
         return SetParametersResult(successful=True)
@@ -268,6 +345,8 @@ class IdentifierNode(Node):
             message = (f'divergence at sample {index}: {why}; back to a good state '
                        f'({core.divergences} in all)')
             self._div_reported = core.divergences
+        elif self.dt_mismatch:
+            level, message = DiagnosticStatus.ERROR, self.dt_mismatch
         elif rejected or core.gaps:
             level = DiagnosticStatus.WARN
             message = ', '.join(part for part in (
@@ -290,7 +369,8 @@ class IdentifierNode(Node):
             ('lag_max_ms', f'{self._lag_max:.3f}'),
             ('lag_max_run_ms', f'{self._lag_max_run:.3f}'),
             ('lag_mean_ms', f'{self._lag_sum / self._lag_n:.3f}' if self._lag_n else '0'),
-            ('buffered', len(self._buffer)),
+            ('buffered', len(self.join)), ('join_evicted', self.join.evicted),
+            ('dt', repr(self.scenario.dt if self.plant_dt is None else self.plant_dt)),
         ]
         self._lag_max, self._lag_sum, self._lag_n = 0.0, 0.0, 0
         values += [(f'rejected_{k}', v) for k, v in sorted(self.rejected.items())]
@@ -301,6 +381,8 @@ class IdentifierNode(Node):
             values.append(('last_divergence', core.last_divergence[1]))
         if self.last_problem:
             values.append(('last_rejection', self.last_problem))
+        if self.dt_mismatch:
+            values += [('dt_config', f'{self.scenario.dt!r}'), ('dt_plant', f'{self.plant_dt!r}')]
         status = DiagnosticStatus(
             level=level, name=f'{self.get_name()}: identifier', message=message,
             hardware_id=self.scenario.name,
@@ -309,17 +391,19 @@ class IdentifierNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
 
+    def close(self):
+        """Before the node goes: the last diagnostics."""
+        self.publish_diagnostics()
+
+
+def _sample_bytes(msg: PlantSample) -> int:
+    """Bytes of a sample message's arrays (what the join buffer bounds)."""
+    return 8 * (len(msg.x) + len(msg.u) + len(msg.x_abs) + len(msg.u_abs)) + 64
+
 
 def main(args=None):
-    """Run the identifier until SIGINT; exit 2 with one line on stderr for a bad config."""
-    def run(node):
-        lifecycle.spin(node)
-        return 0
-
-    def finish(node):
-        if node.context.ok():
-            node.publish_diagnostics()
-    return node_main('identifier', IdentifierNode, run, args=args, finish=finish)
+    """Run the identifier until stopped (exit 0); exit 2 with one line for a bad config."""
+    return lifecycle.main(IdentifierNode, args, prog='identifier')
 
 
 if __name__ == '__main__':

@@ -1,43 +1,156 @@
-"""Start and stop a node process deterministically on SIGINT and SIGTERM.
+"""The one ``main`` of every node process: init, build, spin, stop deterministically.
 
-rclpy's own signal handler shuts the context down from inside the signal, so whatever the
-node does next -- spin, publish its last diagnostics, close a bag -- can meet an invalid
-context ("failed to initialize wait set: context is not valid"), depending on where the
-signal landed. Instead, :func:`init` tells rclpy not to install its handlers and installs
-handlers that only set a flag; :func:`spin` spins in short slices until the flag is set (or
-the node says it is done), so shutdown always starts from the same place with a valid
-context, and the node's ``finally`` can still use ROS.
+:func:`main` has the Jazzy demos' shape -- ``rclpy.init(args=args)``, build the node, spin in
+``try``, catch ``KeyboardInterrupt`` and ``ExternalShutdownException``, and in ``finally``
+``destroy_node()`` then ``rclpy.try_shutdown()`` -- with two changes:
+
+- Signals. rclpy's own handler shuts the context down from inside the signal, and Python's
+  SIGINT handler raises ``KeyboardInterrupt`` at whatever bytecode runs, also inside a
+  pybind11 call such as ``take_message`` (which then ends in ``RuntimeError: Unable to
+  convert call argument``, exit 1). So rclpy gets no handlers, and SIGINT, SIGTERM and
+  SIGHUP only set a flag; the ``spin`` handed to the node raises :class:`Stopped` at its next
+  call, a point of the node's choosing with a valid context, and the ``finally`` can still
+  use ROS.
+- Errors. A bad ``--ros-args`` or parameter file, a bad scenario (``ConfigError``) or node
+  setting (``UserError``, rclpy's parameter exceptions) ends as one line
+  ``<prog>: invalid scenario: ...`` / ``<prog>: error: ...`` on stderr and exit code 2, never
+  a traceback.
+
+The node class's contract (duck-typed):
+
+- ``node_class(parameter_overrides=[...])`` declares and validates its parameters.
+- ``node.run(spin) -> int`` (optional) does the node's job, calling ``spin(timeout_s)`` to run
+  callbacks, and returns the exit code (0 done, 1 failed). Without ``run`` the node spins
+  until it is stopped: stopping is how it ends, exit 0 (identifier, recorder).
+- ``node.stopped_code(signum) -> int`` (optional): the exit code when a stop signal ended
+  ``run``; default ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
+- ``node.close()`` (optional) runs before ``destroy_node()`` (last diagnostics, closing a
+  bag); an error there is one line and exit 1.
 """
 
+import re
 import signal
+import sys
 import threading
+from typing import Optional
 
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['init', 'spin', 'stop_requested']
+from ebf_identifier.core.config import ConfigError
+from ebf_identifier.errors import UserError
+
+try:
+    from rclpy._rclpy_pybind11 import RCLError
+except ImportError:  # pragma: no cover
+    RCLError = RuntimeError
+
+__all__ = ['Stopped', 'STOP_SIGNALS', 'main', 'stop_requested']
+
+#: Signals that request a stop.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 _STOP = threading.Event()
+_SIGNUM: list = []
+
+
+class Stopped(Exception):
+    """Raised by ``spin`` once a stop signal has arrived; ``signum`` is the signal."""
+
+    def __init__(self, signum: int):
+        super().__init__(f'stopped by {signal.Signals(signum).name}')
+        self.signum = signum
 
 
 def _request_stop(signum, frame):
+    if not _SIGNUM:
+        _SIGNUM.append(signum)
     _STOP.set()
 
 
-def init(args=None) -> None:
-    """``rclpy.init`` without rclpy's signal handlers; SIGINT/SIGTERM request a stop."""
+def _install_handlers() -> None:
     _STOP.clear()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _request_stop)
-    signal.signal(signal.SIGTERM, _request_stop)
+    _SIGNUM.clear()
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _request_stop)
 
 
 def stop_requested() -> bool:
-    """Whether SIGINT or SIGTERM has arrived."""
+    """Whether a stop signal has arrived."""
     return _STOP.is_set()
 
 
-def spin(node, done=lambda: False, period: float = 0.05) -> None:
-    """Spin ``node`` until a stop is requested, ``done()`` is true, or rclpy shuts down."""
-    while not _STOP.is_set() and not done() and rclpy.ok():
-        rclpy.spin_once(node, timeout_sec=period)
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    # rcl's messages end in source locations (", at /project/src/parse.c:782")
+    text = ' '.join(re.sub(r', at \S+:\d+', '', str(exc)).split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+def main(node_class, args: Optional[list] = None, *, prog: str,
+         parameter_overrides: Optional[list] = None) -> int:
+    """Run one node of ``node_class`` in this process; return its exit code (see the module).
+
+    :param args: rclpy arguments (None: ``sys.argv``).
+    :param prog: the name errors are reported under (``<prog>: error: ...``).
+    :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
+    """
+    _install_handlers()
+    node = executor = None
+    code = 0
+    try:
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except (RCLError, RuntimeError, ValueError) as exc:
+            raise ConfigError('cannot start ROS (bad --ros-args or parameter file?): '
+                              f'{_one_line(exc)}') from None
+        try:
+            node = node_class(parameter_overrides=parameter_overrides or [])
+        except (InvalidParameterTypeException, InvalidParameterValueException,
+                ParameterUninitializedException, RCLError) as exc:
+            raise UserError(f'invalid parameter: {_one_line(exc)}') from None
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+
+        def spin(timeout: float) -> None:
+            if _STOP.is_set():
+                raise Stopped(_SIGNUM[0] if _SIGNUM else signal.SIGINT)
+            executor.spin_once(timeout_sec=timeout)
+
+        run = getattr(node, 'run', None)
+        if run is None:
+            while True:
+                spin(0.1)
+        code = int(run(spin) or 0)
+    except ConfigError as exc:
+        print(f'{prog}: invalid scenario: {exc}', file=sys.stderr)
+        code = 2
+    except UserError as exc:
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        code = 2
+    except (Stopped, KeyboardInterrupt, ExternalShutdownException) as exc:
+        signum = getattr(exc, 'signum', signal.SIGINT)
+        if node is not None and getattr(node, 'run', None) is None:
+            code = 0
+        elif hasattr(node, 'stopped_code'):
+            code = node.stopped_code(signum)
+        else:
+            code = 128 + signum
+    finally:
+        if node is not None:
+            try:
+                if hasattr(node, 'close'):
+                    node.close()
+            except Exception as exc:  # a failure to finish (disk full) is one line, exit 1
+                print(f'{prog}: error while stopping: {_one_line(exc)}', file=sys.stderr)
+                code = code or 1
+            finally:
+                if executor is not None:
+                    executor.shutdown()
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -8,7 +8,6 @@ core's validator. A bad value makes the node refuse to start, naming the paramet
 """
 
 import math
-import re
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
@@ -128,59 +127,3 @@ def _short(exc: BaseException) -> str:
     text = ' '.join(str(exc).split())
     return text if len(text) <= 200 else text[:197] + '...'
 
-
-def node_main(prog: str, factory, run, *, args=None, finish=None,
-              interrupted_code: int = 0) -> int:
-    """The Jazzy demo shape of every node's ``main``, with one-line errors for bad input.
-
-    ``rclpy.init`` (which parses ``--params-file``; through :mod:`.lifecycle`, so SIGINT and
-    SIGTERM only request a stop and shutdown starts from the spin loop with a valid context),
-    ``factory()`` (which declares and validates the parameters) and ``run(node) -> exit
-    code``, which spins with :func:`.lifecycle.spin`. A bad parameter file or value
-    ends as one line ``<prog>: invalid scenario: ...`` on stderr and exit code 2, never a
-    traceback; SIGINT ends with 0 (or what ``run`` returned). ``finish(node)`` runs before
-    the node is destroyed. After SIGINT the exit code is the node's ``interrupted_code``
-    attribute if it has one, else ``interrupted_code``.
-    """
-    import sys
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    from ebf_identifier.nodes import lifecycle
-    try:
-        from rclpy._rclpy_pybind11 import RCLError
-    except ImportError:  # pragma: no cover
-        RCLError = RuntimeError
-    node = None
-    code = 0
-    try:
-        try:
-            lifecycle.init(args=args)
-        except (RCLError, RuntimeError, ValueError) as exc:
-            # rcl's message ends in source locations (", at /project/src/parse.c:782")
-            text = re.sub(r', at \S+:\d+', '', str(exc))
-            raise ConfigError(f'cannot start ROS (bad --ros-args or parameter file?): '
-                              f'{_short(text)}') from None
-        try:
-            node = factory()
-        except (InvalidParameterTypeException, InvalidParameterValueException,
-                ParameterUninitializedException, RCLError) as exc:
-            raise ConfigError(_short(exc)) from None
-        code = run(node)
-        if lifecycle.stop_requested():
-            code = getattr(node, 'interrupted_code', interrupted_code)
-    except ConfigError as exc:
-        print(f'{prog}: invalid scenario: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = getattr(node, 'interrupted_code', interrupted_code)
-    finally:
-        if node is not None:
-            try:
-                if finish is not None:
-                    finish(node)
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-    return code

@@ -38,19 +38,26 @@ Before the first sample it waits until ``wait_for_sample_subscribers`` subscript
 sample topic and ``wait_for_estimate_subscribers`` to the estimate topic exist (the
 orchestrator sets them: identifier, monitor, recorder), then ``settle_time`` more seconds for
 DDS matching, or fails after ``wait_timeout``.
+
+The rules are the ROS-free protocols of :mod:`ebf_identifier.protocols` -- the window is an
+:class:`~ebf_identifier.protocols.AckWindow` (only acknowledgements of samples this node sent
+count: a rogue estimate is ignored and counted), the wait a
+:class:`~ebf_identifier.protocols.StartGate`, the stall handling a
+:class:`~ebf_identifier.protocols.StallWatch` -- told the time by one clock, the steady
+clock its timers run on. SIGINT, SIGTERM or SIGHUP mid-run: exit 128 + the signal (130 for
+SIGINT); after the end of the program, the run's own code.
 """
 
 import functools
 import sys
-import time
 
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import RunStatus
-import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
@@ -65,9 +72,15 @@ from ebf_identifier.nodes.conversions import status_msg
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
-from ebf_identifier.nodes.params import node_main
+from ebf_identifier.protocols import AckWindow
+from ebf_identifier.protocols import StallWatch
+from ebf_identifier.protocols import StartGate
+from ebf_identifier.protocols import TIMEOUT
+from ebf_identifier.protocols import WAIT
 
 MODES = ('realtime', 'fast')
+#: s the end of a run waits for the subscribers to acknowledge the last samples and status
+FLUSH_TIMEOUT = 2.0
 
 
 class PlantSimulator(Node):
@@ -113,32 +126,38 @@ class PlantSimulator(Node):
         self.pub_status = self.create_publisher(RunStatus, topics.STATUS, qos.LATCHED)
         self.pub_resume = self.create_publisher(IdentifierEstimate, RESUME_TOPIC, qos.LATCHED)
         self.pub_desc.publish(description_msg(self.scenario, self.sim.plant))
+        fast = self.mode == 'fast'
+        self.flow = AckWindow(self.window)
+        self.gate = StartGate({f'on {topics.SAMPLE}': self.wait_samples,
+                               f'on {topics.ESTIMATE}': self.wait_estimates},
+                              settle=self.settle_time, timeout=self.wait_timeout)
+        self.watch = StallWatch(stall_timeout=self.stall_timeout,
+                                trickle_period=self.trickle_period if fast else None,
+                                ack_timeout=self.ack_timeout if fast else None)
         self.published = 0
-        self.acked = -1
         self.trickled = 0
         self.resume_published = 0
         self.exit_code = None
         self.failure = ''
         self._last_estimate = None
-        self._stalled = False
-        self._last_trickle = 0.0
         self._next = None            # next sample to publish
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
         self._t_start = None
-        self._wait_since = time.monotonic()
-        self._ready_since = None
-        self._last_ack_time = None
-        if self.mode == 'fast':
+        self._tick = None
+        if fast:
             self.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.on_estimate,
                                      qos.STREAM)
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
-        self._tick = None
         self.get_logger().info(
             f'scenario {self.scenario.name}: {self.sim.samples_total} samples at dt = '
             f'{self.scenario.dt} s, mode {self.mode}')
 
     # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        """The steady clock, s (timers, protocols and pacing all use it)."""
+        return self._steady.now().nanoseconds * 1e-9
+
     def _status(self, state, message=''):
         t = 0.0 if self._next is None else self._next.t
         self.pub_status.publish(status_msg(
@@ -146,15 +165,12 @@ class PlantSimulator(Node):
             samples_total=self.sim.samples_total, t=t, frame_id=self.scenario.name,
             message=message))
 
-    @property
-    def interrupted_code(self) -> int:
-        """Exit code after SIGINT: 130 while running, else the run's own."""
-        return 130 if self.exit_code is None else self.exit_code
-
     def _finish(self, code, state, message):
         if self.exit_code is not None:
             return
         self.failure = message if code else ''
+        if self._tick is not None:
+            self._tick.cancel()
         self._status(state, message)
         (self.get_logger().info if code == 0 else self.get_logger().error)(message)
         self.exit_code = code
@@ -162,6 +178,7 @@ class PlantSimulator(Node):
     def _publish_next(self) -> bool:
         """Publish the pending sample and compute the one after; False at the end."""
         self.pub_sample.publish(sample_msg(self._next, self.scenario.name))
+        self.flow.sent(self._next.index)
         self.published += 1
         if self.sim.finished:
             self._next = None
@@ -177,31 +194,24 @@ class PlantSimulator(Node):
     # ------------------------------------------------------------------ callbacks
     def on_wait(self):
         """Wait for the subscribers, then start the pacing."""
-        subs_s = self.count_subscribers(topics.SAMPLE)
-        subs_e = self.count_subscribers(topics.ESTIMATE)
-        now = time.monotonic()
-        if subs_s < self.wait_samples or subs_e < self.wait_estimates:
-            self._ready_since = None
-            if now - self._wait_since > self.wait_timeout:
-                self._wait_timer.cancel()
-                self._finish(1, RunStatus.FAILED,
-                             f'no subscribers after {self.wait_timeout} s: {subs_s}/'
-                             f'{self.wait_samples} on {topics.SAMPLE}, {subs_e}/'
-                             f'{self.wait_estimates} on {topics.ESTIMATE}')
-            return
-        if self._ready_since is None:
-            self._ready_since = now
-        if now - self._ready_since < self.settle_time:
+        state = self.gate.update(self._now(), {
+            f'on {topics.SAMPLE}': self.count_subscribers(topics.SAMPLE),
+            f'on {topics.ESTIMATE}': self.count_subscribers(topics.ESTIMATE)})
+        if state == WAIT:
             return
         self._wait_timer.cancel()
+        if state == TIMEOUT:
+            self._finish(1, RunStatus.FAILED,
+                         f'no subscribers after {self.wait_timeout} s: {self.gate.reason}')
+            return
         try:
             self._next = self.sim.current()
         except PlantLeftEnvelope as exc:
             self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
             return
         self._status(RunStatus.RUNNING)
-        self._t_start = self._steady.now().nanoseconds
-        self._last_ack_time = now
+        self._t_start = self._now()
+        self.watch.start(self._t_start)
         if self.mode == 'realtime':
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
@@ -216,88 +226,86 @@ class PlantSimulator(Node):
 
     def on_tick(self):
         """Realtime: publish every sample whose scheduled time has come."""
-        elapsed = (self._steady.now().nanoseconds - self._t_start) * 1e-9
+        elapsed = self._now() - self._t_start
         while self._next is not None and self._next.index * self.scenario.dt <= elapsed + 1e-6:
             if not self._publish_next():
                 break
         if self._next is None and self.exit_code is None:
-            self._tick.cancel()
             self._finish(0, RunStatus.FINISHED,
                          f'program finished: {self.published} samples published')
 
     def _pump(self):
         """Fast: publish while fewer than ``window`` samples are unacknowledged."""
-        while self._next is not None and self._next.index - self.acked <= self.window:
+        while self._next is not None and self.flow.can_send(self._next.index):
             if not self._publish_next():
                 break
-        if self._next is None and self.exit_code is None and self.acked >= self.published - 1:
-            self._tick.cancel()
+        if self._next is None and self.exit_code is None and self.flow.all_acked:
             self._finish(0, RunStatus.FINISHED,
                          f'program finished: {self.published} samples published and '
                          f'acknowledged')
 
     def on_estimate(self, msg):
         """An estimate acknowledges its sample (fast mode) and is kept for a restart."""
-        if msg.index > self.acked:
-            self.acked = msg.index
-            self._last_ack_time = time.monotonic()
-            self._last_estimate = msg
-            if self._stalled:
-                self._stalled = False
-                self.get_logger().info(f'estimates again (sample {msg.index}); '
-                                       f'{self.trickled} samples trickled out meanwhile')
+        rogue = self.flow.rogue
+        if not self.flow.ack(msg.index):
+            if self.flow.rogue > rogue:
+                self.get_logger().warning(
+                    f'ignored an estimate of sample {msg.index}, which this node did not send '
+                    f'(last sent {self.flow.last_sent}; {self.flow.rogue} such in all)',
+                    throttle_duration_sec=1.0)
+            return
+        self._last_estimate = msg
+        if self.watch.ack(self._now()):
+            self.get_logger().info(f'estimates again (sample {msg.index}); '
+                                   f'{self.trickled} samples trickled out meanwhile')
         if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
             self._pump()
 
     def on_watchdog(self):
         """No estimate for a while: publish the last one for a restart; fast: trickle, fail."""
-        if self.exit_code is not None or self._last_ack_time is None:
+        if self.exit_code is not None or (self.mode != 'fast' and self._next is None):
             return
-        now = time.monotonic()
-        quiet = now - self._last_ack_time
-        if quiet > self.stall_timeout and not self._stalled and (
-                self._next is not None or self.mode == 'fast'):
-            self._stalled = True
+        now = self._now()
+        act = self.watch.poll(now)
+        if act.resume:
             if self._last_estimate is not None:
                 self.pub_resume.publish(self._last_estimate)
                 self.resume_published += 1
             self.get_logger().warn(
-                f'no estimate for {quiet:.2f} s (last acknowledged sample {self.acked}); '
-                f'last estimate published on {RESUME_TOPIC} for a restart'
+                f'no estimate for {self.watch.quiet(now):.2f} s (last acknowledged sample '
+                f'{self.flow.acked}); last estimate published on {RESUME_TOPIC} for a restart'
                 + ('; letting samples trickle out' if self.mode == 'fast' else ''))
-        if self.mode != 'fast':
-            return
-        if quiet > self.ack_timeout:
-            self._tick.cancel()
+        if act.fail:
             self._finish(1, RunStatus.FAILED,
                          f'no estimate for {self.ack_timeout} s (last acknowledged sample '
-                         f'{self.acked}, published {self.published})')
-            return
-        if self._stalled and self._next is not None and \
-                now - self._last_trickle >= self.trickle_period:
-            self._last_trickle = now
+                         f'{self.flow.acked}, published {self.published})')
+        elif act.trickle and self._next is not None:
             self.trickled += 1
             self._publish_next()
-        elif self._next is None and self.acked >= self.published - 1:
+        elif self._next is None and self.flow.all_acked:
             self._pump()
+
+    # ------------------------------------------------------------------ process
+    def run(self, spin) -> int:
+        """Spin until the program has ended; let the last messages out; the exit code."""
+        while self.exit_code is None:
+            spin(0.05)
+        if self.exit_code:
+            print(f'plant_simulator: {self.failure}', file=sys.stderr)
+        # let the latched status and the last samples reach the subscribers
+        deadline = self._now() + FLUSH_TIMEOUT
+        for pub in (self.pub_status, self.pub_sample):
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - self._now())))
+        return self.exit_code
+
+    def stopped_code(self, signum: int) -> int:
+        """Exit code after a stop signal: 128 + signum while running, else the run's own."""
+        return 128 + signum if self.exit_code is None else self.exit_code
 
 
 def main(args=None):
     """Run the plant simulator until its program ends; exit 0, 1 on failure, 2 bad config."""
-    def run(node):
-        lifecycle.spin(node, done=lambda: node.exit_code is not None)
-        if lifecycle.stop_requested():
-            return 130          # node_main reports the node's interrupted_code
-        code = node.exit_code or 0
-        if code:
-            print(f'plant_simulator: {node.failure}', file=sys.stderr)
-        # let the latched status and the last samples reach the subscribers
-        deadline = time.monotonic() + 2.0
-        for pub in (node.pub_status, node.pub_sample):
-            pub.wait_for_all_acked(rclpy.duration.Duration(
-                seconds=max(0.0, deadline - time.monotonic())))
-        return code
-    return node_main('plant_simulator', PlantSimulator, run, args=args, interrupted_code=130)
+    return lifecycle.main(PlantSimulator, args, prog='plant_simulator')
 
 
 if __name__ == '__main__':

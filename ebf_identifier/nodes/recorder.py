@@ -42,7 +42,6 @@ import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
@@ -263,36 +262,20 @@ class Recorder(Node):
             + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
 
 
+
 def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
-    """Init rclpy, record until SIGINT/SIGTERM/shutdown, close the bag; return the exit code.
+    """Init rclpy, record until SIGINT/SIGTERM/SIGHUP/shutdown, close the bag; exit code.
 
     :param args: rclpy arguments (None: ``sys.argv``).
     :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
     """
-    lifecycle.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Recorder(parameter_overrides=parameter_overrides or [])
-        lifecycle.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except UserError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return lifecycle.main(Recorder, args, prog='recorder',
+                          parameter_overrides=parameter_overrides)
 
 
 def main(args: Optional[list] = None) -> int:
     """Entry point of the ``recorder`` executable (Jazzy demo shape)."""
-    return run(args=args)
+    return lifecycle.main(Recorder, args, prog='recorder')
 
 
 __all__ = ['Recorder', 'main', 'next_free_output', 'resolve_output', 'run']

@@ -35,7 +35,13 @@ Parameters (read once at start):
 - ``settle_time``, ``wait_timeout``, ``ack_timeout`` (double, s).
 
 It exits 0 at the end of the bag (never, with ``loop``), 1 when the waiting or the flow
-control timed out, 2 on a bad parameter or bag. A progress bar goes to stderr when the replay
+control timed out, 2 on a bad parameter or bag, 128 + the signal when SIGINT (130), SIGTERM
+or SIGHUP stops it (0 with ``loop``, which runs until stopped).
+
+The flow control, the wait and the acknowledgement timeout are the plant simulator's, the
+ROS-free :class:`~ebf_identifier.protocols.AckWindow`,
+:class:`~ebf_identifier.protocols.StartGate` and :class:`~ebf_identifier.protocols.StallWatch`
+(only acknowledgements of samples this node replayed count), on one clock: ``time.monotonic``. A progress bar goes to stderr when the replay
 takes more than a few seconds.
 
 Run: ``ros2 run ebf_identifier replayer --ros-args -p bag:=runs/run1 -p mode:=fast`` or
@@ -48,10 +54,7 @@ from typing import Any
 from typing import Callable
 from typing import Optional
 
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
@@ -67,6 +70,11 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
+from ebf_identifier.protocols import AckWindow
+from ebf_identifier.protocols import GO
+from ebf_identifier.protocols import StallWatch
+from ebf_identifier.protocols import StartGate
+from ebf_identifier.protocols import TIMEOUT
 from ebf_identifier.replay import Progress
 
 MODES = ('timed', 'fast')
@@ -143,9 +151,9 @@ class Replayer(Node):
             raise UserError(f'{self.reader.path}: nothing to replay (no topic with an '
                             'installed type selected)')
 
-        self.acked: Optional[int] = None
+        self.flow: Optional[AckWindow] = None        # fast mode, per pass
+        self.watch = StallWatch(ack_timeout=self.ack_timeout)
         self._sample_cls = None
-        self._last_ack_time = time.monotonic()
         self.published = 0
         if self.mode == 'fast':
             if topic_names.SAMPLE not in self._pubs:
@@ -216,36 +224,31 @@ class Replayer(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _on_estimate(self, msg: Any) -> None:
-        if self.acked is None or msg.index > self.acked:
-            self.acked = msg.index
-            self._last_ack_time = time.monotonic()
+        if self.flow is not None and self.flow.ack(msg.index):
+            self.watch.ack(time.monotonic())
 
     # ------------------------------------------------------------------ replay
     def _wait_for_graph(self, spin: Callable[[float], None]) -> bool:
         # the sample topic; a bag without one: every replayed topic
         watched = ([topic_names.SAMPLE] if topic_names.SAMPLE in self._pubs
                    else sorted(self._pubs))
-        since, ready_since = time.monotonic(), None
+        subs, acks = f'on {", ".join(watched)}', f'publisher(s) of {topic_names.ESTIMATE}'
+        gate = StartGate({subs: self.wait_subscribers, acks: int(self.mode == 'fast')},
+                         settle=self.settle_time, timeout=self.wait_timeout)
         while True:
-            subs = min(self.count_subscribers(t) for t in watched)
-            acks = self.count_publishers(topic_names.ESTIMATE) if self.mode == 'fast' else 1
-            now = time.monotonic()
-            if subs >= self.wait_subscribers and acks >= 1:
-                ready_since = ready_since or now
-                if now - ready_since >= self.settle_time:
-                    return True
-            else:
-                ready_since = None
-                if now - since > self.wait_timeout:
-                    self.get_logger().error(
-                        f'no subscribers after {self.wait_timeout:g} s: {subs}/'
-                        f'{self.wait_subscribers} on {", ".join(watched)}'
-                        + (f', {acks}/1 publisher(s) of {topic_names.ESTIMATE} (fast mode '
-                           'needs a live identifier)' if self.mode == 'fast' else ''))
-                    return False
+            state = gate.update(time.monotonic(), {
+                subs: min(self.count_subscribers(t) for t in watched),
+                acks: self.count_publishers(topic_names.ESTIMATE)})
+            if state == GO:
+                return True
+            if state == TIMEOUT:
+                self.get_logger().error(
+                    f'no subscribers after {self.wait_timeout:g} s: {gate.reason}'
+                    + (' (fast mode needs a live identifier)' if self.mode == 'fast' else ''))
+                return False
             spin(0.05)
 
-    def play(self, spin: Callable[[float], None]) -> int:
+    def run(self, spin: Callable[[float], None]) -> int:
         """Replay the bag (again and again with ``loop``); return the exit code.
 
         :param spin: ``spin(timeout_s)`` runs this node's callbacks (the estimates, in fast
@@ -261,58 +264,71 @@ class Replayer(Node):
                 break
         self._flush()
         if code == 0:
+            ignored = self.flow.rogue if self.flow is not None else 0
             self.get_logger().info(
                 f'replay finished: {self.published} messages' + (
                     f' in {passes} passes' if passes > 1 else '') + (
                     f' (skipped, type not installed: {", ".join(self.skipped)})'
-                    if self.skipped else ''))
+                    if self.skipped else '') + (
+                    f'; {ignored} estimates of samples not replayed ignored' if ignored else ''))
         return code
+
+    def stopped_code(self, signum: int) -> int:
+        """Exit code after a stop signal: 0 with ``loop`` (it runs until stopped), else
+        128 + signum."""
+        return 0 if self.loop else 128 + signum
 
     def _play_once(self, spin: Callable[[float], None]) -> int:
         span = max(self.t_last - self.t_first, 0) * 1e-9
         progress = Progress(span, 'replay', unit='s')
         wall0, t0 = time.monotonic(), None
-        self.acked = None
-        last_sample = None
+        self.flow = AckWindow(self.window) if self.mode == 'fast' else None
+        self.watch = StallWatch(ack_timeout=self.ack_timeout)
         try:
             for m in self.reader.messages(topics=list(self._pubs)):
                 if m.log_time < self.t_first:
                     continue
                 t0 = m.log_time if t0 is None else t0
+                index = None
                 if self.mode == 'timed':
                     due = wall0 + (m.log_time - t0) * 1e-9 / self.rate
                     while (left := due - time.monotonic()) > 0:
                         spin(min(left, 0.05))
                 elif m.topic == topic_names.SAMPLE:
                     index = deserialize_message(bytes(m.data), self._sample_cls).index
-                    if self.acked is None:
-                        self.acked = index - 1
-                        self._last_ack_time = time.monotonic()
+                    if not self.watch.started:
+                        self.watch.start(time.monotonic())
+                    if self.flow.last_sent is not None and index <= self.flow.last_sent:
+                        self.get_logger().warning(
+                            f'sample {index} after sample {self.flow.last_sent} (a new run in '
+                            'the bag?): flow control starts again')
+                        self.flow = AckWindow(self.window)
                     # publish while fewer than `window` samples are unacknowledged
-                    while index - self.acked > self.window:
+                    while not self.flow.can_send(index):
                         if not self._wait_ack(spin):
                             return 1
-                    last_sample = index
                 data = m.data if isinstance(m.data, bytes) else bytes(m.data)
                 self._pubs[m.topic].publish(data)
                 self.published += 1
+                if index is not None:
+                    self.flow.sent(index)
                 if self.mode == 'fast':
                     spin(0.0)
                 progress.update((m.log_time - self.t_first) * 1e-9)
-            if last_sample is not None:  # fast: the last sample acknowledged too
-                while self.acked < last_sample:
-                    if not self._wait_ack(spin):
-                        return 1
+            # fast: the last sample acknowledged too
+            while self.flow is not None and not self.flow.all_acked:
+                if not self._wait_ack(spin):
+                    return 1
         finally:
             progress.close()
         return 0
 
     def _wait_ack(self, spin: Callable[[float], None]) -> bool:
         spin(0.05)
-        if time.monotonic() - self._last_ack_time > self.ack_timeout:
+        if self.watch.poll(time.monotonic()).fail:
             self.get_logger().error(
                 f'no estimate on {topic_names.ESTIMATE} for {self.ack_timeout:g} s (last '
-                f'acknowledged sample {self.acked}); is an identifier running?')
+                f'acknowledged sample {self.flow.acked}); is an identifier running?')
             return False
         return True
 
@@ -323,41 +339,20 @@ class Replayer(Node):
             pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
+
 def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
-    """Init rclpy, replay, shut down; return the exit code.
+    """Init rclpy, replay, shut down; return the exit code (``ebf_identifier replay``).
 
     :param args: rclpy arguments (None: ``sys.argv``).
     :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
     """
-    lifecycle.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Replayer(parameter_overrides=parameter_overrides or [])
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-
-        def spin(timeout):
-            # SIGINT/SIGTERM only set a flag (lifecycle): stop here, with a valid context
-            if lifecycle.stop_requested():
-                raise KeyboardInterrupt
-            executor.spin_once(timeout_sec=timeout)
-        code = node.play(spin)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0 if node is not None and node.loop else 130
-    except UserError as exc:
-        print(f'replayer: error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return lifecycle.main(Replayer, args, prog='replayer',
+                          parameter_overrides=parameter_overrides)
 
 
 def main(args: Optional[list] = None) -> int:
     """Entry point of the ``replayer`` executable (Jazzy demo shape)."""
-    return run(args=args)
+    return lifecycle.main(Replayer, args, prog='replayer')
 
 
 __all__ = ['Replayer', 'main', 'playback_qos', 'run']

@@ -58,6 +58,10 @@ class JoinBuffer:
         """Bytes held."""
         return self._bytes
 
+    def peek(self):
+        """The oldest item held (None: nothing held)."""
+        return self._items[0][0] if self._items else None
+
     def hold(self, now: float, item, nbytes: int) -> None:
         """Hold ``item`` (of ``nbytes`` bytes), evicting the oldest beyond the bounds.
 

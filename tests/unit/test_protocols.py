@@ -195,8 +195,10 @@ def buffer(**kw):
 def test_join_waits_for_ready_and_settled_then_releases_in_order_and_frees():
     b = buffer()
     assert b.poll(1.0, ready=True) == WAIT               # nothing held: nothing to decide
+    assert b.peek() is None
     b.hold(0.1, 'a', 10)
     b.hold(0.2, 'b', 10)
+    assert b.peek() == 'a' and len(b) == 2 and b.nbytes == 20
     assert b.poll(0.3, ready=True) == WAIT               # not settled
     assert b.poll(0.6, ready=False) == WAIT
     assert b.poll(0.6, ready=True) == GO
