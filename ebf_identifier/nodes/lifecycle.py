@@ -14,7 +14,7 @@
 - Errors. A bad ``--ros-args`` or parameter file, a bad scenario (``ConfigError``) or node
   setting (``UserError``, rclpy's parameter exceptions) ends as one line
   ``<prog>: invalid scenario: ...`` / ``<prog>: error: ...`` on stderr and exit code 2, never
-  a traceback.
+  a traceback. An ``OSError`` (a full or read-only disk) is one line and exit 1.
 
 The node class's contract (duck-typed):
 
@@ -132,6 +132,9 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
     except UserError as exc:
         print(f'{prog}: error: {exc}', file=sys.stderr)
         code = 2
+    except OSError as exc:  # a disk that is full or read-only: one line naming the path
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        code = 1
     except (Stopped, KeyboardInterrupt, ExternalShutdownException) as exc:
         signum = getattr(exc, 'signum', signal.SIGINT)
         if node is not None and getattr(node, 'run', None) is None:
