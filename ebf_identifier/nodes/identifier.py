@@ -36,16 +36,11 @@ sample dies with its writer, and the point is to survive SIGKILL. The samples wa
 :class:`~ebf_identifier.protocols.JoinBuffer`, bounded in count and bytes; every sample it
 evicts is counted (``join_evicted`` in ``/diagnostics``, and as missed once it starts).
 
-The sample period comes from the plant: ``dt`` of the latched ``/ebf/plant/description``
-(``PlantDescription``). When the scenario's own ``simulation.dt`` disagrees, the node logs an
-error, reports it in ``/diagnostics`` (ERROR naming both values, ``dt_config``/``dt_plant``)
-and uses the plant's, so that no false gaps are counted. A first sample that arrives while a
-plant description is offered but not yet received waits (in the join buffer) for it, at
-most ``resume_timeout`` s; the rare description that arrives after the first sample changes
-the period from the next sample on (as a gain change does, counted in ``gains_revision``).
-
-One clock: timers and waits run on the steady clock; SIGINT, SIGTERM or SIGHUP end the node
-with exit 0 (it runs until it is stopped).
+The sample period is the plant's ``dt`` (latched ``/ebf/plant/description``). If the
+scenario's ``simulation.dt`` disagrees: an error log line, ``/diagnostics`` ERROR naming
+both (``dt_config``, ``dt_plant``), and the plant's is used, so no false gaps are counted.
+Samples that come before an offered description wait for it in the join buffer (at most
+``resume_timeout`` s). One clock, the steady clock; a stop signal ends the node, exit 0.
 
 The gains (``identifier.C``, ``identifier.P``, ``identifier.Gamma``, ``identifier.Lambda``,
 ``identifier.vary``, schedule values) can be changed while it runs with a parameter set;
