@@ -120,8 +120,14 @@ class BagWriter:
     """Write one bag directory; use as a context manager or call :meth:`close` in ``finally``.
 
     :param path: The bag directory ``<name>/`` to create; it must not exist yet.
-    :param compression: ``'zstd'`` (chunk compression, as ``--compression-format zstd`` with the
-        mcap plugin) or ``'none'``.
+    :param compression: ``'zstd'`` or ``'none'``. ``'zstd'`` is MCAP chunk compression, the
+        kind ``ros2 bag record -s mcap --storage-preset-profile zstd_fast`` selects (not
+        ``--compression-format zstd``, rosbag2's file/message compression, which the mcap
+        plugin rejects). It is not that preset exactly: ``zstd_fast`` is ``compression: Zstd,
+        compressionLevel: Fastest`` (zstd level -5), ``noChunkCRC: true`` and 768 KiB chunks;
+        here it is zstd level 3 (python-zstandard's default), chunk CRCs on, ``chunk_size``
+        chunks, closer to ``--storage-config-file`` with ``compression: Zstd``,
+        ``chunkSize: 262144``.
     :param chunk_size: Uncompressed bytes after which a chunk is written.
     :param flush_period: Wall-time age (s) of the oldest pending message after which the chunk
         is written anyway.
@@ -200,8 +206,11 @@ class BagWriter:
                   definition: Optional[tuple[str, str]] = None) -> None:
         """Add a topic (an MCAP channel), and its type's schema if it is the first of that type.
 
-        Adding a topic again with the same type only replaces its offered QoS in
-        ``metadata.yaml`` (the MCAP channel, once written, cannot change).
+        A topic's offered QoS is fixed when it is added, in the MCAP channel and in
+        ``metadata.yaml`` alike: adding it again with the same type changes nothing, as
+        rosbag2's ``SequentialWriter::create_topic`` does. The two must agree: rosbags'
+        ``Reader`` pairs each channel with the ``metadata.yaml`` topic of equal QoS and returns
+        no message of a channel that has none.
 
         :param name: Topic name, e.g. ``'/ebf/plant/sample'``.
         :param type_name: Type, e.g. ``'ebf_identifier_msgs/msg/PlantSample'``.
@@ -220,7 +229,6 @@ class BagWriter:
                 if known.type_name != type_name:
                     raise BagError(f'{self.path}: topic {name} is already recorded as '
                                    f'{known.type_name}, not {type_name}')
-                known.offered_qos = offers
                 return
             if type_hash is None:
                 type_hash = schema.type_hash(type_name)

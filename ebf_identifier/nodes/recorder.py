@@ -1,11 +1,20 @@
 """The ``recorder`` node: record topics of the graph into an MCAP bag, as ``ros2 bag record``.
 
-It discovers publishers of the wanted topics (a timer polls the graph), subscribes with
-``raw=True`` and a QoS adapted to the offers as rosbag2 does (reliable only if every publisher
-is, transient_local only if every publisher is; a deep KEEP_LAST so a 100 Hz stream is not
-dropped while the executor is busy), and writes the serialized bytes untouched with
-``log_time`` = receive time and ``publish_time`` = source time. Each topic keeps its
-publishers' offered QoS and type hash, so the bag replays like one made by rosbag2.
+It discovers publishers of the wanted topics (a timer polls the graph every
+``discovery_period``, 0.1 s as rosbag2's ``--polling-interval``), subscribes with ``raw=True``
+and a QoS adapted to the offers as rosbag2 does (reliable only if every publisher is,
+transient_local only if every publisher is; a deep KEEP_LAST so a 100 Hz stream is not dropped
+while the executor is busy), and writes the serialized bytes untouched with ``log_time`` =
+receive time and ``publish_time`` = source time. Each topic keeps the offered QoS and type hash
+of the publishers it was first recorded from -- in the MCAP channel and in ``metadata.yaml``
+alike, as rosbag2 does; a publisher that joins later is recorded too (with a warning if its
+QoS cannot reach the subscription) -- so the bag replays like one made by rosbag2.
+
+Started first, nothing is lost: the project's own topics (:data:`PROJECT_TOPICS`, types and QoS
+known) are subscribed at start, before any publisher exists, so a run started afterwards finds
+the recorder among the subscribers its plant simulator waits for, and its first messages reach
+the recorder like any subscriber's. Such a topic enters the bag with its first publisher (or
+first message); if the publishers' offers need another QoS, it is subscribed again with it.
 
 The scenario is stored with the bag: the first ``/ebf/plant/description`` received is decoded
 (the only message that is) and its ``scenario`` and ``scenario_yaml`` go into the bag's
@@ -24,7 +33,8 @@ Parameters (all read once at start):
   bag beside it, ``<output>-2`` (then ``-3``, ...), so the first bag is never touched and stays
   readable (recovered up to its last chunk if the recorder was killed); ``fail`` refuses.
   Nothing is ever overwritten.
-- ``discovery_period`` (double, s): how often the graph is polled for new publishers.
+- ``discovery_period`` (double, s): how often the graph is polled for new publishers
+  (default 0.1, rosbag2's default polling interval).
 
 Run: ``ros2 run ebf_identifier recorder --ros-args -p output:=runs/run1`` or
 ``python -m ebf_identifier.nodes.recorder --ros-args -p output:=runs/run1``; Ctrl-C (SIGINT)
@@ -44,7 +54,6 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
 from ebf_identifier import topics as topic_names
@@ -54,6 +63,7 @@ from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
 from ebf_identifier.nodes import lifecycle
+from ebf_identifier.nodes import qos as graph_qos
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
@@ -66,6 +76,17 @@ RECORD_DEPTH = KEEP_EVERYTHING_DEPTH
 FLUSH_CHECK_PERIOD = 0.25
 
 DESCRIPTION_TYPE = 'ebf_identifier_msgs/msg/PlantDescription'
+
+#: The project's topics: type and the QoS their publishers offer (ebf_identifier.nodes.qos).
+#: Wanted ones are subscribed at start, before any publisher exists.
+PROJECT_TOPICS = {
+    topic_names.SAMPLE: ('ebf_identifier_msgs/msg/PlantSample', graph_qos.STREAM),
+    topic_names.DESCRIPTION: (DESCRIPTION_TYPE, graph_qos.LATCHED),
+    topic_names.STATUS: ('ebf_identifier_msgs/msg/RunStatus', graph_qos.LATCHED),
+    topic_names.ESTIMATE: ('ebf_identifier_msgs/msg/IdentifierEstimate', graph_qos.STREAM),
+    topic_names.RESUME: ('ebf_identifier_msgs/msg/IdentifierEstimate', graph_qos.LATCHED),
+    topic_names.DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', graph_qos.DIAGNOSTICS),
+}
 
 
 def resolve_output(output: str, output_root: str = '') -> Path:
@@ -103,9 +124,16 @@ def next_free_output(output: Path) -> Path:
     return candidate
 
 
-def _qos_from_offers(offers: list) -> QoSProfile:
+def _policies_from_offers(offers: list) -> tuple[str, str]:
     adapted = adapt_request_to_offers(offers)
-    return qos_profile(adapted['reliability'], adapted['durability'], RECORD_DEPTH)
+    return adapted['reliability'], adapted['durability']
+
+
+def _reaches(offer: dict, policies: tuple[str, str]) -> bool:
+    """Whether a publisher offering ``offer`` delivers to a subscription with ``policies``."""
+    reliability, durability = policies
+    return not ((offer['reliability'] == 'best_effort' and reliability == 'reliable')
+                or (offer['durability'] == 'volatile' and durability == 'transient_local'))
 
 
 class Recorder(Node):
@@ -141,11 +169,17 @@ class Recorder(Node):
         self._wanted = set(self.get_parameter('topics').value or ())
         period = self.get_parameter('discovery_period').value
         self.bag = BagWriter(output, compression=compression)
-        self._recorded: dict[str, str] = {}  # topic -> type
+        self._recorded: dict[str, str] = {}  # topic -> type, once in the bag
         self._subscriptions_by_topic: dict[str, Any] = {}
-        self._offers: dict[str, list] = {}
+        self._policies: dict[str, tuple[str, str]] = {}  # topic -> (reliability, durability)
+        self._types: dict[str, str] = {}  # topic -> type of its subscription
+        self._publishers_seen: dict[str, list] = {}
         self._skipped: set[str] = set()
         self._have_description = False
+        for topic in sorted(self._wanted & set(PROJECT_TOPICS)):
+            type_name, profile = PROJECT_TOPICS[topic]
+            self._ensure_subscription(topic, type_name, (
+                profile.reliability.name.lower(), profile.durability.name.lower()))
         self._discovery_timer = self.create_timer(period, self._discover)
         self._flush_timer = self.create_timer(FLUSH_CHECK_PERIOD, self.bag.flush_if_due)
         self.get_logger().info(
@@ -169,7 +203,7 @@ class Recorder(Node):
         self.declare_parameter('if_exists', 'new', ParameterDescriptor(
             description="If output exists: 'new' (record into <output>-2, -3, ...) or 'fail'.",
             read_only=True))
-        self.declare_parameter('discovery_period', 0.5, ParameterDescriptor(
+        self.declare_parameter('discovery_period', 0.1, ParameterDescriptor(
             description='Seconds between polls of the graph for new publishers.',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)],
             read_only=True))
@@ -185,47 +219,91 @@ class Recorder(Node):
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
                 continue  # as rosbag2: a topic is recorded once it has a publisher
-            offers = [offered_profile(info.qos_profile) for info in infos]
             if topic in self._recorded:
-                if offers != self._offers[topic]:
-                    self._offers[topic] = offers
-                    self.bag.add_topic(topic, self._recorded[topic], offers)
+                self._check_publishers(topic, infos)
                 continue
             if len(types) != 1:
                 self._skip(topic, f'has several types ({", ".join(types)})')
                 continue
-            self._subscribe(topic, types[0], offers, infos)
+            if self._types.get(topic, types[0]) != types[0]:
+                self._skip(topic, f'has type {types[0]}, not {self._types[topic]}')
+                continue
+            offers = [offered_profile(info.qos_profile) for info in infos]
+            if adapt_request_to_offers(offers)['mixed']:
+                self.get_logger().warning(
+                    f'{topic}: publishers offer different QoS; recording best-effort/volatile')
+            if self._ensure_subscription(topic, types[0], _policies_from_offers(offers)):
+                self._add_to_bag(topic, types[0], infos)
 
     def _skip(self, topic: str, why: str) -> None:
         self._skipped.add(topic)
+        subscription = self._subscriptions_by_topic.pop(topic, None)
+        if subscription is not None:
+            self.destroy_subscription(subscription)
         self.get_logger().warning(f'not recording {topic}: {why}')
 
-    def _subscribe(self, topic: str, type_name: str, offers: list, infos: list) -> None:
+    def _ensure_subscription(self, topic: str, type_name: str,
+                             policies: tuple[str, str]) -> bool:
+        """Subscribe ``topic`` with ``policies`` unless it already is; False if it cannot be."""
+        if self._policies.get(topic) == policies:
+            return True
         try:
             cls = message_class(type_name)
         except UserError as exc:
             self._skip(topic, str(exc))
-            return
-        hashes = {str(info.topic_type_hash) for info in infos}
-        type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
-        if not type_hash:
-            type_hash = installed_type_hash(type_name)
-        self.bag.add_topic(topic, type_name, offers, type_hash=type_hash)
-        if adapt_request_to_offers(offers)['mixed']:
+            return False
+        old = self._subscriptions_by_topic.pop(topic, None)
+        if old is not None:
             self.get_logger().warning(
-                f'{topic}: publishers offer different QoS; recording best-effort/volatile')
-        qos = _qos_from_offers(offers)
+                f'{topic}: its publishers offer {"/".join(policies)}; subscribing again with it')
+            self.destroy_subscription(old)
 
         def callback(data: bytes, info: dict) -> None:
             self._on_message(topic, type_name, cls, data, info)
 
         self._subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, qos, raw=True)
+            cls, topic, callback, qos_profile(*policies, RECORD_DEPTH), raw=True)
+        self._policies[topic] = policies
+        self._types[topic] = type_name
+        return True
+
+    def _add_to_bag(self, topic: str, type_name: str, infos: list) -> None:
+        """Add ``topic`` to the bag with its publishers' offers, which stay as they are then."""
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        if not offers and topic in PROJECT_TOPICS:  # a message before its publisher showed
+            offers = [offered_profile(PROJECT_TOPICS[topic][1])]
+        hashes = {str(info.topic_type_hash) for info in infos}
+        type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
+        if not type_hash:
+            type_hash = installed_type_hash(type_name)
+        self.bag.add_topic(topic, type_name, offers, type_hash=type_hash)
         self._recorded[topic] = type_name
-        self._offers[topic] = offers
+        self._publishers_seen[topic] = offers
+        reliability, durability = self._policies[topic]
         self.get_logger().info(
-            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
-            f'{qos.durability.name.lower()}, {len(offers)} publisher(s))')
+            f'recording {topic} [{type_name}] ({reliability}, {durability}, '
+            f'{len(infos)} publisher(s))')
+
+    def _check_publishers(self, topic: str, infos: list) -> None:
+        """A publisher joined (or left) a recorded topic: warn if it cannot be recorded.
+
+        The bag keeps the offers the topic was added with, in the MCAP channel and in
+        ``metadata.yaml`` alike (rosbag2 does the same); readers such as rosbags return no
+        message of a channel whose QoS disagrees with ``metadata.yaml``.
+        """
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        if offers == self._publishers_seen[topic]:
+            return
+        self._publishers_seen[topic] = offers
+        unreachable = [o for o in offers if not _reaches(o, self._policies[topic])]
+        if unreachable:
+            reliability, durability = self._policies[topic]
+            self.get_logger().warning(
+                f'{topic}: a publisher offers {unreachable[0]["reliability"]}/'
+                f'{unreachable[0]["durability"]}, which the {reliability}/{durability} '
+                f'subscription cannot receive: its messages are not recorded')
+        else:
+            self.get_logger().info(f'{topic}: now {len(offers)} publisher(s), all recorded')
 
     # ------------------------------------------------------------------ messages
     def _on_message(self, topic: str, type_name: str, cls: Any, data: bytes,
@@ -234,6 +312,8 @@ class Recorder(Node):
         if received <= 0:
             received = self.get_clock().now().nanoseconds
         source = int(info.get('source_timestamp') or 0) or received
+        if topic not in self._recorded:  # subscribed at start; the poll has not seen it yet
+            self._add_to_bag(topic, type_name, self.get_publishers_info_by_topic(topic))
         self.bag.write(topic, data, received, source)
         if (topic == topic_names.DESCRIPTION and type_name == DESCRIPTION_TYPE
                 and not self._have_description):

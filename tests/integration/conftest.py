@@ -6,12 +6,23 @@ from tests.integration.graph import new_domain
 from tests.integration.graph import node_env
 from tests.integration.graph import Processes
 from tests.integration.graph import RclpyGraph
+from tests.integration.graph import release_domain
 
 
 @pytest.fixture
 def domain():
-    """A private ROS domain id for this test."""
-    return new_domain()
+    """A private ROS domain id for this test (no other test on the machine has it)."""
+    d = new_domain()
+    yield d
+    release_domain(d)
+
+
+@pytest.fixture(scope='module')
+def module_domain():
+    """A private ROS domain id for a module's shared run (e.g. one recorded run)."""
+    d = new_domain()
+    yield d
+    release_domain(d)
 
 
 @pytest.fixture

@@ -1,28 +1,57 @@
 """Helpers for tests on a real rclpy graph: private domains, processes, waiting.
 
 Every test gets its own ROS domain (:func:`new_domain`) and localhost-only discovery, so
-tests, parallel runs and other programs on the machine do not see each other. Processes
+tests, parallel runs and other programs on the machine do not see each other: a domain is
+claimed with an exclusive lock on a file in the temporary directory, held until the test
+gives it back (or its process ends), so two test runs on one machine never share one. Processes
 are started through :class:`Processes`, which stops (SIGINT, then SIGKILL) every one of
 them at teardown: no test leaves a process behind.
 """
 
-import itertools
+import fcntl
 import os
 import pathlib
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-# Domains 1..59 for this suite (0 is every default node's). Offset by pid so two pytest
-# processes on one machine rarely share a domain.
-_DOMAINS = itertools.cycle([1 + (os.getpid() * 7 + i) % 59 for i in range(59)])
+#: Domains for this suite: 1..101 (safe port range on Linux), except 0 (every default node's)
+#: and 47 (the default of ``tools/env.sh`` and ``run``, so a run by hand is never seen).
+DOMAINS = tuple(d for d in range(1, 102) if d != 47)
+_LOCK_DIR = pathlib.Path(tempfile.gettempdir()) / 'ebf_identifier-test-domains'
+_held: dict[int, int] = {}   # domain -> fd of its lock file, for this process
 
 
 def new_domain() -> int:
-    """A ROS domain id for one test."""
-    return next(_DOMAINS)
+    """Claim a ROS domain id no other test (in this process or any other) is using.
+
+    :raises RuntimeError: If every domain of :data:`DOMAINS` is in use.
+    """
+    _LOCK_DIR.mkdir(exist_ok=True)
+    start = os.getpid() % len(DOMAINS)   # processes start their search at different places
+    for k in range(len(DOMAINS)):
+        domain = DOMAINS[(start + k) % len(DOMAINS)]
+        if domain in _held:
+            continue
+        fd = os.open(_LOCK_DIR / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        _held[domain] = fd
+        return domain
+    raise RuntimeError(f'all {len(DOMAINS)} test domains are in use on this machine')
+
+
+def release_domain(domain: int) -> None:
+    """Give a domain of :func:`new_domain` back (its processes must have stopped)."""
+    fd = _held.pop(domain, None)
+    if fd is not None:
+        os.close(fd)   # closing drops the lock
 
 
 def node_env(domain: int, **extra) -> dict:

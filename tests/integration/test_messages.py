@@ -25,13 +25,12 @@ def fields_equal(a, b, path=''):
 
 
 @pytest.fixture(scope='module')
-def received(tmp_path_factory):
+def received(tmp_path_factory, module_domain):
     """Run the peer publisher in its own process and collect everything it published."""
-    from tests.integration.graph import new_domain
     from tests.integration.graph import node_env
     from tests.integration.graph import Processes
     from tests.integration.graph import RclpyGraph
-    domain = new_domain()
+    domain = module_domain
     procs = Processes(tmp_path_factory.mktemp('peer'), node_env(domain))
     graph = RclpyGraph(domain)
     got: dict = {t: [] for t in TYPES}

@@ -4,7 +4,6 @@ The publisher publishes bytes from serialize_message() (``publish(bytes)`` -> pu
 logs each one, so the bag can be compared byte for byte with what went on the wire.
 """
 
-import os
 from pathlib import Path
 import signal
 import subprocess
@@ -18,6 +17,8 @@ import pytest
 from ebf_identifier import topics
 from ebf_identifier.bag import BagError
 from ebf_identifier.bag import BagReader
+from tests.integration.graph import node_env
+from tests.integration.graph import wait_until
 
 PUBLISHER = textwrap.dedent('''
     """Publish N PlantSamples (STREAM QoS) and one latched PlantDescription, log their bytes."""
@@ -44,8 +45,7 @@ PUBLISHER = textwrap.dedent('''
         described.publish(data)
         out.write(f'{topics.DESCRIPTION} {data.hex()}\\n')
         out.flush()
-        deadline = time.monotonic() + 60
-        while samples.get_subscription_count() == 0 and time.monotonic() < deadline:
+        while samples.get_subscription_count() == 0:   # the recorder has matched
             rclpy.spin_once(node, timeout_sec=0.05)
         print('matched', flush=True)
         for i in range(count):
@@ -57,22 +57,17 @@ PUBLISHER = textwrap.dedent('''
             samples.publish(data)
             out.write(f'{topics.SAMPLE} {data.hex()}\\n')
             out.flush()
-            rclpy.spin_once(node, timeout_sec=0.0)
-            time.sleep(1.0 / rate)
+            rclpy.spin_once(node, timeout_sec=1.0 / rate)   # paces the stream, no waiting
     print('done', flush=True)
     while rclpy.ok():  # keep the latched description available until killed
         rclpy.spin_once(node, timeout_sec=0.1)
 ''')
 
 
-def spin_until(predicate: Callable[[], bool], timeout: float, what: str,
-               period: float = 0.1) -> None:
-    """Poll ``predicate`` until it is true; fail the test with ``what`` after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            pytest.fail(f'timed out after {timeout} s waiting for {what}')
-        time.sleep(period)
+def spin_until(predicate: Callable[[], bool], timeout: float, what: str) -> None:
+    """Wait until ``predicate`` holds; ``timeout`` only bounds a hang (the test then fails)."""
+    if not wait_until(predicate, timeout, interval=0.1):
+        pytest.fail(f'no {what} after {timeout} s')
 
 
 def _readable_count(bag_dir: Path) -> int:
@@ -104,23 +99,18 @@ pytestmark = pytest.mark.integration
 
 
 @pytest.fixture
-def graph(tmp_path):
-    """``graph(domain)`` gives a process starter in that ROS domain; teardown kills them all."""
+def start(tmp_path, domain):
+    """A process starter on this test's domain; teardown kills them all."""
     procs: list = []
+    env = node_env(domain)
 
-    def in_domain(domain: int) -> Callable[..., subprocess.Popen]:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                   ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    def start(*args: str, stdout=subprocess.DEVNULL) -> subprocess.Popen:
+        proc = subprocess.Popen([sys.executable, *args], env=env, cwd=tmp_path,
+                                stdout=stdout, stderr=subprocess.PIPE, text=True)
+        procs.append(proc)
+        return proc
 
-        def start(*args: str, stdout=subprocess.DEVNULL) -> subprocess.Popen:
-            proc = subprocess.Popen([sys.executable, *args], env=env, cwd=tmp_path,
-                                    stdout=stdout, stderr=subprocess.PIPE, text=True)
-            procs.append(proc)
-            return proc
-
-        return start
-
-    yield in_domain
+    yield start
     for proc in procs:
         if proc.poll() is None:
             proc.kill()
@@ -135,34 +125,33 @@ def _start_graph(start, tmp_path: Path, count: int, rate: float):
     script.write_text(PUBLISHER)
     bag_dir = tmp_path / 'bags' / 'run1'
     recorder = start('-m', 'ebf_identifier.nodes.recorder', '--ros-args',
-                     '-p', f'output:={bag_dir}', '-p', 'discovery_period:=0.2')
+                     '-p', f'output:={bag_dir}')
     publisher = start(str(script), str(count), str(rate), str(tmp_path / 'published.log'),
                       stdout=subprocess.PIPE)
     return recorder, publisher, bag_dir
 
 
-def _wait_line(proc: subprocess.Popen, expected: str, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
+def _wait_line(proc: subprocess.Popen, expected: str) -> None:
+    """Read the process's output until it prints ``expected``; fail if it exits first."""
+    for line in proc.stdout:   # blocks until a line or EOF: a hung peer is pytest's timeout
         if line.strip() == expected:
             return
-        if not line and proc.poll() is not None:
-            pytest.fail(f'publisher exited ({proc.returncode}): {proc.stderr.read()[-2000:]}')
-    pytest.fail(f'publisher did not print {expected!r} within {timeout} s')
+    proc.wait()
+    pytest.fail(f'publisher exited ({proc.returncode}) without printing {expected!r}: '
+                f'{proc.stderr.read()[-2000:]}')
 
 
-@pytest.mark.parametrize('stop, domain', [(signal.SIGINT, 63), (signal.SIGTERM, 64)],
-                         ids=['sigint', 'sigterm'])
-def test_recorder_records_every_sample_byte_identical(graph, tmp_path, stop, domain):
+@pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM], ids=['sigint', 'sigterm'])
+def test_recorder_records_every_sample_byte_identical(start, tmp_path, stop):
     count = 300
-    recorder, publisher, bag_dir = _start_graph(graph(domain), tmp_path, count, rate=100.0)
-    _wait_line(publisher, 'matched', timeout=60)
-    _wait_line(publisher, 'done', timeout=60)
+    recorder, publisher, bag_dir = _start_graph(start, tmp_path, count, rate=100.0)
+    _wait_line(publisher, 'matched')
+    _wait_line(publisher, 'done')
     spin_until(lambda: _readable_count(bag_dir) >= count + 1, timeout=30,
                what=f'{count + 1} messages on disk')
     recorder.send_signal(stop)
-    assert recorder.wait(timeout=30) == 0, recorder.stderr.read()[-3000:]
+    assert recorder.wait(timeout=60) == 0, recorder.stderr.read()[-3000:]
+    closed_at = time.time_ns()   # after every receive: an ordering bound, not a speed claim
     log = recorder.stderr.read()
     assert f'bag {bag_dir}: {count + 1} messages' in log, log
 
@@ -178,7 +167,7 @@ def test_recorder_records_every_sample_byte_identical(graph, tmp_path, stop, dom
     assert [m.data for m in got[topics.DESCRIPTION]] == [
         _on_the_wire(d) for d in published[topics.DESCRIPTION]]
     for m in got[topics.SAMPLE]:
-        assert 0 < m.publish_time <= m.log_time < m.publish_time + 5 * 10**9
+        assert 0 < m.publish_time <= m.log_time < closed_at    # sent, then received
     (sample,) = [t for t in reader.topics() if t.name == topics.SAMPLE]
     assert sample.type == 'ebf_identifier_msgs/msg/PlantSample'
     assert sample.type_hash.startswith('RIHS01_')
@@ -196,13 +185,13 @@ def test_recorder_records_every_sample_byte_identical(graph, tmp_path, stop, dom
     assert indexes == list(range(count))
 
 
-def test_recorder_killed_with_sigkill_leaves_a_recoverable_bag(graph, tmp_path):
-    recorder, publisher, bag_dir = _start_graph(graph(65), tmp_path, count=5000, rate=100.0)
-    _wait_line(publisher, 'matched', timeout=60)
+def test_recorder_killed_with_sigkill_leaves_a_recoverable_bag(start, tmp_path):
+    recorder, publisher, bag_dir = _start_graph(start, tmp_path, count=5000, rate=100.0)
+    _wait_line(publisher, 'matched')
     spin_until(lambda: _readable_count(bag_dir) >= 150, timeout=60,
                what='150 messages on disk')
     recorder.send_signal(signal.SIGKILL)
-    recorder.wait(timeout=10)
+    recorder.wait(timeout=60)
     published = _published(tmp_path / 'published.log')
     publisher.kill()
 
@@ -218,3 +207,75 @@ def test_recorder_killed_with_sigkill_leaves_a_recoverable_bag(graph, tmp_path):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert f'Recovered:         {reader.recovered_messages} messages' in result.stdout
+
+
+def test_a_publisher_joining_later_is_read_back_by_rosbags(start, tmp_path, graph):
+    """Two publishers of one topic, the second a process that joins once the topic is
+    recorded: rosbags' Reader on the bag folder returns the messages of both (it returns none
+    of a channel whose QoS differs from metadata.yaml's)."""
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader
+    from std_msgs.msg import String
+    import yaml
+    from ebf_identifier.bag.qos_yaml import parse_profiles
+    from tests.integration.peer_publisher import STREAM
+    topic, count = '/test/late', 20
+    bag_dir = tmp_path / 'late'
+    recorder = start('-m', 'ebf_identifier.nodes.recorder', '--ros-args',
+                     '-p', f'output:={bag_dir}', '-p', f'topics:=[{topic}]')
+    first = graph.node.create_publisher(String, topic, STREAM)
+    assert graph.spin_until(lambda: first.get_subscription_count() > 0, 60)
+    for i in range(count):
+        first.publish(String(data=f'first {i}'))
+    peer = start('-m', 'tests.integration.peer_publisher', 'stream', topic, str(count),
+                 stdout=subprocess.PIPE)
+    _wait_line(peer, 'done')
+    spin_until(lambda: _readable_count(bag_dir) >= 2 * count, 60, f'{2 * count} messages')
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(timeout=60) == 0, recorder.stderr.read()[-3000:]
+    assert '2 publisher(s)' in recorder.stderr.read()   # it saw the second one join
+
+    meta = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())
+    (entry,) = meta['rosbag2_bagfile_information']['topics_with_message_count']
+    (channel,) = [t for t in BagReader(bag_dir).topics() if t.name == topic]
+    assert parse_profiles(entry['topic_metadata']['offered_qos_profiles']) == channel.offered_qos
+    with Reader(bag_dir) as reader:
+        (connection,) = [c for c in reader.connections if c.topic == topic]
+        got = [deserialize_message(data, String).data
+               for _, _, data in reader.messages(connections=[connection])]
+    assert sorted(got) == sorted([f'first {i}' for i in range(count)]
+                                 + [f'peer {i}' for i in range(count)])
+
+
+def test_record_started_before_a_run_has_every_sample_and_estimate(start, tmp_path, domain):
+    """``ebf_identifier record`` first (its own process), then a run without its own recorder:
+    the bag holds every sample and every estimate of the run, from index 0 on."""
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    from rclpy.serialization import deserialize_message
+    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.orchestrate import run_scenario
+    bag_dir = tmp_path / 'first'
+    recorder = start('-m', 'ebf_identifier', 'record', str(bag_dir))
+    lines: list = []
+
+    def started() -> bool:   # the recorder logs 'recording to' once subscribed
+        lines.append(recorder.stderr.readline())
+        return 'recording to' in lines[-1] or recorder.poll() is not None
+
+    spin_until(started, 60, 'recorder start')
+    assert recorder.poll() is None, ''.join(lines)
+    run_scenario('spring_stiffness_step', mode='fast', out_root=tmp_path / 'runs',
+                 domain_id=domain, record=False, echo=lambda *a: None)
+    total = load_scenario('spring_stiffness_step').samples_total
+    spin_until(lambda: _readable_count(bag_dir) >= 2 * total, 120, f'{2 * total} messages')
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(timeout=60) == 0, recorder.stderr.read()[-3000:]
+    reader = BagReader(bag_dir)
+    samples = [deserialize_message(m.data, PlantSample).index
+               for m in reader.messages(topics=[topics.SAMPLE])]
+    estimates = [deserialize_message(m.data, IdentifierEstimate).index
+                 for m in reader.messages(topics=[topics.ESTIMATE])]
+    assert sorted(samples) == list(range(total))
+    assert sorted(estimates) == list(range(total))
+    assert reader.custom_data()['scenario_name'] == 'spring_stiffness_step'

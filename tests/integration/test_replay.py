@@ -6,7 +6,8 @@ One run of ``spring_stiffness_step`` (fast mode, recorded) per module; then:
 - timed mode publishes every recorded message byte for byte, and ``rate`` scales the timing;
 - a topic whose type is not installed is skipped with a warning, the rest replayed.
 
-Domains: 90 for the recording run, 94-96 for the tests (fixed, per test).
+Domains: from the suite's allocator (tests/integration/graph.py), one for the recording run
+and one per test.
 """
 
 import time
@@ -22,22 +23,11 @@ from tests.integration.graph import recorded_run
 
 pytestmark = pytest.mark.integration
 
-RUN_DOMAIN = 90
-DOMAINS = {'test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates': 94,
-           'test_timed_replay_is_byte_identical_and_scaled_by_rate': 95,
-           'test_topic_of_a_type_not_installed_is_skipped_with_a_warning': 96}
-
-
-@pytest.fixture
-def domain(request):
-    """This module's fixed domain of each test (the suite's fixtures use it)."""
-    return DOMAINS[request.node.originalname]
-
 
 @pytest.fixture(scope='module')
-def recorded(tmp_path_factory):
+def recorded(tmp_path_factory, module_domain):
     """A real recorded run (RunResult)."""
-    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN)
+    return recorded_run(tmp_path_factory.mktemp('runs'), module_domain)
 
 
 def _recorded(bag, topic):

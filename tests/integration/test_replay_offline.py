@@ -1,7 +1,7 @@
 """Offline re-identification of a recorded bag (``ebf_identifier.replay.reidentify``).
 
 The bag comes from one real recorded run of ``spring_stiffness_step`` per module (a graph on
-domain 91, so those tests are marked integration); the error cases run the command line in
+a domain of its own, so those tests are marked integration); the error cases run the command line in
 a subprocess, as a user does.
 """
 
@@ -21,13 +21,11 @@ from tests.integration.graph import recorded_run
 
 pytestmark = pytest.mark.integration
 
-RUN_DOMAIN = 91
-
 
 @pytest.fixture(scope='module')
-def recorded(tmp_path_factory):
+def recorded(tmp_path_factory, module_domain):
     """A real recorded run (RunResult)."""
-    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN)
+    return recorded_run(tmp_path_factory.mktemp('runs'), module_domain)
 
 
 def _estimates(bag) -> list:

@@ -23,11 +23,9 @@ from tests.unit.test_report import WIDTH
 
 pytestmark = pytest.mark.integration
 
-DOMAIN_ID = 86
-
 
 @pytest.fixture(scope='module')
-def recorded_run(tmp_path_factory):
+def recorded_run(tmp_path_factory, module_domain):
     """A 10 s spring run (stiffness + input, g21 and h21 vary), recorded, with its bag."""
     from ebf_identifier.core.scenario import load_scenario
     from ebf_identifier.orchestrate import run_scenario
@@ -36,7 +34,7 @@ def recorded_run(tmp_path_factory):
         **{'simulation.duration': 10.0})
     path = root / 'spring_short.yaml'
     path.write_text(scenario.to_yaml())
-    result = run_scenario(path, mode='fast', out_root=root / 'runs', domain_id=DOMAIN_ID,
+    result = run_scenario(path, mode='fast', out_root=root / 'runs', domain_id=module_domain,
                           echo=lambda *a: None)
     assert result.bag is not None and result.estimates == scenario.samples_total
     return result
