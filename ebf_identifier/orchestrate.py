@@ -222,6 +222,25 @@ def format_summary(scenario, errors, coeffs) -> str:
     return '\n'.join(lines)
 
 
+def _recorders_started_before(monitor, procs, own: int, deadline: float) -> int:
+    """How many recorder nodes besides the run's own are on the graph.
+
+    A recorder subscribes to a topic only once it has discovered a publisher of it, so a
+    plant simulator that waits for its subscriptions loses none of its first messages to it.
+    They are counted once the monitor sees the run's identifier (and own recorder): by then
+    it has exchanged discovery with the participants already running.
+    """
+    def names():
+        return [name for name, _ in monitor.node.get_node_names_and_namespaces()]
+
+    while 'identifier' not in names() or names().count('recorder') < own:
+        monitor.spin(0.05)
+        bad = procs.failed()
+        if bad or time.monotonic() > deadline:
+            return 0   # the main loop reports the failure or the timeout
+    return names().count('recorder') - own
+
+
 def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                  domain_id: int | None = None, record: bool = True, localhost_only: bool = True,
                  timeout: float | None = None, echo=print) -> RunResult:
@@ -263,9 +282,11 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
             procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
                 '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
         procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
-        # who must be listening before the first sample: identifier, monitor (, recorder)
-        subs_sample = 2 + int(record)
-        subs_estimate = 1 + int(record) + int(mode == 'fast')
+        # who must be listening before the first sample: identifier, monitor (, recorder), and
+        # every recorder started before the run (e.g. `ebf_identifier record`)
+        others = _recorders_started_before(monitor, procs, int(record), t_start + timeout)
+        subs_sample = 2 + int(record) + others
+        subs_estimate = 1 + int(record) + int(mode == 'fast') + others
         procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
             *params, '-p', f'mode:={mode}',
             '-p', f'wait_for_sample_subscribers:={subs_sample}',

@@ -10,11 +10,10 @@ of the publishers it was first recorded from -- in the MCAP channel and in ``met
 alike, as rosbag2 does; a publisher that joins later is recorded too (with a warning if its
 QoS cannot reach the subscription) -- so the bag replays like one made by rosbag2.
 
-Started first, nothing is lost: the project's own topics (:data:`PROJECT_TOPICS`, types and QoS
-known) are subscribed at start, before any publisher exists, so a run started afterwards finds
-the recorder among the subscribers its plant simulator waits for, and its first messages reach
-the recorder like any subscriber's. Such a topic enters the bag with its first publisher (or
-first message); if the publishers' offers need another QoS, it is subscribed again with it.
+A topic is subscribed only once the recorder has discovered a publisher of it, so a recorder's
+subscription on the graph means it has found that publisher: a plant simulator that waits for
+the recorder's subscriptions (``wait_for_*_subscribers``; ``ebf_identifier run`` counts a
+recorder started before it) loses none of its first messages to it.
 
 The scenario is stored with the bag: the first ``/ebf/plant/description`` received is decoded
 (the only message that is) and its ``scenario`` and ``scenario_yaml`` go into the bag's
@@ -63,7 +62,6 @@ from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
 from ebf_identifier.nodes import lifecycle
-from ebf_identifier.nodes import qos as graph_qos
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
@@ -76,17 +74,6 @@ RECORD_DEPTH = KEEP_EVERYTHING_DEPTH
 FLUSH_CHECK_PERIOD = 0.25
 
 DESCRIPTION_TYPE = 'ebf_identifier_msgs/msg/PlantDescription'
-
-#: The project's topics: type and the QoS their publishers offer (ebf_identifier.nodes.qos).
-#: Wanted ones are subscribed at start, before any publisher exists.
-PROJECT_TOPICS = {
-    topic_names.SAMPLE: ('ebf_identifier_msgs/msg/PlantSample', graph_qos.STREAM),
-    topic_names.DESCRIPTION: (DESCRIPTION_TYPE, graph_qos.LATCHED),
-    topic_names.STATUS: ('ebf_identifier_msgs/msg/RunStatus', graph_qos.LATCHED),
-    topic_names.ESTIMATE: ('ebf_identifier_msgs/msg/IdentifierEstimate', graph_qos.STREAM),
-    topic_names.RESUME: ('ebf_identifier_msgs/msg/IdentifierEstimate', graph_qos.LATCHED),
-    topic_names.DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', graph_qos.DIAGNOSTICS),
-}
 
 
 def resolve_output(output: str, output_root: str = '') -> Path:
@@ -172,14 +159,9 @@ class Recorder(Node):
         self._recorded: dict[str, str] = {}  # topic -> type, once in the bag
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._policies: dict[str, tuple[str, str]] = {}  # topic -> (reliability, durability)
-        self._types: dict[str, str] = {}  # topic -> type of its subscription
         self._publishers_seen: dict[str, list] = {}
         self._skipped: set[str] = set()
         self._have_description = False
-        for topic in sorted(self._wanted & set(PROJECT_TOPICS)):
-            type_name, profile = PROJECT_TOPICS[topic]
-            self._ensure_subscription(topic, type_name, (
-                profile.reliability.name.lower(), profile.durability.name.lower()))
         self._discovery_timer = self.create_timer(period, self._discover)
         self._flush_timer = self.create_timer(FLUSH_CHECK_PERIOD, self.bag.flush_if_due)
         self.get_logger().info(
@@ -225,53 +207,37 @@ class Recorder(Node):
             if len(types) != 1:
                 self._skip(topic, f'has several types ({", ".join(types)})')
                 continue
-            if self._types.get(topic, types[0]) != types[0]:
-                self._skip(topic, f'has type {types[0]}, not {self._types[topic]}')
-                continue
             offers = [offered_profile(info.qos_profile) for info in infos]
             if adapt_request_to_offers(offers)['mixed']:
                 self.get_logger().warning(
                     f'{topic}: publishers offer different QoS; recording best-effort/volatile')
-            if self._ensure_subscription(topic, types[0], _policies_from_offers(offers)):
-                self._add_to_bag(topic, types[0], infos)
+            self._subscribe(topic, types[0], infos)
 
     def _skip(self, topic: str, why: str) -> None:
         self._skipped.add(topic)
-        subscription = self._subscriptions_by_topic.pop(topic, None)
-        if subscription is not None:
-            self.destroy_subscription(subscription)
         self.get_logger().warning(f'not recording {topic}: {why}')
 
-    def _ensure_subscription(self, topic: str, type_name: str,
-                             policies: tuple[str, str]) -> bool:
-        """Subscribe ``topic`` with ``policies`` unless it already is; False if it cannot be."""
-        if self._policies.get(topic) == policies:
-            return True
+    def _subscribe(self, topic: str, type_name: str, infos: list) -> None:
+        """Add ``topic`` to the bag, then subscribe it with a QoS adapted to the offers."""
         try:
             cls = message_class(type_name)
         except UserError as exc:
             self._skip(topic, str(exc))
-            return False
-        old = self._subscriptions_by_topic.pop(topic, None)
-        if old is not None:
-            self.get_logger().warning(
-                f'{topic}: its publishers offer {"/".join(policies)}; subscribing again with it')
-            self.destroy_subscription(old)
+            return
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        policies = _policies_from_offers(offers)
+        self._policies[topic] = policies
+        self._add_to_bag(topic, type_name, infos)   # before a message can arrive
 
         def callback(data: bytes, info: dict) -> None:
             self._on_message(topic, type_name, cls, data, info)
 
         self._subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, callback, qos_profile(*policies, RECORD_DEPTH), raw=True)
-        self._policies[topic] = policies
-        self._types[topic] = type_name
-        return True
 
     def _add_to_bag(self, topic: str, type_name: str, infos: list) -> None:
         """Add ``topic`` to the bag with its publishers' offers, which stay as they are then."""
         offers = [offered_profile(info.qos_profile) for info in infos]
-        if not offers and topic in PROJECT_TOPICS:  # a message before its publisher showed
-            offers = [offered_profile(PROJECT_TOPICS[topic][1])]
         hashes = {str(info.topic_type_hash) for info in infos}
         type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
         if not type_hash:
@@ -312,8 +278,6 @@ class Recorder(Node):
         if received <= 0:
             received = self.get_clock().now().nanoseconds
         source = int(info.get('source_timestamp') or 0) or received
-        if topic not in self._recorded:  # subscribed at start; the poll has not seen it yet
-            self._add_to_bag(topic, type_name, self.get_publishers_info_by_topic(topic))
         self.bag.write(topic, data, received, source)
         if (topic == topic_names.DESCRIPTION and type_name == DESCRIPTION_TYPE
                 and not self._have_description):

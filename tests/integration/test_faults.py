@@ -10,7 +10,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -45,8 +44,8 @@ class Listener:
         self.diagnostics: list = []
         self.status = None
         node = graph.node
-        node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.raw.append,
-                                 qos.STREAM_DEEP, raw=True)
+        self.estimate_subscription = node.create_subscription(
+            IdentifierEstimate, topics.ESTIMATE, self.raw.append, qos.STREAM_DEEP, raw=True)
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                  qos.DIAGNOSTICS)
         node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
@@ -102,9 +101,10 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
                                '-p', 'diagnostics_period:=0.2'])
     listen = Listener(graph)
     pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
-    assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and listen.diagnostics,
+    # matched both ways (counts of matched endpoints): nothing sent from here on is lost
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and listen.diagnostics
+                            and listen.estimate_subscription.get_publisher_count() > 0,
                             30.0), procs.log('identifier')
-    time.sleep(0.3)
     good = sample_stream(scenario, 60)
 
     def bad(kind, s, prev):
@@ -231,7 +231,11 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     procs.procs['identifier'].send_signal(signal.SIGKILL)
     procs.procs['identifier'].wait(10)
     killed_at = listen.last_index()
-    graph.spin_until(lambda: False, 1.0)            # down for a while; samples trickle
+    # down until the simulator has noticed (the resume message) and samples trickle out
+    assert graph.spin_until(lambda: resumes, 60.0), procs.log('plant_simulator')
+    stalled_at = len(samples)
+    assert graph.spin_until(lambda: len(samples) >= stalled_at + 3, 60.0), \
+        procs.log('plant_simulator')
     procs.start('identifier-2', ident_cmd)
     assert graph.spin_until(lambda: sim.poll() is not None, 180.0), procs.log('plant_simulator')
     assert sim.returncode == 0, procs.log('plant_simulator')
@@ -324,6 +328,7 @@ def test_plant_leaving_its_envelope_fails_clearly(procs, graph, tmp_path, name, 
 def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, graph,
                                                                        tmp_path):
     from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.bag import BagError
     from ebf_identifier.bag import BagReader
     from ebf_identifier.nodes import qos
     from ebf_identifier.nodes.conversions import sample_msg
@@ -335,30 +340,36 @@ def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, gr
     cmd = [sys.executable, '-m', 'ebf_identifier.nodes.recorder', '--ros-args',
            '-p', 'output:=bag', '-p', f'output_root:={root}', '-p', 'discovery_period:=0.1']
 
-    def record(name, count):
+    def on_disk(bag) -> int:
+        try:
+            return BagReader(bag).message_count
+        except BagError:
+            return 0
+
+    def record(name, bag, count):
         known = pub.get_subscription_count()      # a killed recorder's may linger
         procs.start(name, cmd)
         # its log, not the subscription count: a killed recorder's reader lingers in DDS
         assert graph.spin_until(lambda: f'recording {topics.SAMPLE}' in procs.log(name),
                                 30.0), procs.log(name)
         assert graph.spin_until(lambda: pub.get_subscription_count() > known, 30.0)
-        graph.spin_until(lambda: False, 0.5)
         for _ in range(count):
             pub.publish(sample_msg(next(stream), scenario.name))
             graph.spin(0.002)
-        graph.spin_until(lambda: False, 1.6)          # past the 1 s flush period
+        # all of them written to the file (a chunk is flushed within its 1 s period)
+        assert graph.spin_until(lambda: on_disk(bag) >= count, 60.0), procs.log(name)
 
-    record('recorder', 200)
+    first = root / 'bag'
+    record('recorder', first, 200)
     procs.procs['recorder'].send_signal(signal.SIGKILL)
     procs.procs['recorder'].wait(10)
     # Fast DDS (shared memory) may deliver nothing to a new reader until the killed reader's
     # participant lease has expired (up to ~20 s; docs/failure.md): wait for that
     assert graph.spin_until(lambda: pub.get_subscription_count() == 0, 40.0)
-    first = root / 'bag'
     snapshot = {p.name: p.read_bytes() for p in first.iterdir()}
-    record('recorder-2', 200)
-    assert procs.stop('recorder-2') == 0, procs.log('recorder-2')
     second = root / 'bag-2'
+    record('recorder-2', second, 200)
+    assert procs.stop('recorder-2') == 0, procs.log('recorder-2')
     assert 'recording into a new bag' in procs.log('recorder-2')
     # the first bag was not touched, and is recovered up to its last chunk
     assert {p.name: p.read_bytes() for p in first.iterdir()} == snapshot
@@ -366,7 +377,7 @@ def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, gr
     assert r1.recovered and not r2.recovered
     n1 = sum(1 for _ in r1.messages(topics=[topics.SAMPLE]))
     n2 = sum(1 for _ in r2.messages(topics=[topics.SAMPLE]))
-    assert 0 < n1 <= 200 and n2 == 200, (n1, n2)
+    assert n1 == 200 and n2 == 200, (n1, n2)
     print(f'first bag (killed): {n1} samples recovered; second bag: {n2}')
 
 
@@ -478,19 +489,23 @@ def test_identifier_under_ten_times_the_nominal_rate_survives_and_reports(procs,
                                     'publish', '--rate', '1000', '--seconds', str(seconds),
                                     '--scenario', str(path), '--report', str(report)])
     rss = []
-    deadline = time.monotonic() + seconds + 60
-    while pub.poll() is None and time.monotonic() < deadline:
-        graph.spin_until(lambda: False, 1.0)
+    while pub.poll() is None:   # memory about once a second until the publisher has finished
+        graph.spin_until(lambda: pub.poll() is not None, 1.0)
         rss.append(psutil.Process(ident.pid).memory_info().rss)
     assert pub.returncode == 0, procs.log('publisher')
-    graph.spin_until(lambda: False, 2.5)           # the last diagnostics
-    assert ident.poll() is None, procs.log('identifier')   # still up
     import json
     sent = json.loads(report.read_text())
+
+    def accounted() -> bool:   # diagnostics that count every sample sent (in or missed)
+        values = listen.last_diag()[2]
+        return bool(values) and (int(values['samples_in']) + int(values['samples_missed'])
+                                 >= sent['published'] - 5)
+
+    assert graph.spin_until(accounted, 60.0), (sent, listen.last_diag())
+    assert ident.poll() is None, procs.log('identifier')   # still up
     level, message, values = listen.last_diag()
     samples_in = int(values['samples_in'])
     missed = int(values['samples_missed'])
-    assert samples_in + missed >= sent['published'] - 5
     assert int(values['estimates_out']) == samples_in - int(values['rejected'])
     if missed:
         assert level == 1 and 'missed' in message                    # WARN

@@ -3,7 +3,8 @@
 One run of ``spring_stiffness_step`` (fast mode, recorded) per module; then:
 
 - fast mode drives a fresh identifier process to the live run's estimates, bit for bit;
-- timed mode publishes every recorded message byte for byte, and ``rate`` scales the timing;
+- timed mode publishes every recorded message byte for byte, none before its recorded time
+  (divided by ``rate``) after the start, and ``rate`` scales that schedule;
 - a topic whose type is not installed is skipped with a warning, the rest replayed.
 
 Domains: from the suite's allocator (tests/integration/graph.py), one for the recording run
@@ -35,13 +36,14 @@ def _recorded(bag, topic):
 
 
 def _raw_subscriber(graph, topic, type_name, latched=False):
-    """A raw subscription collecting ``(bytes, monotonic time)``."""
+    """A raw subscription collecting ``(bytes, source timestamp in ns)``: the publish time."""
     from ebf_identifier.nodes.typesupport import message_class
     from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
     from ebf_identifier.nodes.typesupport import qos_profile
     got = []
     graph.node.create_subscription(
-        message_class(type_name), topic, lambda data: got.append((data, time.monotonic())),
+        message_class(type_name), topic,
+        lambda data, info: got.append((data, int(info['source_timestamp']))),
         qos_profile('reliable', 'transient_local' if latched else 'volatile',
                     KEEP_EVERYTHING_DEPTH), raw=True)
     return got
@@ -81,27 +83,65 @@ def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, p
         assert new == old, f'estimate {old["index"]} differs'
 
 
-def test_timed_replay_is_byte_identical_and_scaled_by_rate(recorded, procs, graph):
+def _never_early(got, log_times, t0: int, started_after: int, rate: float) -> None:
+    """Every message was published no sooner than its recorded offset / rate after the start.
+
+    ``log_times`` are the messages' recorded times, ``t0`` that of the first message replayed.
+    ``started_after`` (system clock, ns) is a time before which the replayer cannot have
+    started: it waits for the test's subscription, created after it. The schedule runs on the
+    steady clock, publish times on the system clock: they may drift apart by 0.1 % (NTP slews
+    at most 0.05 %). A load only makes messages later, so this holds on any machine.
+    """
+    for (_, published), logged in zip(got, log_times):
+        due = (logged - t0) / rate
+        assert published >= started_after + due - due / 1000, (
+            (published - started_after) * 1e-9, due * 1e-9)
+
+
+def test_timed_replay_is_byte_identical_and_never_early(recorded, procs, graph):
     reader = BagReader(recorded.bag)
     infos = {t.name: t for t in reader.topics()}
     assert set(infos) == set(topics.RECORDED)
+    rep = _replayer(procs, f'bag:={recorded.bag}', 'rate:=2.0', 'wait_for_subscribers:=1')
+    started_after = time.time_ns()   # the replayer waits for the sample subscription below
     got = {name: _raw_subscriber(graph, name, info.type, latched=any(
         q['durability'] == 'transient_local' for q in info.offered_qos))
         for name, info in infos.items()}
-    rep = _replayer(procs, f'bag:={recorded.bag}', 'rate:=2.0', 'wait_for_subscribers:=1',
-                    'settle_time:=1.0')
     graph.spin_until(lambda: rep.poll() is not None
                      and all(len(got[t]) >= infos[t].count for t in infos), 120)
     assert rep.poll() == 0, procs.log('replayer')
     for name in infos:  # the estimates too: timed mode republishes them
         assert [d for d, _ in got[name]] == _recorded(recorded.bag, name), name
-    log_times = [m.log_time for m in reader.messages(topics=[topics.SAMPLE])]
-    recorded_span = (log_times[-1] - log_times[0]) * 1e-9
-    replayed_span = got[topics.SAMPLE][-1][1] - got[topics.SAMPLE][0][1]
-    assert recorded_span > 1.0
-    # half the recorded duration, loosely (wall-clock times are never asserted tightly)
-    assert 0.35 * recorded_span < replayed_span < 0.8 * recorded_span, (
-        replayed_span, recorded_span)
+    log_times = {m.topic: [] for m in reader.messages()}
+    for m in reader.messages():
+        log_times[m.topic].append(m.log_time)
+    t0 = min(min(v) for v in log_times.values())   # the first message replayed
+    assert (max(log_times[topics.SAMPLE]) - t0) * 1e-9 > 1.0
+    for name in (topics.SAMPLE, topics.ESTIMATE):
+        _never_early(got[name], log_times[name], t0, started_after, 2.0)
+
+
+def test_timed_replay_rate_scales_the_recorded_timing(tmp_path, procs, graph):
+    """rate 0.5 stretches a 2 s recording to 4 s: no message before twice its recorded
+    offset. Replaying at the recorded pace (rate ignored), or at 2x, publishes the last
+    messages early, and fails."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    bag = tmp_path / 'paced'
+    sent, log_times = [], []
+    with BagWriter(bag) as writer:
+        writer.add_topic('/chatter', 'std_msgs/msg/String', [])
+        for i in range(21):
+            log_times.append(1_700_000_000_000_000_000 + i * 100_000_000)   # every 0.1 s
+            sent.append(serialize_message(String(data=f'tick {i:02d}')))
+            writer.write('/chatter', sent[-1], log_times[-1], log_times[-1])
+    rep = _replayer(procs, f'bag:={bag}', 'rate:=0.5', 'wait_for_subscribers:=1')
+    started_after = time.time_ns()   # the replayer waits for this subscription
+    got = _raw_subscriber(graph, '/chatter', 'std_msgs/msg/String')
+    graph.spin_until(lambda: rep.poll() is not None and len(got) >= len(sent), 60)
+    assert rep.poll() == 0, procs.log('replayer')
+    assert [d for d, _ in got] == sent
+    _never_early(got, log_times, log_times[0], started_after, 0.5)
 
 
 def test_topic_of_a_type_not_installed_is_skipped_with_a_warning(tmp_path, procs, graph):
