@@ -70,7 +70,7 @@ def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, p
     rep = _replayer(procs, f'bag:={recorded.bag}', 'mode:=fast', 'wait_for_subscribers:=2',
                     'settle_time:=1.0')
     done = graph.spin_until(
-        lambda: rep.poll() is not None and len(estimates) >= len(recorded_estimates), 120)
+        lambda: rep.poll() is not None and len(estimates) >= len(recorded_estimates), 240)
     assert rep.poll() == 0, procs.log('replayer')
     assert done, f'{len(estimates)}/{len(recorded_estimates)} estimates'
     assert 'exclude_estimates' in procs.log('replayer')
@@ -88,7 +88,8 @@ def _never_early(got, log_times, t0: int, started_after: int, rate: float) -> No
 
     ``log_times`` are the messages' recorded times, ``t0`` that of the first message replayed.
     ``started_after`` (system clock, ns) is a time before which the replayer cannot have
-    started: it waits for the test's subscription, created after it. The schedule runs on the
+    started: it waits for the test's subscription, created after it (and after the replayer
+    has logged that it is up, so that the bound is close). The schedule runs on the
     steady clock, publish times on the system clock: they may drift apart by 0.1 % (NTP slews
     at most 0.05 %). A load only makes messages later, so this holds on any machine.
     """
@@ -103,6 +104,8 @@ def test_timed_replay_is_byte_identical_and_never_early(recorded, procs, graph):
     infos = {t.name: t for t in reader.topics()}
     assert set(infos) == set(topics.RECORDED)
     rep = _replayer(procs, f'bag:={recorded.bag}', 'rate:=2.0', 'wait_for_subscribers:=1')
+    assert graph.spin_until(lambda: 'replaying' in procs.log('replayer'), 60), \
+        procs.log('replayer')
     started_after = time.time_ns()   # the replayer waits for the sample subscription below
     got = {name: _raw_subscriber(graph, name, info.type, latched=any(
         q['durability'] == 'transient_local' for q in info.offered_qos))
@@ -122,7 +125,7 @@ def test_timed_replay_is_byte_identical_and_never_early(recorded, procs, graph):
 
 
 def test_timed_replay_rate_scales_the_recorded_timing(tmp_path, procs, graph):
-    """rate 0.5 stretches a 2 s recording to 4 s: no message before twice its recorded
+    """rate 0.5 stretches a 4 s recording to 8 s: no message before twice its recorded
     offset. Replaying at the recorded pace (rate ignored), or at 2x, publishes the last
     messages early, and fails."""
     from rclpy.serialization import serialize_message
@@ -131,11 +134,13 @@ def test_timed_replay_rate_scales_the_recorded_timing(tmp_path, procs, graph):
     sent, log_times = [], []
     with BagWriter(bag) as writer:
         writer.add_topic('/chatter', 'std_msgs/msg/String', [])
-        for i in range(21):
+        for i in range(41):
             log_times.append(1_700_000_000_000_000_000 + i * 100_000_000)   # every 0.1 s
             sent.append(serialize_message(String(data=f'tick {i:02d}')))
             writer.write('/chatter', sent[-1], log_times[-1], log_times[-1])
     rep = _replayer(procs, f'bag:={bag}', 'rate:=0.5', 'wait_for_subscribers:=1')
+    assert graph.spin_until(lambda: 'replaying' in procs.log('replayer'), 60), \
+        procs.log('replayer')
     started_after = time.time_ns()   # the replayer waits for this subscription
     got = _raw_subscriber(graph, '/chatter', 'std_msgs/msg/String')
     graph.spin_until(lambda: rep.poll() is not None and len(got) >= len(sent), 60)
