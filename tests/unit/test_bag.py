@@ -12,7 +12,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 from mcap.reader import make_reader
 import numpy as np
@@ -572,11 +571,14 @@ def test_truncated_file_is_recovered_up_to_its_last_complete_chunk(tmp_path):
 
 
 WRITER_SCRIPT = textwrap.dedent('''
-    import sys, time
+    import sys
     from ebf_identifier.bag import BagWriter
     from std_msgs.msg import String
     from rclpy.serialization import serialize_message
-    bag = BagWriter(sys.argv[1], flush_period=0.05, custom_data={'scenario_name': 'killed'})
+    # chunks closed by size only (1 KiB, ~21 messages), so what is on disk does not depend on
+    # the speed of the machine; closing by age is tested with the recorder (test_faults)
+    bag = BagWriter(sys.argv[1], chunk_size=1024, flush_period=3600.0,
+                    custom_data={'scenario_name': 'killed'})
     bag.add_topic('/s', 'std_msgs/msg/String')
     i = 0
     while True:
@@ -584,7 +586,6 @@ WRITER_SCRIPT = textwrap.dedent('''
         i += 1
         if i % 50 == 0:
             print(i, flush=True)
-        time.sleep(0.001)
 ''')
 
 
@@ -594,13 +595,11 @@ def test_writer_killed_with_sigkill_is_recovered(tmp_path):
     proc = subprocess.Popen([sys.executable, str(script), str(tmp_path / 'killed')],
                             stdout=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
         written = 0
-        while written < 400 and time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
+        for line in proc.stdout:   # until 400 are written (pytest's timeout bounds a hang)
             written = int(line)
+            if written >= 400:
+                break
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
@@ -616,9 +615,9 @@ def test_writer_killed_with_sigkill_is_recovered(tmp_path):
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import String
     texts = [deserialize_message(m.data, String).data for m in reader.messages()]
-    # A prefix of what was written, in order; at most ~0.05 s of the tail lost.
+    # A prefix of what was written, in order; at most the last (unfinished) chunk lost.
     assert texts == [f'm{i:06d}' for i in range(len(texts))]
-    assert len(texts) >= 300
+    assert len(texts) >= 400 - 1024 // 47     # 47 bytes a message with its record
     assert reader.custom_data() == {'scenario_name': 'killed'}
 
 
