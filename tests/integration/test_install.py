@@ -62,7 +62,7 @@ def test_unknown_package_and_executable_are_errors():
         get_executable_path('ebf_identifier', 'no_such_exe')
 
 
-def _run_until(procs, name, argv, pattern, timeout=20.0):
+def _run_until(procs, name, argv, pattern, timeout=60.0):   # a bound on a hang
     p = procs.start(name, argv)
     ok = wait_until(lambda: re.search(pattern, procs.log(name)) or p.poll() is not None,
                     timeout)

@@ -1,8 +1,8 @@
 """Offline re-identification of a recorded bag (``ebf_identifier.replay.reidentify``).
 
 The bag comes from one real recorded run of ``spring_stiffness_step`` per module (a graph on
-a domain of its own, so those tests are marked integration); the error cases run the command line in
-a subprocess, as a user does.
+a domain of its own, so those tests are marked integration); the error cases run the command
+line in a subprocess, as a user does.
 """
 
 import subprocess
