@@ -26,7 +26,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from ebf_identifier import topics  # noqa: E402
-from ebf_identifier.core.scenario import load_scenario  # noqa: E402
+from ebf_identifier.scenario_io import load_scenario  # noqa: E402
 from ebf_identifier.core.simulate import simulate_plant  # noqa: E402
 from ebf_identifier.orchestrate import run_scenario  # noqa: E402
 from ebf_identifier.ros2run import get_executable_path  # noqa: E402

@@ -43,7 +43,7 @@ def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
     from ebf_identifier_msgs.msg import PlantSample
 
     from ebf_identifier import topics
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes import qos
     from ebf_identifier.nodes.conversions import sample_msg

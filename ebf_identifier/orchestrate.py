@@ -236,8 +236,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     """
-    from ebf_identifier.core.scenario import find_scenario
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import find_scenario
+    from ebf_identifier.scenario_io import load_scenario
     if mode not in ('fast', 'realtime'):
         raise UserError(f"mode: expected 'fast' or 'realtime', got {mode!r}")
     path = find_scenario(scenario_path).resolve()

@@ -17,7 +17,6 @@ import math
 import os
 from pathlib import Path
 import sys
-import tempfile
 import time
 from typing import Any
 from typing import Callable
@@ -33,6 +32,8 @@ from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.errors import UserError
+from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.scenario_io import scenario_from_text
 
 __all__ = ['Progress', 'parse_set', 'reidentify', 'scenario_of_bag']
 
@@ -141,9 +142,6 @@ def scenario_of_bag(reader: BagReader, scenario: Any = None,
     :param overrides: Dotted parameter changes, validated by the core.
     :raises UserError: If the bag has no scenario and none is given, or a value is invalid.
     """
-    from ebf_identifier.core.scenario import load_scenario
-    from ebf_identifier.core.scenario import parse_parameter_file
-    from ebf_identifier.core.scenario import from_parameters
     try:
         if scenario is not None:
             base = load_scenario(scenario)
@@ -152,15 +150,8 @@ def scenario_of_bag(reader: BagReader, scenario: Any = None,
             if not text:
                 raise UserError(f'{reader.path}: the bag holds no scenario (no scenario_yaml '
                                 'in its custom data); give one with --scenario FILE')
-            # parse_parameter_file reads a file: the same checks as for a scenario file
-            with tempfile.TemporaryDirectory() as tmp:
-                path = Path(tmp, 'scenario.yaml')
-                path.write_text(text)
-                try:
-                    base = from_parameters(parse_parameter_file(path))
-                except ConfigError as exc:
-                    raise ConfigError(str(exc).replace(str(path), 'the bag\'s scenario')) \
-                        from None
+            # the same parse (and bounds) as for a scenario file
+            base = scenario_from_text(text, source=f'{reader.path} (its scenario_yaml)')
         if overrides:
             return base.with_parameters(**dict(overrides))
         return base

@@ -35,9 +35,9 @@ import os
 import pathlib
 
 import numpy as np
-import yaml
 
 from ebf_identifier.errors import UserError
+from ebf_identifier.scenario_io import scenario_from_text
 
 __all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'load_run', 'reference_kind',
            'reference_subsample', 'summarise', 'write_report']
@@ -48,18 +48,9 @@ REFERENCE_STRIDE = 10
 
 # ---------------------------------------------------------------------------- reading
 def _scenario_from_yaml(text: str, where: str):
-    from ebf_identifier.core.config import ConfigError
-    from ebf_identifier.core.scenario import flatten
-    from ebf_identifier.core.scenario import from_parameters
-    try:
-        doc = yaml.safe_load(text)
-        params = doc['/**']['ros__parameters']
-        return from_parameters(flatten(params))
-    except (yaml.YAMLError, TypeError, KeyError) as exc:
-        raise UserError(f'{where}: the scenario it holds is not a ROS 2 parameter file '
-                        f'({type(exc).__name__})') from None
-    except ConfigError as exc:
-        raise UserError(f'{where}: its scenario is invalid: {exc}') from None
+    # the one parse path of scenario files and bags (bounded, no aliases): a ConfigError,
+    # which is a UserError, beginning with where the text came from
+    return scenario_from_text(text, source=f'{where} (its scenario)')
 
 
 def _from_bag(path: pathlib.Path) -> tuple[dict, str]:

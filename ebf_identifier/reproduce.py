@@ -1,6 +1,6 @@
 """Reproduce the thesis: run every shipped scenario, judge its reported results, write the doc.
 
-:func:`reproduce` runs each scenario of ``config/`` (:func:`~.core.scenario.list_scenarios`)
+:func:`reproduce` runs each scenario of ``config/`` (:func:`~.scenario_io.list_scenarios`)
 with the offline *sampled* core (:func:`~.core.simulate.run_sampled`: the numbers the node
 graph computes, bit for bit -- the graph's integration tests check that), writes its results
 and report (:mod:`ebf_identifier.report`) under a new folder of ``out``, and then checks the
@@ -490,7 +490,7 @@ def scaled(scenario, duration_scale: float):
 
 def run_scenario_offline(name: str, out_dir: pathlib.Path, duration_scale: float = 1.0) -> Run:
     """Run one scenario with the sampled core; write results.npz and the report in out_dir."""
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import run_sampled
     from ebf_identifier import report
     from ebf_identifier.results import from_history
@@ -658,7 +658,7 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
     :param doc: path of the Markdown document (overwritten: it is generated).
     :param duration_scale: factor on every scenario's duration (tests use 0.1).
     """
-    from ebf_identifier.core.scenario import list_scenarios
+    from ebf_identifier.scenario_io import list_scenarios
     if not (math.isfinite(duration_scale) and 0.0 < duration_scale <= 1.0):
         raise UserError(f'--duration-scale: expected 0 < F <= 1, got {duration_scale}')
     doc = pathlib.Path(doc)

@@ -5,7 +5,8 @@ with the same steps as ``ros2run`` (ros2/ros2cli@jazzy: ros2run/api/__init__.py,
 ros2pkg/api/__init__.py ``get_executable_paths``):
 
 1. the package prefix is the first ``AMENT_PREFIX_PATH`` entry holding the marker
-   ``share/ament_index/resource_index/packages/<pkg>``;
+   ``share/ament_index/resource_index/packages/<pkg>``
+   (:func:`ebf_identifier.ament.package_prefix`);
 2. every executable file under ``<prefix>/lib/<pkg>`` (recursively, skipping dot-folders)
    whose basename is ``<exe>`` is a match; exactly one must match.
 """
@@ -13,6 +14,7 @@ ros2pkg/api/__init__.py ``get_executable_paths``):
 import os
 import pathlib
 
+from ebf_identifier import ament
 from ebf_identifier.errors import UserError
 
 __all__ = ['get_package_prefix', 'get_executable_path', 'ros2_run_command']
@@ -20,12 +22,11 @@ __all__ = ['get_package_prefix', 'get_executable_path', 'ros2_run_command']
 
 def get_package_prefix(package: str) -> pathlib.Path:
     """The install prefix of ``package`` from AMENT_PREFIX_PATH, or UserError."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if prefix and pathlib.Path(
-                prefix, 'share', 'ament_index', 'resource_index', 'packages', package).is_file():
-            return pathlib.Path(prefix)
-    raise UserError(f'Package not found: {package!r} (AMENT_PREFIX_PATH = '
-                    f'{os.environ.get("AMENT_PREFIX_PATH", "")!r}; source tools/env.sh)')
+    prefix = ament.package_prefix(package)
+    if prefix is None:
+        raise UserError(f'Package not found: {package!r} (searched '
+                        f'{ament.search_path_text()}; source tools/env.sh)')
+    return prefix
 
 
 def get_executable_path(package: str, executable: str) -> pathlib.Path:

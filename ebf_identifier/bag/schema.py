@@ -4,16 +4,17 @@ rosbag2 (``rosbag2_cpp/src/rosbag2_cpp/message_definitions/local_message_definit
 jazzy) writes, for each topic type, one schema whose data is the *full text*: the root ``.msg``
 verbatim, then every dependency once, depth first, each after a delimiter line
 (docs/bags.md, ros2_conventions.md section 1.2). This module reproduces that text byte for byte,
-looking packages up the way ament_index does: the first prefix in ``AMENT_PREFIX_PATH`` that holds
-``share/ament_index/resource_index/packages/<pkg>``.
+looking packages up the way ament_index does (:mod:`ebf_identifier.ament`: the first prefix in
+``AMENT_PREFIX_PATH`` that holds ``share/ament_index/resource_index/packages/<pkg>``).
 """
 
 import json
-import os
 import re
 from pathlib import Path
 from typing import Optional
 
+from ebf_identifier.ament import search_path_text as _search_path_text
+from ebf_identifier.ament import share_dir as package_share_directory
 from ebf_identifier.bag.errors import BagError
 
 #: rosbag2's ``MSG_FIELD_TYPE_REGEX``: the first token of each line (the field type).
@@ -41,15 +42,6 @@ class DefinitionNotFound(BagError):
     """No ``.msg`` (or ``.idl``) file for a type in any prefix of ``AMENT_PREFIX_PATH``."""
 
 
-def ament_prefixes() -> list[Path]:
-    """Return the prefixes of ``AMENT_PREFIX_PATH``, in search order (empty entries dropped)."""
-    return [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-
-
-def _search_path_text() -> str:
-    return 'AMENT_PREFIX_PATH=' + (os.environ.get('AMENT_PREFIX_PATH') or '(unset)')
-
-
 def split_type_name(type_name: str) -> tuple[str, str, str]:
     """Split ``pkg/msg/Type`` (or ``pkg/Type``, meaning ``msg``) into its three parts.
 
@@ -63,18 +55,6 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
             f'{type_name!r}: not a ROS 2 type name (expected pkg/msg/Type or pkg/Type)')
     package, namespace, name = match.groups()
     return package, namespace or 'msg', name
-
-
-def package_share_directory(package: str) -> Optional[Path]:
-    """Find ``<prefix>/share/<package>`` as ament_index does, or None.
-
-    :param package: Package name.
-    :return: The share directory of the first prefix that registers the package.
-    """
-    for prefix in ament_prefixes():
-        if (prefix / 'share/ament_index/resource_index/packages' / package).is_file():
-            return prefix / 'share' / package
-    return None
 
 
 def _interface_file(type_name: str, extension: str) -> Optional[Path]:

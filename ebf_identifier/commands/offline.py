@@ -18,7 +18,7 @@ def add_arguments(parser):
 
 def main(args) -> int:
     """Run and write ``<out>/<scenario>-<integration>.npz`` and ``.csv``."""
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import run_joint
     from ebf_identifier.core.simulate import run_sampled
     from ebf_identifier.results import from_history

@@ -26,7 +26,7 @@ def add_arguments(parser):
 
 def main(args) -> int:
     """Run, print the summary and where everything is."""
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
                           localhost_only=not args.subnet, timeout=args.timeout)

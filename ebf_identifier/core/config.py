@@ -4,8 +4,10 @@ Everything the identifier of eq. 26, 30, 31 needs is one frozen, keyword-only da
 :class:`IdentifierConfig`, that checks itself in ``__post_init__``. The YAML scenario, the
 node's ROS parameters, a run-time parameter change and Python callers all end in this one
 object, so one set of rules decides what is valid. A violation raises
-:class:`ConfigError` (a ``ValueError``) whose message names the field and says what was
-expected and what was given.
+:class:`~ebf_identifier.errors.ConfigError` (a ``ValueError`` and a ``UserError``) whose
+``field`` is the argument refused (``'Gamma'``); its message names it and says what was
+expected and what was given. Element names and gain schedules are in
+:mod:`ebf_identifier.core.schedule`.
 
 The rules (section II of the thesis):
 
@@ -23,138 +25,24 @@ import bisect
 from dataclasses import dataclass
 from dataclasses import field
 import math
-import re
 from typing import Sequence
 
 import numpy as np
 
-__all__ = ['ConfigError', 'IdentifierConfig', 'Schedule', 'element_index', 'element_name']
+from ebf_identifier.core.schedule import element_index
+from ebf_identifier.core.schedule import element_name
+from ebf_identifier.core.schedule import Schedule
+from ebf_identifier.errors import ConfigError
+
+# ConfigError, Schedule and the element names are re-exported: callers import them from here
+__all__ = ['ConfigError', 'IdentifierConfig', 'Schedule', 'diagonal', 'element_index',
+           'element_name']
 
 
-class ConfigError(ValueError):
-    """A configuration value is invalid; the message names it, expected vs. actual."""
-
-
-_ELEMENT = re.compile(r'^([gh])(\d)(\d)$|^([gh])_(\d+)_(\d+)$')
-_GAIN_ELEMENT = re.compile(r'^(gamma|lambda)_?(\d)(\d)$|^(gamma|lambda)_(\d+)_(\d+)$')
-_KEY = re.compile(r'^([xu])(\d+)$')
 #: Default per-element limit of |x_i| and |u_j| (an "absurd" perturbation) and largest
 #: accepted value of any limit or bound (so that products of them stay finite).
 _DEFAULT_MAX = 1e6
 _LIMIT = 1e100
-
-
-def element_index(name: str, n: int, m: int) -> tuple[str, int, int]:
-    """Parse an element name of G or H as the thesis writes it: ``'g21'`` -> ``('G', 1, 0)``.
-
-    One-based row and column, one digit each (``g21``), or with underscores for larger
-    systems (``g_10_2``). Returns the matrix name and zero-based indices.
-
-    :raises ConfigError: if the name is malformed or outside G (n x n) / H (n x m).
-    """
-    mt = _ELEMENT.match(name.strip().lower()) if isinstance(name, str) else None
-    if not mt:
-        raise ConfigError(
-            f'element {name!r}: expected a G or H element such as g21 or h12 '
-            f'(g_<row>_<col> for indices above 9)')
-    letter, r, c = (mt.group(1), mt.group(2), mt.group(3)) if mt.group(1) else (
-        mt.group(4), mt.group(5), mt.group(6))
-    row, col = int(r) - 1, int(c) - 1
-    cols = n if letter == 'g' else m
-    if not (0 <= row < n and 0 <= col < cols):
-        raise ConfigError(
-            f'element {name!r}: outside {letter.upper()} ({n} x {cols}); rows 1..{n}, '
-            f'columns 1..{cols}')
-    return ('G' if letter == 'g' else 'H'), row, col
-
-
-def element_name(matrix: str, row: int, col: int) -> str:
-    """Inverse of :func:`element_index`: ``('G', 1, 0)`` -> ``'g21'``."""
-    letter = matrix[0].lower()
-    if row < 9 and col < 9:
-        return f'{letter}{row + 1}{col + 1}'
-    return f'{letter}_{row + 1}_{col + 1}'
-
-
-@dataclass(frozen=True, kw_only=True)
-class Schedule:
-    """A gain element scheduled on the magnitude of one perturbation (Table 2).
-
-    The gain of ``element`` is ``values[i]`` while ``lower[i] <= |signal| < lower[i+1]``,
-    where ``signal`` is the state perturbation ``x_j`` (``key = 'xj'``, one-based) or the
-    input perturbation ``u_j`` (``key = 'uj'``).
-
-    :param element: the gain element, ``'gamma_11'`` or ``'lambda_33'`` (one-based).
-    :param key: the perturbation whose magnitude selects the band, ``'x1'`` ... ``'u3'``.
-    :param lower: lower bounds of the bands; the first is 0, strictly increasing.
-    :param values: the gain in each band, finite and >= 0.
-    """
-
-    element: str
-    key: str
-    lower: tuple[float, ...]
-    values: tuple[float, ...]
-
-    def __post_init__(self):
-        where = f'schedules.{self.element}'
-        if not isinstance(self.element, str) or not _GAIN_ELEMENT.match(self.element.lower()):
-            raise ConfigError(
-                f'{where}: expected a gain element such as gamma_11 or lambda_12, '
-                f'got {self.element!r}')
-        if not isinstance(self.key, str) or not _KEY.match(self.key.lower()):
-            raise ConfigError(
-                f'{where}.key: expected x<j> or u<j> (one-based), got {self.key!r}')
-        lower = _float_tuple(self.lower, f'{where}.lower')
-        values = _float_tuple(self.values, f'{where}.values')
-        object.__setattr__(self, 'lower', lower)
-        object.__setattr__(self, 'values', values)
-        if len(lower) == 0 or len(lower) != len(values):
-            raise ConfigError(
-                f'{where}: expected lower and values of the same non-zero length, got '
-                f'{len(lower)} and {len(values)}')
-        if not all(math.isfinite(v) for v in lower):
-            raise ConfigError(f'{where}.lower: expected finite bounds, got {list(lower)}')
-        if lower[0] != 0.0:
-            raise ConfigError(f'{where}.lower: expected the first band to start at 0.0, '
-                              f'got {lower[0]!r}')
-        if any(b <= a for a, b in zip(lower, lower[1:])):
-            raise ConfigError(f'{where}.lower: expected strictly increasing bounds, got '
-                              f'{list(lower)}')
-        bad = [v for v in values if not np.isfinite(v) or v < 0.0]
-        if bad:
-            raise ConfigError(f'{where}.values: expected finite values >= 0, got {list(values)}')
-
-    @property
-    def target(self) -> tuple[str, int, int]:
-        """``('Gamma' | 'Lambda', row, col)``, zero-based."""
-        mt = _GAIN_ELEMENT.match(self.element.lower())
-        if mt.group(1):
-            name, r, c = mt.group(1), mt.group(2), mt.group(3)
-        else:
-            name, r, c = mt.group(4), mt.group(5), mt.group(6)
-        return ('Gamma' if name == 'gamma' else 'Lambda'), int(r) - 1, int(c) - 1
-
-    @property
-    def signal(self) -> tuple[str, int]:
-        """``('x' | 'u', index)``, zero-based."""
-        mt = _KEY.match(self.key.lower())
-        return mt.group(1), int(mt.group(2)) - 1
-
-    def value(self, magnitude: float) -> float:
-        """The gain for a perturbation of this magnitude."""
-        # the last band whose lower bound is <= |signal|
-        i = bisect.bisect_right(self.lower, magnitude) - 1
-        return self.values[max(i, 0)]
-
-
-def _float_tuple(values, name: str) -> tuple[float, ...]:
-    try:
-        if isinstance(values, (str, bytes)):
-            raise TypeError
-        arr = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError, OverflowError):
-        raise ConfigError(f'{name}: expected a list of numbers, got {values!r}') from None
-    return tuple(float(v) for v in arr)
 
 
 def _names(value, name: str) -> tuple:
@@ -164,21 +52,22 @@ def _names(value, name: str) -> tuple:
     try:
         names = tuple(value)
     except TypeError:
-        raise ConfigError(f'{name}: expected a list of element names, got {value!r}') from None
+        raise ConfigError(f'expected a list of element names, got {value!r}',
+                          field=name) from None
     bad = [v for v in names if not isinstance(v, str)]
     if bad:
-        raise ConfigError(f'{name}: expected element names such as g11, got {bad[0]!r}')
+        raise ConfigError(f'expected element names such as g11, got {bad[0]!r}', field=name)
     return names
 
 
 def _array(value, name: str) -> np.ndarray:
     """Any array-like of numbers as a float array, or a ConfigError naming ``name``."""
     if isinstance(value, (str, bytes)):
-        raise ConfigError(f'{name}: expected a matrix of numbers, got {value!r}')
+        raise ConfigError(f'expected a matrix of numbers, got {value!r}', field=name)
     try:
         return np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise ConfigError(f'{name}: expected a matrix of numbers, got {value!r}') from None
+        raise ConfigError(f'expected a matrix of numbers, got {value!r}', field=name) from None
 
 
 def _matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
@@ -188,18 +77,18 @@ def _matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
             raise TypeError
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise ConfigError(
-            f'{name}: expected a {shape[0]} x {shape[1]} matrix of numbers, got '
-            f'{value!r}') from None
+        raise ConfigError(f'expected a {shape[0]} x {shape[1]} matrix of numbers, got '
+                          f'{value!r}', field=name) from None
     if arr.shape != shape:
         if arr.ndim == 1 and arr.size == shape[0] * shape[1]:
             arr = arr.reshape(shape)
         else:
             raise ConfigError(
-                f'{name}: expected shape {shape[0]} x {shape[1]} (or {shape[0] * shape[1]} '
-                f'values row-major), got shape {" x ".join(map(str, arr.shape)) or "scalar"}')
+                f'expected shape {shape[0]} x {shape[1]} (or {shape[0] * shape[1]} values '
+                f'row-major), got shape {" x ".join(map(str, arr.shape)) or "scalar"}',
+                field=name)
     if not np.all(np.isfinite(arr)):
-        raise ConfigError(f'{name}: expected finite values, got {arr.tolist()}')
+        raise ConfigError(f'expected finite values, got {arr.tolist()}', field=name)
     arr.setflags(write=False)
     return arr
 
@@ -271,13 +160,13 @@ class IdentifierConfig:
     def __post_init__(self):
         C = _array(self.C, 'C')
         if C.ndim != 2 or C.shape[0] != C.shape[1] or C.shape[0] < 1:
-            raise ConfigError(
-                f'C: expected a square n x n matrix, got shape {getattr(C, "shape", C)}')
+            raise ConfigError(f'expected a square n x n matrix, got shape {C.shape}',
+                              field='C')
         n = C.shape[0]
         H0 = _array(self.H0, 'H0')
         if H0.ndim != 2 or H0.shape[0] != n or H0.shape[1] < 1:
-            raise ConfigError(f'H0: expected shape {n} x m (n from C), got shape '
-                              f'{" x ".join(map(str, H0.shape)) or "scalar"}')
+            raise ConfigError(f'expected shape {n} x m (n from C), got shape '
+                              f'{" x ".join(map(str, H0.shape)) or "scalar"}', field='H0')
         m = H0.shape[1]
         set_ = object.__setattr__
         set_(self, 'C', _matrix(self.C, (n, n), 'C'))
@@ -288,50 +177,55 @@ class IdentifierConfig:
         set_(self, 'H0', _matrix(self.H0, (n, m), 'H0'))
         P = self.P
         if not np.allclose(P, P.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(P).max())):
-            raise ConfigError(f'P: expected a symmetric matrix, got {P.tolist()}')
+            raise ConfigError(f'expected a symmetric matrix, got {P.tolist()}', field='P')
         if _min_eig(P) <= 0.0:
-            raise ConfigError(f'P: expected positive definite (all eigenvalues > 0), got '
-                              f'eigenvalues {np.linalg.eigvalsh(P).round(6).tolist()}')
+            raise ConfigError(f'expected positive definite (all eigenvalues > 0), got '
+                              f'eigenvalues {np.linalg.eigvalsh(P).round(6).tolist()}',
+                              field='P')
         if _min_eig(self.C) >= 0.0:
             raise ConfigError(
-                f'C: expected negative definite (symmetric part with eigenvalues < 0), got '
-                f'eigenvalues {np.linalg.eigvalsh(0.5 * (self.C + self.C.T)).round(6).tolist()}')
+                f'expected negative definite (symmetric part with eigenvalues < 0), got '
+                f'eigenvalues {np.linalg.eigvalsh(0.5 * (self.C + self.C.T)).round(6).tolist()}',
+                field='C')
         Q = -(self.C.T @ P + P @ self.C)
+        # Q = -(C^T P + P C) positive definite                   (14)
         if _min_eig(Q) <= 0.0:
             raise ConfigError(
-                f'C, P: expected Q = -(C^T P + P C) positive definite (eq. 14), got '
-                f'eigenvalues {np.linalg.eigvalsh(0.5 * (Q + Q.T)).round(6).tolist()}')
+                f'expected Q = -(C^T P + P C) positive definite (eq. 14), got '
+                f'eigenvalues {np.linalg.eigvalsh(0.5 * (Q + Q.T)).round(6).tolist()}',
+                field='C, P')
         for name in ('Gamma', 'Lambda'):
             g = getattr(self, name)
             if np.any(g < 0.0):
                 r, c = np.argwhere(g < 0.0)[0]
                 raise ConfigError(
-                    f'{name}: expected every gain >= 0, got {name}[{r}][{c}] = {float(g[r, c])!r} '
-                    f'({"gamma" if name == "Gamma" else "lambda"}_{r + 1}{c + 1})')
+                    f'expected every gain >= 0, got {name}[{r}][{c}] = {float(g[r, c])!r} '
+                    f'({"gamma" if name == "Gamma" else "lambda"}_{r + 1}{c + 1})', field=name)
         if not isinstance(self.integrator, str) or self.integrator not in ('rk4', 'hamming'):
-            raise ConfigError(f"integrator: expected 'rk4' or 'hamming', got "
-                              f'{self.integrator!r}')
+            raise ConfigError(f"expected 'rk4' or 'hamming', got {self.integrator!r}",
+                              field='integrator')
         # schedules
         try:
             scheds = tuple(self.schedules)
         except TypeError:
-            raise ConfigError(f'schedules: expected a list of Schedule objects, got '
-                              f'{self.schedules!r}') from None
+            raise ConfigError(f'expected a list of Schedule objects, got {self.schedules!r}',
+                              field='schedules') from None
         seen = set()
         for s in scheds:
             if not isinstance(s, Schedule):
-                raise ConfigError(f'schedules: expected Schedule objects, got {s!r}')
+                raise ConfigError(f'expected Schedule objects, got {s!r}', field='schedules')
             mat, r, c = s.target
             cols = n if mat == 'Gamma' else m
             if not (r < n and c < cols):
-                raise ConfigError(f'schedules.{s.element}: outside {mat} ({n} x {cols})')
+                raise ConfigError(f'outside {mat} ({n} x {cols})',
+                                  field=f'schedules.{s.element}')
             kind, j = s.signal
             if j >= (n if kind == 'x' else m):
-                raise ConfigError(
-                    f'schedules.{s.element}.key: {s.key!r} names a {kind} element that does '
-                    f'not exist (there are {n if kind == "x" else m})')
+                raise ConfigError(f'{s.key!r} names a {kind} element that does not exist '
+                                  f'(there are {n if kind == "x" else m})',
+                                  field=f'schedules.{s.element}.key')
             if (mat, r, c) in seen:
-                raise ConfigError(f'schedules.{s.element}: scheduled twice')
+                raise ConfigError('scheduled twice', field=f'schedules.{s.element}')
             seen.add((mat, r, c))
         set_(self, 'schedules', scheds)
         # vary -> masks
@@ -342,15 +236,18 @@ class IdentifierConfig:
             mask_G[:] = 0.0
             mask_H[:] = 0.0
             for name in vary:
-                mat, r, c = element_index(name, n, m)
+                try:
+                    mat, r, c = element_index(name, n, m)
+                except ConfigError as exc:
+                    raise ConfigError(exc.detail, field='vary') from None
                 base = self.Gamma if mat == 'G' else self.Lambda
                 sched = any(s.target == ('Gamma' if mat == 'G' else 'Lambda', r, c)
                             for s in scheds)
                 if base[r, c] == 0.0 and not sched:
                     gain = 'Gamma' if mat == 'G' else 'Lambda'
                     raise ConfigError(
-                        f'vary: {name} is listed as varying but its gain {gain}[{r}][{c}] is '
-                        f'0 and not scheduled, so it could not vary')
+                        f'{name} is listed as varying but its gain {gain}[{r}][{c}] is 0 and '
+                        f'not scheduled, so it could not vary', field='vary')
                 (mask_G if mat == 'G' else mask_H)[r, c] = 1.0
             set_(self, 'vary', tuple(v.strip().lower() for v in vary))
         mask_G.setflags(write=False)
@@ -374,8 +271,8 @@ class IdentifierConfig:
         floor = np.full(n, 1e-6) if self.error_floor is None else _array(
             self.error_floor, 'error_floor').ravel()
         if floor.shape != (n,) or not np.all(np.isfinite(floor)) or np.any(floor <= 0):
-            raise ConfigError(f'error_floor: expected {n} finite values > 0, got '
-                              f'{np.asarray(self.error_floor).tolist()}')
+            raise ConfigError(f'expected {n} finite values > 0, got '
+                              f'{np.asarray(self.error_floor).tolist()}', field='error_floor')
         floor.setflags(write=False)
         set_(self, 'error_floor', floor)
         self._check_guard(n, m)
@@ -386,22 +283,23 @@ class IdentifierConfig:
         if self.dt is not None:
             if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (
                     math.isfinite(self.dt) and self.dt > 0.0):
-                raise ConfigError(f'dt: expected a finite sample period > 0 s or None, got '
-                                  f'{self.dt!r}')
+                raise ConfigError(f'expected a finite sample period > 0 s or None, got '
+                                  f'{self.dt!r}', field='dt')
             set_(self, 'dt', float(self.dt))
         for name, lo in (('max_gap', 1.0), ('bound', 0.0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and (v >= lo if name == 'max_gap' else v > lo)
                     and v <= _LIMIT):
-                raise ConfigError(f'{name}: expected a finite number in '
+                raise ConfigError(f'expected a finite number in '
                                   f'{"[" if name == "max_gap" else "("}{lo:g}, {_LIMIT:g}], '
-                                  f'got {v!r}')
+                                  f'got {v!r}', field=name)
             set_(self, name, float(v))
         if max(np.abs(self.G0).max(), np.abs(self.H0).max()) > self.bound:
-            raise ConfigError(f'bound: expected at least max |G0|, |H0| = '
+            raise ConfigError(f'expected at least max |G0|, |H0| = '
                               f'{max(np.abs(self.G0).max(), np.abs(self.H0).max()):.6g} (the '
-                              f'initial values must be inside it), got {self.bound:.6g}')
+                              f'initial values must be inside it), got {self.bound:.6g}',
+                              field='bound')
         for name, size in (('x_max', n), ('u_max', m)):
             v = getattr(self, name)
             default = min(_DEFAULT_MAX, self.bound)
@@ -410,22 +308,24 @@ class IdentifierConfig:
                     np.asarray(v, dtype=float).ravel() if np.ndim(v) else float(v),
                     (size,)).copy()
             except (TypeError, ValueError):
-                raise ConfigError(f'{name}: expected a number or {size} numbers, got '
-                                  f'{v!r}') from None
+                raise ConfigError(f'expected a number or {size} numbers, got {v!r}',
+                                  field=name) from None
             if not np.all((arr > 0.0) & (arr <= _LIMIT)):
-                raise ConfigError(f'{name}: expected values in (0, {_LIMIT:g}], got '
-                                  f'{arr.tolist()}')
+                raise ConfigError(f'expected values in (0, {_LIMIT:g}], got {arr.tolist()}',
+                                  field=name)
             if name == 'x_max' and np.any(arr > self.bound):
-                raise ConfigError(f'x_max: expected values <= bound ({self.bound:.6g}: y '
-                                  f'restarts at x), got {arr.tolist()}')
+                raise ConfigError(f'expected values <= bound ({self.bound:.6g}: y restarts at '
+                                  f'x), got {arr.tolist()}', field='x_max')
             arr.setflags(write=False)
             set_(self, name, arr)
-        if self.on_divergence not in ('last', 'initial'):
-            raise ConfigError(f"on_divergence: expected 'last' or 'initial', got "
-                              f'{self.on_divergence!r}')
+        if not isinstance(self.on_divergence, str) or self.on_divergence not in ('last',
+                                                                                 'initial'):
+            raise ConfigError(f"expected 'last' or 'initial', got {self.on_divergence!r}",
+                              field='on_divergence')
         ci = self.checkpoint_interval
         if isinstance(ci, bool) or not isinstance(ci, (int, np.integer)) or not 1 <= ci <= 10**9:
-            raise ConfigError(f'checkpoint_interval: expected an integer in 1..1e9, got {ci!r}')
+            raise ConfigError(f'expected an integer in 1..1e9, got {ci!r}',
+                              field='checkpoint_interval')
         set_(self, 'checkpoint_interval', int(ci))
 
     @property

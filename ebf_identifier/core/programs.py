@@ -20,7 +20,9 @@ held (``transition``, ramp_time 50 s, u_target from
 :func:`ebf_identifier.core.plants.ebf_stol.transition_target`).
 
 Amplitudes are scalars (added to every input, or to input ``index`` for the sinusoid) or
-(m,) arrays. Before t = 0 the ramp and transition hold u_ref.
+(m,) arrays; one value counts as a scalar. Before t = 0 the ramp and transition hold u_ref.
+Times are finite, durations > 0. Each constructor checks its own arguments and raises
+:class:`~ebf_identifier.errors.ConfigError` with ``field`` naming the argument.
 """
 
 import dataclasses
@@ -28,42 +30,55 @@ import math
 
 import numpy as np
 
+from ebf_identifier.errors import ConfigError
+
 __all__ = ['PROGRAMS', 'ControlProgram', 'HoldProgram', 'RampProgram', 'SinusoidProgram',
            'StepProgram', 'TransitionProgram', 'make_program']
 
 
 def _vector(value, field, m=None):
-    """Return ``value`` as a read-only finite float vector, checking its shape."""
+    """Return ``value`` as a read-only finite float vector, checking its size.
+
+    ``m`` None: any non-empty vector (a scalar becomes shape (1,)). ``m`` given: a scalar,
+    one value (returned as a scalar, applied to every input) or ``m`` values.
+    """
     try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'{field}: expected numbers, got {value!r}') from None
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f'expected numbers, got {value!r}', field=field) from None
     if arr.ndim == 0:
         arr = arr.reshape(1) if m is None else arr
     if m is None:
         if arr.ndim != 1 or arr.size == 0:
-            raise ValueError(f'{field}: expected shape (m,), got {arr.shape}')
+            raise ConfigError(f'expected shape (m,), got {arr.shape}', field=field)
+    elif arr.shape == (1,):
+        arr = arr.reshape(())
+    elif arr.ndim > 1:
+        raise ConfigError(f'expected 1 or {m} values, got shape {arr.shape}', field=field)
     elif arr.shape not in ((), (m,)):
-        raise ValueError(f'{field}: expected a scalar or shape ({m},), got {arr.shape}')
+        raise ConfigError(f'expected 1 or {m} values, got {arr.size}', field=field)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f'{field}: expected finite values, got {arr}')
+        raise ConfigError(f'expected finite values, got {arr}', field=field)
     arr.setflags(write=False)
     return arr
 
 
+def _real(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer,
+                                                              np.floating))
+
+
 def _positive(value, field):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f'{field}: expected a positive number, got {value!r}')
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f'{field}: expected a positive finite number, got {value}')
+    if not (_real(value) and math.isfinite(value) and value > 0.0):
+        raise ConfigError(f'expected a finite value > 0, got {value!r}', field=field)
     return float(value)
 
 
 def _finite(value, field):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f'{field}: expected a finite number, got {value!r}')
-    if not math.isfinite(value):
-        raise ValueError(f'{field}: expected a finite number, got {value}')
+    if not (_real(value) and math.isfinite(value)):
+        raise ConfigError(f'expected a finite number, got {value!r}', field=field)
     return float(value)
 
 
@@ -79,7 +94,7 @@ class ControlProgram:
     kind = ''
 
     def __post_init__(self):
-        object.__setattr__(self, 'u_ref', _vector(self.u_ref, f'{type(self).__name__}.u_ref'))
+        object.__setattr__(self, 'u_ref', _vector(self.u_ref, 'u_ref'))
 
     @property
     def m(self) -> int:
@@ -126,9 +141,8 @@ class StepProgram(ControlProgram):
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, 'amplitude',
-                           _vector(self.amplitude, 'StepProgram.amplitude', self.m))
-        object.__setattr__(self, 't0', _finite(self.t0, 'StepProgram.t0'))
+        object.__setattr__(self, 'amplitude', _vector(self.amplitude, 'amplitude', self.m))
+        object.__setattr__(self, 't0', _finite(self.t0, 't0'))
 
     def _values(self, ts):
         # u = u_ref + amplitude 1(t >= t0)
@@ -151,10 +165,8 @@ class RampProgram(ControlProgram):
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, 'amplitude',
-                           _vector(self.amplitude, 'RampProgram.amplitude', self.m))
-        object.__setattr__(self, 'ramp_time',
-                           _positive(self.ramp_time, 'RampProgram.ramp_time'))
+        object.__setattr__(self, 'amplitude', _vector(self.amplitude, 'amplitude', self.m))
+        object.__setattr__(self, 'ramp_time', _positive(self.ramp_time, 'ramp_time'))
 
     def _values(self, ts):
         # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + amplitude s
@@ -180,22 +192,22 @@ class SinusoidProgram(ControlProgram):
 
     def __post_init__(self):
         super().__post_init__()
-        amplitude = _vector(self.amplitude, 'SinusoidProgram.amplitude', self.m)
-        object.__setattr__(self, 'period', _positive(self.period, 'SinusoidProgram.period'))
+        amplitude = _vector(self.amplitude, 'amplitude', self.m)
+        object.__setattr__(self, 'period', _positive(self.period, 'period'))
         index = self.index
         if amplitude.ndim == 0:
             index = 0 if index is None else index
             if (isinstance(index, bool) or not isinstance(index, (int, np.integer))
                     or not 0 <= index < self.m):
-                raise ValueError(f'SinusoidProgram.index: expected an integer in '
-                                 f'0..{self.m - 1}, got {index!r}')
+                raise ConfigError(f'expected an integer in 0..{self.m - 1}, got {index!r}',
+                                  field='index')
             vector = np.zeros(self.m)
             vector[index] = float(amplitude)
             amplitude = vector
             index = int(index)
         elif index is not None:
-            raise ValueError(f'SinusoidProgram.index: expected None with an amplitude of '
-                             f'shape ({self.m},), got {index!r}')
+            raise ConfigError(f'expected None with an amplitude of shape ({self.m},), got '
+                              f'{index!r}', field='index')
         amplitude.setflags(write=False)
         object.__setattr__(self, 'amplitude', amplitude)
         object.__setattr__(self, 'index', index)
@@ -220,13 +232,12 @@ class TransitionProgram(ControlProgram):
 
     def __post_init__(self):
         super().__post_init__()
-        u_target = _vector(self.u_target, 'TransitionProgram.u_target')
+        u_target = _vector(self.u_target, 'u_target')
         if u_target.shape != (self.m,):
-            raise ValueError(f'TransitionProgram.u_target: expected shape ({self.m},), '
-                             f'got {u_target.shape}')
+            raise ConfigError(f'expected {self.m} values (one per input), got '
+                              f'{u_target.size}', field='u_target')
         object.__setattr__(self, 'u_target', u_target)
-        object.__setattr__(self, 'ramp_time',
-                           _positive(self.ramp_time, 'TransitionProgram.ramp_time'))
+        object.__setattr__(self, 'ramp_time', _positive(self.ramp_time, 'ramp_time'))
 
     def _values(self, ts):
         # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + (u_target - u_ref) s

@@ -57,6 +57,7 @@ from rcl_interfaces.msg import SetParametersResult
 from ebf_identifier import topics
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import SampleRejected
+from ebf_identifier.core.schema import is_live
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.conversions import estimate_msg
@@ -73,10 +74,6 @@ RESUME_TOPIC = topics.RESUME
 _BUFFER_MAX = 1000
 #: Least time between two immediate ERROR diagnostics (divergences).
 _ERROR_DIAG_PERIOD = 0.2
-
-#: parameters that may change while running (everything else describes structure)
-_LIVE_PREFIXES = ('identifier.C', 'identifier.P', 'identifier.Gamma', 'identifier.Lambda',
-                  'identifier.vary', 'identifier.schedule.')
 
 
 class IdentifierNode(Node):
@@ -239,7 +236,7 @@ class IdentifierNode(Node):
         """Validate a run-time gain change with the core's rules; apply it next sample."""
         changes = {}
         for p in params:
-            if not p.name.startswith(_LIVE_PREFIXES):
+            if not is_live(p.name):
                 continue
             value = p.value
             if hasattr(value, 'tolist'):

@@ -1,10 +1,11 @@
 """Scenario parameters on a node: declared once from the core's schema, read back as a dict.
 
 Every node of the graph takes the same scenario file (``--ros-args --params-file``).
-:func:`declare_scenario` declares each parameter of :data:`~ebf_identifier.core.scenario.PARAMETERS`
+:func:`declare_scenario` declares each parameter of :data:`~ebf_identifier.core.schema.PARAMETERS`
 -- plus the plant-, program- and schedule-specific ones the file's values call for -- with a
-``ParameterDescriptor`` (description, read-only for structure), then hands the values to the
-core's validator. A bad value makes the node refuse to start, naming the parameter.
+``ParameterDescriptor`` (description; read-only unless the schema marks it live), then hands
+the values to the core's validator. A bad value makes the node refuse to start, naming the
+parameter.
 """
 
 import math
@@ -17,10 +18,10 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 
-from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.scenario import from_parameters
-from ebf_identifier.core.scenario import PARAMETERS
-from ebf_identifier.core.scenario import parameters_for
+from ebf_identifier.core.schema import PARAMETERS
+from ebf_identifier.core.schema import parameters_for
+from ebf_identifier.errors import ConfigError
 
 _TYPES = {
     'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
@@ -44,8 +45,8 @@ def _declare(node, param) -> object:
     try:
         value = node.declare_parameter(param.name, default, descriptor).value
     except InvalidParameterTypeException as exc:
-        raise ConfigError(f'{param.name}: expected {param.type.replace("_", " ")}, '
-                          f'{exc}') from None
+        raise ConfigError(f'expected {param.type.replace("_", " ")}, {exc}',
+                          parameter=param.name) from None
     return value
 
 
@@ -66,8 +67,8 @@ def declare_scenario(node):
                 v = None
             if v is None:
                 if p.default is None:
-                    raise ConfigError(f'{p.name}: missing (expected {p.type}: '
-                                      f'{p.description})')
+                    raise ConfigError(f'missing (expected {p.type}: {p.description})',
+                                      parameter=p.name)
                 v = p.default
             values[p.name] = list(v) if isinstance(v, (list, tuple)) or hasattr(
                 v, 'tolist') else v
@@ -107,20 +108,21 @@ def declare_node_parameter(node, name: str, default, descriptor, *, low=None, hi
     try:
         value = node.declare_parameter(name, default, descriptor).value
     except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-        raise ConfigError(f'{name}: expected {type(default).__name__} like {default!r}, '
-                          f'{_short(exc)}') from None
+        raise ConfigError(f'expected {type(default).__name__} like {default!r}, {_short(exc)}',
+                          parameter=name) from None
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if type(value) is not type(default):
-        raise ConfigError(f'{name}: expected {type(default).__name__} like {default!r}, got '
-                          f'{value!r}')
+        raise ConfigError(f'expected {type(default).__name__} like {default!r}, got '
+                          f'{value!r}', parameter=name)
     if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f'{name}: expected a finite number, got {value!r}')
+        raise ConfigError(f'expected a finite number, got {value!r}', parameter=name)
     if (low is not None and value < low) or (high is not None and value > high):
-        raise ConfigError(f'{name}: expected {"" if low is None else f"{low} <= "}{name}'
-                          f'{"" if high is None else f" <= {high}"}, got {value!r}')
+        raise ConfigError(f'expected {"" if low is None else f"{low} <= "}{name}'
+                          f'{"" if high is None else f" <= {high}"}, got {value!r}',
+                          parameter=name)
     if choices is not None and value not in choices:
-        raise ConfigError(f'{name}: expected one of {list(choices)}, got {value!r}')
+        raise ConfigError(f'expected one of {list(choices)}, got {value!r}', parameter=name)
     return value
 
 

@@ -39,7 +39,7 @@ class Hang(Exception):
 def valid_bags(tmp_path_factory):
     """Two small bags of a spring run (zstd and uncompressed), several chunks each."""
     from rclpy.serialization import serialize_message
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes.conversions import estimate_msg
     from ebf_identifier.nodes.conversions import sample_msg

@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from ebf_identifier import topics
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.orchestrate import run_scenario
 from ebf_identifier.results import load_results
 from ebf_identifier.ros2run import get_executable_path

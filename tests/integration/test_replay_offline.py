@@ -64,7 +64,7 @@ def test_recorded_configuration_reproduces_the_recorded_estimates(recorded, tmp_
 
 @pytest.mark.integration
 def test_doubled_gains_give_other_finite_estimates(recorded, tmp_path):
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.replay import reidentify
     params = load_scenario(recorded.run_dir / 'scenario.yaml').parameters
     doubled = {name: [2.0 * v for v in params[name]]

@@ -29,7 +29,7 @@ DOMAIN_ID = 86
 @pytest.fixture(scope='module')
 def recorded_run(tmp_path_factory):
     """A 10 s spring run (stiffness + input, g21 and h21 vary), recorded, with its bag."""
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.orchestrate import run_scenario
     root = tmp_path_factory.mktemp('bagrun')
     scenario = load_scenario('spring_stiffness_input_step').with_parameters(

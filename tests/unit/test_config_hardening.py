@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.scenario import from_parameters
-from ebf_identifier.core.scenario import list_scenarios
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import list_scenarios
+from ebf_identifier.scenario_io import load_scenario
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 FAST = settings(max_examples=80, deadline=None,
@@ -47,13 +47,13 @@ CASES = {
     'integrator_number': ({'identifier.integrator': 4.0}, r'identifier.integrator: expected a '
                                                           r'string, got 4.0'),
     'reset_choice': ({'identifier.guard.reset': 'never'}, r"identifier.guard.reset: expected "
-                                                          r"one of \['last', 'initial'\], got "
-                                                          r"'never'"),
+                                                          r"'last' or 'initial', got 'never'"),
     # shape
     'C_length': ({'identifier.C': [-1.0, 0.0, -1.0]}, r'identifier.C: expected 4 values '
                                                       r'\(2 x 2 row-major.*got 3'),
     'x_max_length': ({'identifier.limits.x_max': [1.0, 2.0, 3.0]},
-                     r'identifier.limits.x_max: expected 0, 1 or 2 values, got 3'),
+                     r'identifier.limits.x_max: expected a number or 2 numbers, got '
+                     r'\[1.0, 2.0, 3.0\]'),
     'amplitude_length': ({'program.amplitude': [1.0, 2.0]},
                          r'program.amplitude: expected 1 or 1 values, got 2'),
     # range
@@ -83,7 +83,7 @@ CASES = {
                       'identifier.schedule.gamma_21.key': 'x1',
                       'identifier.schedule.gamma_21.lower': [0.0, float('nan')],
                       'identifier.schedule.gamma_21.values': [1.0, 2.0]},
-                     r'identifier.schedules.gamma_21.lower: expected finite bounds'),
+                     r'identifier.schedule.gamma_21.lower: expected finite bounds'),
     # definiteness
     'P_indefinite': ({'identifier.P': [1.0, 0.0, 0.0, -1.0]}, r'identifier.P: expected positive '
                                                              r'definite.*got eigenvalues'),

@@ -83,12 +83,15 @@ def test_continuity_at_ramp_time(kind, params):
     ('step', {'amplitude': 0.1, 'width': 1.0}, r"'width'.*amplitude, t0"),
     ('step', {}, r"missing parameter 'amplitude'"),
     ('hold', {'amplitude': 1.0}, r"'amplitude'.*\(none\)"),
-    ('ramp', {'amplitude': 0.1, 'ramp_time': 0.0}, r'ramp_time.*positive'),
-    ('ramp', {'amplitude': [0.1, 0.2], 'ramp_time': 1.0}, r'amplitude.*\(3,\)'),
+    ('ramp', {'amplitude': 0.1, 'ramp_time': 0.0}, r'ramp_time: expected a finite value > 0, '
+                                                   r'got 0.0'),
+    ('ramp', {'amplitude': [0.1, 0.2], 'ramp_time': 1.0}, r'amplitude: expected 1 or 3 values, '
+                                                          r'got 2'),
     ('sinusoid', {'amplitude': 0.1, 'period': -2.0}, r'period'),
     ('sinusoid', {'amplitude': 0.1, 'period': 2.0, 'index': 3}, r'index.*0\.\.2'),
     ('sinusoid', {'amplitude': [0.1, 0, 0], 'period': 2.0, 'index': 0}, r'index.*None'),
-    ('transition', {'u_target': [1.0], 'ramp_time': 50.0}, r'u_target.*\(3,\)'),
+    ('transition', {'u_target': [1.0], 'ramp_time': 50.0}, r'u_target: expected 3 values '
+                                                           r'\(one per input\), got 1'),
     ('step', {'amplitude': float('nan')}, r'amplitude.*finite'),
 ], ids=['unknown-kind', 'unknown-param', 'missing-param', 'hold-param', 'ramp-time',
         'amplitude-shape', 'period', 'index-range', 'index-with-vector', 'target-shape',

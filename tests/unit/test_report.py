@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from ebf_identifier.core.scenario import flatten
+from ebf_identifier.scenario_io import flatten
 from ebf_identifier.errors import UserError
 
 WIDTH, HEIGHT = 900, 500
@@ -126,7 +126,7 @@ class _Missing:
 @pytest.fixture(scope='module')
 def spring_results(tmp_path_factory):
     """A results .npz of a 10 s spring run (stiffness and damping, step) from the core."""
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import run_sampled
     from ebf_identifier.results import from_history
     from ebf_identifier.results import save_results
@@ -171,7 +171,7 @@ def test_figure_list_matches_what_was_written(spring_report):
 
 
 def test_ebf_figures_have_one_error_figure_per_state(tmp_path):
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import run_sampled
     from ebf_identifier.report import write_report
     from ebf_identifier.results import from_history

@@ -65,7 +65,7 @@ def test_structure_matches_the_committed_document(short_doc, part):
 
 
 def test_every_scenario_is_an_experiment(short_doc):
-    from ebf_identifier.core.scenario import list_scenarios
+    from ebf_identifier.scenario_io import list_scenarios
     names = [re.match(r'\[(\w+)\]', e).group(1)
              for e in structure(short_doc.read_text())['experiments']]
     assert names == list_scenarios()

@@ -17,7 +17,7 @@ from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
 from ebf_identifier.core.identifier import SampleRejected
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import simulate_plant
 
 DT = 0.01

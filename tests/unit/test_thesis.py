@@ -12,8 +12,8 @@ import pytest
 
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.metrics import reference_coefficients
-from ebf_identifier.core.scenario import list_scenarios
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import list_scenarios
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant

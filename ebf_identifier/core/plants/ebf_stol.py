@@ -57,6 +57,7 @@ from ebf_identifier.core.linearize import jacobians
 from ebf_identifier.core.linearize import trim
 from ebf_identifier.core.plants.base import Plant
 from ebf_identifier.core.plants.base import finite_reason
+from ebf_identifier.errors import ConfigError
 
 __all__ = ['EbfStolPlant', 'V_REF', 'ALPHA_BOX_DEG', 'C_T_BOX', 'DELTA_F_BOX_DEG',
            'load_coefficients', 'transition_target']
@@ -157,6 +158,7 @@ class EbfStolPlant(Plant):
         dqdot/dtheta = +22.9235; statically unstable).
     :param coefficients: path of a JSON coefficient set; None for the packaged
         ebf_identifier/data/ebf_aero_reference.json.
+    :raises ConfigError: ``field`` naming the convention or coefficient set refused.
     """
 
     thrust_input: str = 'T'
@@ -172,21 +174,23 @@ class EbfStolPlant(Plant):
     input_units = ('-', 'deg', 'deg')
 
     def __post_init__(self):
-        if self.thrust_input not in _THRUST_INPUTS:
-            raise ValueError(f'EbfStolPlant.thrust_input: expected one of {_THRUST_INPUTS}, '
-                             f'got {self.thrust_input!r}')
-        if self.pitch_sign not in _PITCH_SIGNS:
-            raise ValueError(f'EbfStolPlant.pitch_sign: expected one of {_PITCH_SIGNS}, '
-                             f'got {self.pitch_sign!r}')
+        for field, choices in (('thrust_input', _THRUST_INPUTS), ('pitch_sign', _PITCH_SIGNS)):
+            value = getattr(self, field)
+            # every choice is a string; anything else (a list, an array) is wrong, not a crash
+            if not isinstance(value, str) or value not in choices:
+                raise ConfigError(f'expected one of {list(choices)}, got {value!r}',
+                                  field=field)
         if self.coefficients is not None and not isinstance(self.coefficients,
                                                             (str, pathlib.Path)):
-            raise ValueError(f'EbfStolPlant.coefficients: expected a path or None, '
-                             f'got {type(self.coefficients).__name__}')
+            raise ConfigError(f'expected a path or None, got {type(self.coefficients).__name__}',
+                              field='coefficients')
         try:
             c = load_coefficients(self.coefficients)
         except OSError as exc:
-            raise ValueError(f'EbfStolPlant.coefficients: cannot read {self.coefficients!r}: '
-                             f'{exc}') from None
+            raise ConfigError(f'cannot read {self.coefficients!r}: {exc}',
+                              field='coefficients') from None
+        except ValueError as exc:
+            raise ConfigError(str(exc), field='coefficients') from None
         object.__setattr__(self, '_c', c)
         Q = np.stack([c[key] for key in _TABLES])
         Q.setflags(write=False)

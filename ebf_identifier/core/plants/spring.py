@@ -21,11 +21,13 @@ example dx2dot/dx1 = -(1 + 3 x1^2) - 10 eps1 x1 x2).
 """
 
 import dataclasses
+import math
 
 import numpy as np
 
 from ebf_identifier.core.plants.base import Plant
 from ebf_identifier.core.plants.base import finite_reason
+from ebf_identifier.errors import ConfigError
 
 __all__ = ['SpringPlant']
 
@@ -34,8 +36,10 @@ __all__ = ['SpringPlant']
 class SpringPlant(Plant):
     """Nonlinear spring, eq. 36.
 
-    :param eps1: nonlinear damping coefficient (-), finite; the thesis uses 0 and 0.2.
-    :param eps2: nonlinear input-gain coefficient (-), finite; the thesis uses 0 and 0.3.
+    :param eps1: nonlinear damping coefficient (-), 0 <= eps1 < 1; the thesis uses 0 and 0.2.
+    :param eps2: nonlinear input-gain coefficient (-), 0 <= eps2 < 1; the thesis uses 0 and
+        0.3.
+    :raises ConfigError: ``field`` naming the coefficient out of range.
     """
 
     eps1: float = 0.0
@@ -52,10 +56,12 @@ class SpringPlant(Plant):
             value = getattr(self, field)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
                                                                  np.integer)):
-                raise ValueError(f'SpringPlant.{field}: expected a real number, '
-                                 f'got {type(value).__name__} {value!r}')
-            if not np.isfinite(value):
-                raise ValueError(f'SpringPlant.{field}: expected a finite number, got {value}')
+                raise ConfigError(f'expected a real number, got {type(value).__name__} '
+                                  f'{value!r}', field=field)
+            # 0 <= eps < 1: a bounded perturbation of the linear spring (eq. 33)
+            if not (math.isfinite(value) and 0.0 <= value < 1.0):
+                raise ConfigError(f'expected 0 <= {field} < 1 (eq. 33), got {float(value)!r}',
+                                  field=field)
             object.__setattr__(self, field, float(value))
 
     @property

@@ -1,0 +1,197 @@
+"""Builders of a scenario's sections from its typed parameters: simulation, plant, program,
+identifier.
+
+Each builder takes the ``{dotted name: value}`` dict of
+:func:`~ebf_identifier.core.schema.typed_values` and returns the section's core object (or
+its arguments). The rules live in the constructors of those objects (the spring's
+``0 <= eps < 1`` in :class:`~ebf_identifier.core.plants.SpringPlant`, a program's durations in
+the program, definiteness and gains in :class:`~ebf_identifier.core.config.IdentifierConfig`),
+so a Python caller cannot bypass them. A constructor's
+:class:`~ebf_identifier.errors.ConfigError` names the argument (``field``); the builder maps
+it to the scenario parameter through an explicit table (:data:`IDENTIFIER_FIELDS`, ...) and
+re-raises it naming the parameter. What only the parameter form has -- flat row-major lists
+whose length follows the plant, ``[]`` for a default, overrides of single elements -- is
+checked here, with the parameter name directly.
+"""
+
+import math
+import re
+
+import numpy as np
+
+from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.plants import make_plant
+from ebf_identifier.core.plants import Plant
+from ebf_identifier.core.programs import make_program
+from ebf_identifier.core.schedule import element_index
+from ebf_identifier.core.schedule import Schedule
+from ebf_identifier.core.schema import check_choice
+from ebf_identifier.core.schema import PLANT_PARAMETERS
+from ebf_identifier.core.schema import PROGRAM_PARAMETERS
+from ebf_identifier.errors import ConfigError
+
+__all__ = ['IDENTIFIER_FIELDS', 'MAX_SAMPLES', 'PROGRAM_FIELDS', 'build_identifier',
+           'build_plant', 'build_program', 'build_simulation']
+
+#: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
+MAX_SAMPLES = 10**8
+
+#: Arguments of the programs -> scenario parameters (the other way round: the keywords).
+PROGRAM_FIELDS = {'amplitude': 'program.amplitude', 't0': 'program.t0',
+                  'ramp_time': 'program.ramp_time', 'period': 'program.period',
+                  'index': 'program.input', 'u_target': 'program.target'}
+
+#: Fields of IdentifierConfig -> scenario parameters (schedules: :func:`_schedule_fields`).
+IDENTIFIER_FIELDS = {
+    'C': 'identifier.C', 'P': 'identifier.P', 'C, P': 'identifier.C, identifier.P',
+    'Gamma': 'identifier.Gamma', 'Lambda': 'identifier.Lambda', 'G0': 'identifier.G0',
+    'H0': 'identifier.H0', 'vary': 'identifier.vary', 'schedules': 'identifier.schedules',
+    'integrator': 'identifier.integrator', 'error_floor': 'identifier.error_floor',
+    'dt': 'simulation.dt', 'max_gap': 'identifier.limits.max_gap',
+    'x_max': 'identifier.limits.x_max', 'u_max': 'identifier.limits.u_max',
+    'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
+    'checkpoint_interval': 'identifier.guard.checkpoint_interval',
+}
+
+
+def _named(exc: ConfigError, table: dict) -> ConfigError:
+    """``exc`` naming the parameter of its field (a field not in the table stays as is)."""
+    return exc.named(table[exc.field]) if exc.field in table else exc
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ConfigError(f'expected a finite value > 0, got {value!r}', parameter=name)
+
+
+# ---------------------------------------------------------------------------- simulation
+def build_simulation(values: dict) -> dict:
+    """``name``, ``dt`` (s), ``duration`` (s) and ``plant_integrator`` of the scenario.
+
+    :raises ConfigError: a bad name, dt or duration not finite and > 0, duration < dt or
+        more than :data:`MAX_SAMPLES` samples, an unknown integrator.
+    """
+    dt, duration = values['simulation.dt'], values['simulation.duration']
+    _positive('simulation.dt', dt)
+    _positive('simulation.duration', duration)
+    if duration < dt:
+        raise ConfigError(f'expected >= simulation.dt ({dt}), got {duration}',
+                          parameter='simulation.duration')
+    if duration / dt > MAX_SAMPLES:
+        raise ConfigError(f'expected at most {MAX_SAMPLES:g} samples (duration / dt), got '
+                          f'{duration} / {dt} = {duration / dt:.6g}',
+                          parameter='simulation.duration')
+    check_choice('simulation.integrator', values['simulation.integrator'], METHODS)
+    name = values['scenario.name']
+    if not re.match(r'^[A-Za-z0-9_.-]+$', name):
+        raise ConfigError(f'expected letters, digits, _ . -, got {name!r}',
+                          parameter='scenario.name')
+    return {'name': name, 'dt': dt, 'duration': duration,
+            'plant_integrator': values['simulation.integrator']}
+
+
+# ---------------------------------------------------------------------------- plant
+def build_plant(values: dict) -> tuple[dict, Plant]:
+    """The plant's keyword arguments (``plant.<key>`` -> ``<key>``) and the plant.
+
+    :raises ConfigError: naming the ``plant.*`` parameter its constructor refused.
+    """
+    model = values['plant.model']
+    # plant.<key> is the constructor's argument <key>: that is the table, both ways
+    table = {p.name.split('.', 1)[1]: p.name for p in PLANT_PARAMETERS[model]}
+    params = {key: values[name] for key, name in table.items()}
+    try:
+        return params, make_plant(model, **params)
+    except ConfigError as exc:
+        raise _named(exc, table) from None
+
+
+# ---------------------------------------------------------------------------- program
+def build_program(values: dict, plant: Plant) -> dict:
+    """The program's keyword arguments for :func:`~ebf_identifier.core.programs.make_program`.
+
+    The program is built once here, so that its constructor checks them.
+
+    :raises ConfigError: naming the ``program.*`` parameter that is refused.
+    """
+    kind = values['program.kind']
+    keyword = {name: key for key, name in PROGRAM_FIELDS.items()}
+    params = {keyword[p.name]: values[p.name] for p in PROGRAM_PARAMETERS[kind]}
+    if kind == 'sinusoid':
+        # the parameter form has one amplitude for input program.input
+        if len(params['amplitude']) != 1:
+            raise ConfigError(f'expected 1 value, got {len(params["amplitude"])}',
+                              parameter='program.amplitude')
+        params['amplitude'] = params['amplitude'][0]
+    try:
+        make_program(kind, u_ref=plant.u_ref, **params)
+    except ConfigError as exc:
+        raise _named(exc, PROGRAM_FIELDS) from None
+    return params
+
+
+# ---------------------------------------------------------------------------- identifier
+def _schedule_fields(name: str) -> dict:
+    """The fields of schedule ``name`` (:class:`Schedule`) -> its parameters."""
+    return {f'schedules.{name}{part}': f'identifier.schedule.{name}{part}'
+            for part in ('', '.key', '.lower', '.values')}
+
+
+def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierConfig:
+    """The identifier's configuration; ``A`` (n, n), ``B`` (n, m) are the plant's
+    linearisation, the initial G, H where ``identifier.G0`` / ``H0`` are empty.
+
+    :raises ConfigError: naming the ``identifier.*`` (or ``simulation.dt``) parameter.
+    """
+    n, m = B.shape
+
+    def matrix(name, shape, default):
+        # the parameter form: n*n (or n*m) values row-major; [] for the default
+        vals = values[name]
+        if len(vals) == 0 and default is not None:
+            return default.copy()
+        if len(vals) != shape[0] * shape[1]:
+            raise ConfigError(f'expected {shape[0] * shape[1]} values ({shape[0]} x '
+                              f'{shape[1]} row-major, n = {n}, m = {m}), got {len(vals)}',
+                              parameter=name)
+        return np.array(vals, dtype=float).reshape(shape)
+
+    G0 = matrix('identifier.G0', (n, n), A)
+    H0 = matrix('identifier.H0', (n, m), B)
+    names, inits = values['identifier.initial.names'], values['identifier.initial.values']
+    if len(names) != len(inits):
+        raise ConfigError(f'expected {len(names)} values (one per identifier.initial.names), '
+                          f'got {len(inits)}', parameter='identifier.initial.values')
+    for name, v in zip(names, inits):
+        try:
+            which, r, c = element_index(name, n, m)
+        except ConfigError as exc:
+            raise exc.named('identifier.initial.names') from None
+        (G0 if which == 'G' else H0)[r, c] = v
+    table = dict(IDENTIFIER_FIELDS)
+    schedules = []
+    for sname in values['identifier.schedules']:
+        pre = f'identifier.schedule.{sname}'
+        table.update(_schedule_fields(sname))
+        try:
+            schedules.append(Schedule(element=sname, key=values[f'{pre}.key'],
+                                      lower=values[f'{pre}.lower'],
+                                      values=values[f'{pre}.values']))
+        except ConfigError as exc:
+            raise _named(exc, table) from None
+    limits = {key: values[f'identifier.limits.{key}'] or None for key in ('x_max', 'u_max')}
+    try:
+        return IdentifierConfig(
+            C=matrix('identifier.C', (n, n), None), P=matrix('identifier.P', (n, n), None),
+            Gamma=matrix('identifier.Gamma', (n, n), None),
+            Lambda=matrix('identifier.Lambda', (n, m), None), G0=G0, H0=H0,
+            vary=tuple(values['identifier.vary']), schedules=tuple(schedules),
+            integrator=values['identifier.integrator'],
+            error_floor=values['identifier.error_floor'] or None,
+            dt=values['simulation.dt'], max_gap=values['identifier.limits.max_gap'],
+            bound=values['identifier.guard.bound'],
+            on_divergence=values['identifier.guard.reset'],
+            checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)
+    except ConfigError as exc:
+        raise _named(exc, table) from None

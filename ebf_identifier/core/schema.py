@@ -1,0 +1,271 @@
+"""The scenario parameters: names, ROS types, defaults, descriptions, and which are live.
+
+:data:`PARAMETERS` lists the parameters every scenario has; :data:`PLANT_PARAMETERS` and
+:data:`PROGRAM_PARAMETERS` those of one plant model or program kind, and
+:func:`schedule_parameters` those of one gain schedule. :func:`parameters_for` is the whole
+list for a set of values. The nodes declare exactly these (``ParameterDescriptor`` with
+``read_only = not live``), and :func:`typed_values` checks a flat ``{dotted name: value}``
+dict against them as rclpy would (:func:`check_type`: a YAML ``5`` is an integer and is
+refused where a double is expected), so a file that loads offline also loads in a node.
+
+A parameter is **live** when the identifier node accepts a change of it while it runs (the
+gains C, P, Gamma, Lambda, the varying elements and the schedules' bands): the change is
+validated by the same builder and applied at the next sample boundary
+(:meth:`~ebf_identifier.core.identifier.Identifier.set_config`). Everything else describes
+structure (dimensions, the plant, the program, timing) and is read-only.
+"""
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ebf_identifier.errors import ConfigError
+
+__all__ = ['PARAMETERS', 'PLANT_PARAMETERS', 'PROGRAM_PARAMETERS', 'Parameter', 'check_choice',
+           'check_type', 'is_live', 'parameters_for', 'schedule_parameters', 'typed_values']
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One scenario parameter.
+
+    :param name: dotted name, ``identifier.Gamma``.
+    :param type: ROS type: 'string', 'double', 'integer', 'bool', 'double_array' or
+        'string_array'.
+    :param default: value when the file has none; ``None``: required.
+    :param description: what it is, with units.
+    :param live: may change while the identifier runs (else read-only).
+    """
+
+    name: str
+    type: str
+    default: Any
+    description: str
+    live: bool = False
+
+    @property
+    def read_only(self) -> bool:
+        """``ParameterDescriptor.read_only``: everything that is not live."""
+        return not self.live
+
+
+_P = Parameter
+#: The fixed parameters of every scenario (plant- and program-specific ones below).
+PARAMETERS: tuple[Parameter, ...] = (
+    _P('scenario.name', 'string', None, 'Scenario name (file stem), e.g. ebf_sinusoid'),
+    _P('scenario.description', 'string', '', 'What the experiment is'),
+    _P('scenario.thesis', 'string', '', 'Where the thesis reports it (section, figures)'),
+    _P('plant.model', 'string', None, "Plant model: 'spring' (eq. 36) or 'ebf_stol' "
+       '(appendix A)'),
+    _P('program.kind', 'string', None, "Control program: 'step', 'ramp', 'sinusoid', "
+       "'transition' or 'hold'"),
+    _P('simulation.dt', 'double', None, 'Integration and sample step, s'),
+    _P('simulation.duration', 'double', None, 'Length of the control program, s'),
+    _P('simulation.integrator', 'string', 'rk4', "Plant integrator: 'rk4' or 'hamming'"),
+    _P('identifier.integrator', 'string', 'rk4', "Identifier integrator: 'rk4' or 'hamming'"),
+    _P('identifier.C', 'double_array', None, 'C, n*n values row-major, negative definite, 1/s',
+       live=True),
+    _P('identifier.P', 'double_array', None, 'P, n*n values row-major, symmetric positive '
+       'definite', live=True),
+    _P('identifier.Gamma', 'double_array', None, 'Gamma, n*n gains row-major, >= 0',
+       live=True),
+    _P('identifier.Lambda', 'double_array', None, 'Lambda, n*m gains row-major, >= 0',
+       live=True),
+    _P('identifier.G0', 'double_array', [], 'Initial G, n*n row-major; empty: the plant '
+       'linearisation A at the reference'),
+    _P('identifier.H0', 'double_array', [], 'Initial H, n*m row-major; empty: the plant '
+       'linearisation B at the reference'),
+    _P('identifier.initial.names', 'string_array', [], 'G/H elements whose initial value is '
+       'overridden, e.g. [g21, g22]'),
+    _P('identifier.initial.values', 'double_array', [], 'Their initial values'),
+    _P('identifier.vary', 'string_array', None, 'Elements allowed to vary, e.g. [g11, h12]; '
+       'all others keep their value (changed while running: an element leaving the list '
+       'keeps its current value, one joining starts from it)', live=True),
+    _P('identifier.error_floor', 'double_array', [], 'Per state, the smallest denominator of '
+       'the normalised error (units of the state); empty: 1e-6 each'),
+    _P('identifier.schedules', 'string_array', [], 'Scheduled gain elements (Table 2), e.g. '
+       '[gamma_11]; each needs identifier.schedule.<name>.{key,lower,values}'),
+    # robustness (docs/failure.md)
+    _P('identifier.limits.x_max', 'double_array', [], 'Per state, the largest plausible '
+       '|x_i| (units of the state); a sample beyond it is rejected (envelope); one value: '
+       'every state; empty: 1e6 each'),
+    _P('identifier.limits.u_max', 'double_array', [], 'Per input, the largest plausible '
+       '|u_j|, as identifier.limits.x_max'),
+    _P('identifier.limits.max_gap', 'double', 10.0, 'Longest gap between samples integrated '
+       'over, in multiples of simulation.dt; after a longer one y and x_linear restart at '
+       'the sample (G, H kept)'),
+    _P('identifier.guard.bound', 'double', 1e6, 'Divergence bound on |y|, |G|, |H| elements; '
+       'beyond it (or non-finite) the identifier goes back to a good state'),
+    _P('identifier.guard.reset', 'string', 'last', "Where the divergence guard goes back to: "
+       "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
+    _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
+       'of G, H for identifier.guard.reset = last'),
+)
+
+#: Parameters that depend on the plant model.
+PLANT_PARAMETERS: dict[str, tuple[Parameter, ...]] = {
+    'spring': (
+        _P('plant.eps1', 'double', 0.0, 'Damping nonlinearity eps1 of eq. 33, 0 <= eps1 < 1'),
+        _P('plant.eps2', 'double', 0.0, 'Input nonlinearity eps2 of eq. 33, 0 <= eps2 < 1'),
+    ),
+    'ebf_stol': (
+        _P('plant.thrust_input', 'string', 'T', "First input: 'T' (thrust held as V changes, "
+           "reproduces Table 1's V column) or 'CT' (C_T itself, the literal reading)"),
+        _P('plant.pitch_sign', 'string', 'S', "'S': dqdot/dtheta = -22.9235 (statically "
+           "stable); 'U': Table 1's printed +22.9235 (unstable phugoid)"),
+    ),
+}
+
+#: Parameters that depend on the program kind.
+PROGRAM_PARAMETERS: dict[str, tuple[Parameter, ...]] = {
+    'step': (
+        _P('program.amplitude', 'double_array', None, 'Step of each input from the reference '
+           '(m values, or 1 for all)'),
+        _P('program.t0', 'double', 0.0, 'Time of the step, s'),
+    ),
+    'ramp': (
+        _P('program.amplitude', 'double_array', None, 'Final change of each input'),
+        _P('program.ramp_time', 'double', None, 'Duration of the ramp, s'),
+    ),
+    'sinusoid': (
+        _P('program.input', 'integer', 0, 'Zero-based index of the input that varies'),
+        _P('program.amplitude', 'double_array', None, 'Amplitude (one value)'),
+        _P('program.period', 'double', None, 'Period, s (eq. 48: 20 s)'),
+    ),
+    'transition': (
+        _P('program.target', 'double_array', None, 'Absolute inputs at the end of the ramp '
+           '(m values)'),
+        _P('program.ramp_time', 'double', None, 'Duration of the linear ramp, s'),
+    ),
+    'hold': (),
+}
+
+#: The parameters of one schedule, ``identifier.schedule.<element>.<field>``: (field, type,
+#: description, live). The bands may change while running; which element is scheduled may not
+#: (that is ``identifier.schedules``, which declares these).
+_SCHEDULE_FIELDS = (
+    ('key', 'string', 'Perturbation keying the bands: x<j> or u<j>, one-based', True),
+    ('lower', 'double_array', 'Lower bounds of the bands, from 0.0, increasing', True),
+    ('values', 'double_array', 'Gain in each band, >= 0', True),
+)
+_SCHEDULE_PREFIX = 'identifier.schedule.'
+_LIVE = frozenset(p.name for table in (PARAMETERS, *PLANT_PARAMETERS.values(),
+                                       *PROGRAM_PARAMETERS.values())
+                  for p in table if p.live)
+_LIVE_SCHEDULE_FIELDS = frozenset(f for f, _, _, live in _SCHEDULE_FIELDS if live)
+
+
+def schedule_parameters(name: str) -> tuple[Parameter, ...]:
+    """The three parameters describing the schedule of gain element ``name``."""
+    return tuple(_P(f'{_SCHEDULE_PREFIX}{name}.{f}', t, None, d, live=live)
+                 for f, t, d, live in _SCHEDULE_FIELDS)
+
+
+def is_live(name: str) -> bool:
+    """Tell whether the identifier accepts a change of parameter ``name`` while it runs."""
+    if name in _LIVE:
+        return True
+    if name.startswith(_SCHEDULE_PREFIX):
+        element, _, field = name[len(_SCHEDULE_PREFIX):].rpartition('.')
+        return bool(element) and field in _LIVE_SCHEDULE_FIELDS
+    return False
+
+
+def parameters_for(flat: dict) -> tuple[Parameter, ...]:
+    """Every parameter a scenario with these values has (depends on model, kind, schedules)."""
+    params = list(PARAMETERS)
+    model = flat.get('plant.model')
+    if isinstance(model, str) and model in PLANT_PARAMETERS:
+        params += PLANT_PARAMETERS[model]
+    kind = flat.get('program.kind')
+    if isinstance(kind, str) and kind in PROGRAM_PARAMETERS:
+        params += PROGRAM_PARAMETERS[kind]
+    names = flat.get('identifier.schedules') or []
+    if isinstance(names, (list, tuple)):
+        for n in names:
+            if isinstance(n, str):
+                params += schedule_parameters(n)
+    return tuple(params)
+
+
+# ---------------------------------------------------------------------------- types
+def _describe(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 120 else text[:117] + '...'
+
+
+_EXPECTED = {'double_array': 'a list of floats', 'string_array': 'a list of strings',
+             'double': 'a float', 'integer': 'an integer', 'string': 'a string',
+             'bool': 'true or false'}
+
+
+def check_type(param: Parameter, value):
+    """Check ``value`` as rclpy would for ``param.type``; return it normalised.
+
+    :raises ConfigError: naming the parameter, the expected type and the value.
+    """
+    t = param.type
+    ok = False
+    if t == 'string':
+        ok = isinstance(value, str)
+    elif t == 'double':
+        ok = isinstance(value, float)
+    elif t == 'integer':
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif t == 'bool':
+        ok = isinstance(value, bool)
+    elif t == 'double_array':
+        ok = isinstance(value, (list, tuple)) and all(isinstance(v, float) for v in value)
+        if isinstance(value, np.ndarray) and value.dtype.kind == 'f' and value.ndim == 1:
+            value, ok = [float(v) for v in value], True
+    elif t == 'string_array':
+        ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
+    if not ok:
+        hint = ''
+        if t in ('double', 'double_array') and (
+                isinstance(value, int) or (isinstance(value, (list, tuple)) and any(
+                    isinstance(v, int) and not isinstance(v, bool) for v in value))):
+            hint = ' (write integers as floats, e.g. 5.0 not 5: ROS parameters are typed)'
+        raise ConfigError(f'expected {_EXPECTED[t]}{hint}, got {_describe(value)}',
+                          parameter=param.name)
+    if t in ('double_array', 'string_array'):
+        return list(value)
+    return value
+
+
+def check_choice(name: str, value, choices) -> None:
+    """Refuse ``value`` unless it is one of ``choices`` (strings), naming parameter ``name``."""
+    # every choice is a string; anything else (a list, a map) is wrong, not a crash
+    if not isinstance(value, str) or value not in choices:
+        raise ConfigError(f'expected one of {sorted(choices)}, got {value!r}', parameter=name)
+
+
+def typed_values(flat: dict) -> dict:
+    """Every parameter of a scenario, type-checked, defaults filled in.
+
+    :param flat: ``{dotted name: value}``, from a parameter file or a node's parameters.
+    :returns: ``{name: value}`` for exactly :func:`parameters_for` ``(flat)``.
+    :raises ConfigError: unknown model or kind, unknown or missing parameter, wrong type.
+    """
+    check_choice('plant.model', flat.get('plant.model'), PLANT_PARAMETERS)
+    check_choice('program.kind', flat.get('program.kind'), PROGRAM_PARAMETERS)
+    schema = {p.name: p for p in parameters_for(flat)}
+    unknown = sorted(set(flat) - set(schema))
+    if unknown:
+        close = {u: [k for k in schema if k.rsplit('.', 1)[-1] == u.rsplit('.', 1)[-1]]
+                 for u in unknown}
+        hints = '; '.join(f'did you mean {c[0]}?' for c in close.values() if c)
+        raise ConfigError(f'unknown parameter(s) {unknown} for plant.model '
+                          f'{flat["plant.model"]!r}, program.kind {flat["program.kind"]!r}'
+                          f'{"; " + hints if hints else ""}')
+    values = {}
+    for name, param in schema.items():
+        if name in flat:
+            values[name] = check_type(param, flat[name])
+        elif param.default is None:
+            raise ConfigError(f'missing (expected {param.type}: {param.description})',
+                              parameter=name)
+        else:
+            values[name] = param.default
+    return values
