@@ -91,20 +91,21 @@ def test_vary_changes_live_and_structure_is_read_only(procs, graph):
     assert all(list(e.gamma_gains) == [0.0, 0.0, 100.0, 0.0] for e in before)
     assert all(e.g[3] == -5.0 for e in before) and len({e.g[2] for e in before}) > 1
 
-    # g22 joins: it adapts from the next sample on, from the value it had
+    # g22 joins. The next sample is the boundary: the interval up to it was integrated with
+    # the old gains (its estimate still has g22 = -5), the new ones are in force after it.
     joined = set_parameter('identifier.vary', ['g21', 'g22'])
     assert joined.successful, joined.reason
     after = send(10)
     assert all(list(e.gamma_gains) == [0.0, 0.0, 100.0, 100.0] for e in after)
     assert all(e.gains_revision == 1 for e in after) and before[-1].gains_revision == 0
-    assert len({e.g[3] for e in after}) > 1
+    assert after[0].g[3] == -5.0 and len({e.g[3] for e in after[1:]}) == len(after) - 1
 
-    # g21 leaves: it keeps the value it has from the next sample on
+    # g21 leaves: from the boundary on it keeps the value it has there
     left = set_parameter('identifier.vary', ['g22'])
     assert left.successful, left.reason
     held = send(10)
     assert all(list(e.gamma_gains) == [0.0, 0.0, 0.0, 100.0] for e in held)
-    assert {e.g[2] for e in held} == {after[-1].g[2]} and len({e.g[3] for e in held}) > 1
+    assert len({e.g[2] for e in held}) == 1 and len({e.g[3] for e in held}) == len(held)
 
     # an element whose gain is 0 cannot vary: refused with the reason, nothing changes
     bad = set_parameter('identifier.vary', ['g11'])
