@@ -21,7 +21,7 @@ import numpy as np
 
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['Schedule', 'element_index', 'element_name', 'float_tuple']
+__all__ = ['Schedule', 'element_index', 'element_name']
 
 _ELEMENT = re.compile(r'^([gh])(\d)(\d)$|^([gh])_(\d+)_(\d+)$')
 _GAIN_ELEMENT = re.compile(r'^(gamma|lambda)_?(\d)(\d)$|^(gamma|lambda)_(\d+)_(\d+)$')
@@ -61,7 +61,7 @@ def element_name(matrix: str, row: int, col: int) -> str:
     return f'{letter}_{row + 1}_{col + 1}'
 
 
-def float_tuple(values, field: str) -> tuple[float, ...]:
+def _float_tuple(values, field: str) -> tuple[float, ...]:
     """Any array-like of numbers as a flat tuple of floats, or a ConfigError for ``field``."""
     try:
         if isinstance(values, (str, bytes)):
@@ -99,8 +99,8 @@ class Schedule:
         if not isinstance(self.key, str) or not _KEY.match(self.key.lower()):
             raise ConfigError(f'expected x<j> or u<j> (one-based), got {self.key!r}',
                               field=f'{where}.key')
-        lower = float_tuple(self.lower, f'{where}.lower')
-        values = float_tuple(self.values, f'{where}.values')
+        lower = _float_tuple(self.lower, f'{where}.lower')
+        values = _float_tuple(self.values, f'{where}.values')
         object.__setattr__(self, 'lower', lower)
         object.__setattr__(self, 'values', values)
         if len(lower) == 0 or len(lower) != len(values):
