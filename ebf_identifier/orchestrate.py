@@ -250,8 +250,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
     """
-    from ebf_identifier.core.scenario import find_scenario
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import find_scenario
+    from ebf_identifier.scenario_io import load_scenario
     if mode not in ('fast', 'realtime'):
         raise UserError(f"mode: expected 'fast' or 'realtime', got {mode!r}")
     path = find_scenario(scenario_path).resolve()
@@ -402,6 +402,6 @@ def fastdds_profile() -> pathlib.Path | None:
     ``config/fastdds/localhost_only.xml`` (installed to ``share/ebf_identifier/config``);
     see docs/failure.md, "The network".
     """
-    from ebf_identifier.core.scenario import config_dir
+    from ebf_identifier.scenario_io import config_dir
     path = config_dir() / 'fastdds' / 'localhost_only.xml'
     return path if path.is_file() else None

@@ -30,7 +30,7 @@ def main(args) -> int:
     The summary is also written to ``summary.txt`` in the run folder, first (a terminal that
     hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
     """
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
                           localhost_only=not args.subnet, timeout=args.timeout)

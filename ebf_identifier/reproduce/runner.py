@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from ebf_identifier import report
-from ebf_identifier.core.scenario import config_dir
-from ebf_identifier.core.scenario import list_scenarios
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import config_dir
+from ebf_identifier.scenario_io import list_scenarios
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import fresh_dir

@@ -253,7 +253,7 @@ def test_record_started_before_a_run_has_every_sample_and_estimate(start, tmp_pa
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.orchestrate import run_scenario
     bag_dir = tmp_path / 'first'
     recorder = start('-m', 'ebf_identifier', 'record', str(bag_dir))

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ebf_identifier.core.scenario import list_scenarios
+from ebf_identifier.scenario_io import list_scenarios
 from ebf_identifier.errors import UserError
 from ebf_identifier.reproduce import claims_table
 from ebf_identifier.reproduce import judge
