@@ -50,7 +50,7 @@ def max_err(a, b):
 def bench_sampled(duration=20.0):
     sc = scenario(duration)
     s = simulate_plant(sc)
-    t, X, U = s['t'], s['x'], s['u']
+    t, X, U = s['t_ns'], s['x'], s['u']
     ident = sc.make_identifier()
     per = []
     states = []

@@ -39,13 +39,13 @@ SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'
 
 
 def samples(n):
-    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.conversions import sample_msg
     from ebf_identifier.core.simulate import PlantSample
     sc = load_scenario(SCENARIO).with_parameters(**{'simulation.duration': n * 0.01})
     s = simulate_plant(sc)
-    return [sample_msg(PlantSample(index=int(i), t=float(t), x_abs=xa, u_abs=ua, x=x, u=u),
+    return [sample_msg(PlantSample(index=int(i), t_ns=int(t), x_abs=xa, u_abs=ua, x=x, u=u),
                        'bench') for i, t, xa, ua, x, u in zip(
-        s['index'], s['t'], s['x_abs'], s['u_abs'], s['x'], s['u'])]
+        s['index'], s['t_ns'], s['x_abs'], s['u_abs'], s['x'], s['u'])]
 
 
 class Driver:

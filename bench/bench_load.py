@@ -46,8 +46,9 @@ def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
     from ebf_identifier.core.scenario import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes import qos
-    from ebf_identifier.nodes.conversions import sample_msg
-    from ebf_identifier.nodes.conversions import stamp_from_time
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.conversions import stamp_from_ns
+    from ebf_identifier.core.clock import dt_ns
 
     scenario = load_scenario(scenario_path)
     msgs = [sample_msg(s, scenario.name) for s in PlantSimulation(scenario)]
@@ -71,7 +72,7 @@ def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
         while k < due:
             msg = msgs[k % len(msgs)]
             msg.index = k
-            msg.header.stamp = stamp_from_time(k * dt)
+            msg.header.stamp = stamp_from_ns(k * dt_ns(dt))
             pub.publish(msg)
             k += 1
         time.sleep(max(0.0, t0 + k * period - time.monotonic()))

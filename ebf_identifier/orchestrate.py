@@ -10,7 +10,9 @@ node fails it stops the rest and raises :class:`RunFailed` with that node's last
 
 Everything a run writes goes to a new folder ``<out>/<scenario>-<date>-<time>/``:
 ``<scenario>/`` (the bag), ``logs/<node>.log``, ``scenario.yaml`` (the file it ran),
-``results.npz`` (what the monitor saw) and, when the report issue's code is present, the report.
+``results.npz`` (read from the bag by :func:`~ebf_identifier.bag.history.history_from_bag`;
+without a bag, what the monitor saw) and, when the report issue's code is present, the
+report.
 """
 
 from dataclasses import dataclass
@@ -174,24 +176,19 @@ class _Monitor:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def _collect(monitor, scenario, plant) -> dict:
-    from ebf_identifier.nodes.conversions import estimate_to_arrays
-    from ebf_identifier.nodes.conversions import time_from_stamp
-    idx = sorted(set(monitor.samples) & set(monitor.estimates))
-    if not idx:
+def _collect(monitor, bag: pathlib.Path | None) -> dict:
+    """The run's arrays: from its bag if it was recorded, else from what the monitor saw."""
+    from ebf_identifier.bag.history import history_from_bag
+    from ebf_identifier.bag.history import history_from_messages
+    if not monitor.estimates:
         raise RunFailed('the run produced no estimate')
-    S = [monitor.samples[i] for i in idx]
-    E = [estimate_to_arrays(monitor.estimates[i]) for i in idx]
-    data = {
-        'index': np.array(idx), 't': np.array([time_from_stamp(s.header.stamp) for s in S]),
-        'x': np.array([s.x for s in S]), 'u': np.array([s.u for s in S]),
-        'x_abs': np.array([s.x_abs for s in S]), 'u_abs': np.array([s.u_abs for s in S]),
-    }
-    for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'percent_error',
-                'percent_error_linear', 'normalized_error', 'normalized_error_linear',
-                'lyapunov', 'gamma', 'lam'):
-        data[key] = np.array([e[key] for e in E])
-    return data
+    if bag is not None:
+        return history_from_bag(bag).results()
+    try:
+        run = history_from_messages(monitor.samples.values(), monitor.estimates.values())
+    except ValueError as exc:
+        raise RunFailed(f'the run produced no usable estimate: {exc}') from None
+    return run.results()
 
 
 def summarise(data: dict, scenario, plant) -> tuple[list, list]:
@@ -300,7 +297,7 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
             name, code = bad
             raise RunFailed(f'node {name} failed on shutdown (exit code {code}); its last log '
                             f'lines ({procs.logs[name]}):\n{_tail(procs.logs[name])}')
-        data = _collect(monitor, scenario, plant)
+        data = _collect(monitor, bag)
     finally:
         procs.stop()
         monitor.close()

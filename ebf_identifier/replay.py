@@ -2,8 +2,8 @@
 
 :func:`reidentify` reads the ``/ebf/plant/sample`` messages of a bag and feeds them to the
 core :class:`~ebf_identifier.core.identifier.Identifier` exactly as the identifier node does
-(the same :func:`~ebf_identifier.nodes.conversions.sample_to_arrays` time conversion, the
-same index, one ``update()`` per sample, rejected samples skipped), so that with the
+(the same :func:`~ebf_identifier.conversions.sample_from_msg` conversion and integer
+stamps, the same index, one ``update()`` per sample, rejected samples skipped), so that with the
 recorded configuration the estimates are bit for bit the ones recorded live. With other
 gains (``overrides``) it answers "what would the identifier have estimated on this data?".
 It writes a new bag (same layout) with the samples (their recorded bytes and times) and the
@@ -31,8 +31,11 @@ from ebf_identifier import topics
 from ebf_identifier.bag import BagError
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
+from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.config import ConfigError
+from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.errors import UserError
+from ebf_identifier.results import from_history
 
 __all__ = ['Progress', 'parse_set', 'reidentify', 'scenario_of_bag']
 
@@ -201,9 +204,8 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
     :raises UserError: (one line) a missing or unreadable bag, no samples in it, an invalid
         scenario or override, an output outside ``out``.
     """
-    from ebf_identifier.core.identifier import SampleRejected
-    from ebf_identifier.nodes.conversions import estimate_msg
-    from ebf_identifier.nodes.conversions import sample_to_arrays
+    from ebf_identifier.conversions import estimate_msg
+    from ebf_identifier.conversions import sample_from_msg
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
     from rclpy.serialization import serialize_message
@@ -236,10 +238,7 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
                                                  default_flow_style=True).strip()}
     compression = 'none' if reader.compression == 'none' else 'zstd'
 
-    rows: dict[str, list] = {k: [] for k in (
-        'index', 't', 'x', 'u', 'x_abs', 'u_abs', 'y', 'e', 'x_linear', 'e_linear',
-        'percent_error', 'percent_error_linear', 'normalized_error',
-        'normalized_error_linear', 'G', 'H', 'gamma', 'lam', 'lyapunov')}
+    estimates, accepted = [], []
     rejected: dict[str, int] = {}
     done = 0
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -253,30 +252,26 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
             done += 1
             msg = deserialize_message(bytes(m.data), PlantSample)
             writer.write(topics.SAMPLE, m.data, m.log_time, m.publish_time)
-            # As IdentifierNode.on_sample: message -> arrays -> one update -> message.
-            index, t, x, u = sample_to_arrays(msg)
+            # As IdentifierNode.on_sample: message -> sample -> one update -> message.
             try:
-                est = core.update(t, x, u, index=index)
+                sample = sample_from_msg(msg, core.config.n, core.config.m)
+                est = core.update(sample.t_ns, sample.x, sample.u, index=sample.index)
             except SampleRejected as exc:
                 rejected[exc.reason] = rejected.get(exc.reason, 0) + 1
             else:
-                data = serialize_message(estimate_msg(est, msg.header.stamp,
-                                                      msg.header.frame_id))
+                data = serialize_message(estimate_msg(est, msg.header.frame_id))
                 # the estimate is "received" when its sample was: it follows it in the bag
                 writer.write(topics.ESTIMATE, data, m.log_time, m.log_time)
-                for key in ('index', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear',
-                            'percent_error', 'percent_error_linear', 'normalized_error',
-                            'normalized_error_linear', 'lyapunov', 'gamma', 'lam'):
-                    rows[key].append(getattr(est, key))
-                rows['x'].append(x)
-                rows['u'].append(u)
-                rows['x_abs'].append(np.array(msg.x_abs, dtype=float))
-                rows['u_abs'].append(np.array(msg.u_abs, dtype=float))
+                estimates.append(est)
+                accepted.append(sample)
             if progress is not None:
                 progress(done, total)
-    if not rows['index']:
+    if not estimates:
         raise UserError(f'{reader.path}: the identifier rejected every sample ({rejected}); '
                         f'the new bag {path} holds the samples only')
-    result = {k: np.array(v) for k, v in rows.items()}
+    history = history_from_estimates(estimates, [s.x for s in accepted],
+                                     [s.u for s in accepted])
+    result = from_history(history, x_abs=np.array([s.x_abs for s in accepted]),
+                          u_abs=np.array([s.u_abs for s in accepted]))
     result['rejected'] = rejected
     return result, path

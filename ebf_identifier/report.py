@@ -65,41 +65,13 @@ def _scenario_from_yaml(text: str, where: str):
 def _from_bag(path: pathlib.Path) -> tuple[dict, str]:
     """Arrays as in a results file from a bag's sample and estimate messages."""
     from ebf_identifier.bag import BagReader
-    from ebf_identifier import topics
+    from ebf_identifier.bag.history import history_from_bag
     reader = BagReader(path)
-    text = reader.custom_data().get('scenario_yaml')
-    if not text:
+    if not reader.custom_data().get('scenario_yaml'):
         raise UserError(f'{path}: the bag has no scenario (custom data scenario_yaml); was it '
                         f'recorded by ebf_identifier?')
-    reader.require_types([topics.SAMPLE, topics.ESTIMATE])
-    from rclpy.serialization import deserialize_message
-    from ebf_identifier_msgs.msg import IdentifierEstimate
-    from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier.nodes.conversions import estimate_to_arrays
-    from ebf_identifier.nodes.conversions import time_from_stamp
-    samples, estimates = {}, {}
-    for msg in reader.messages([topics.SAMPLE, topics.ESTIMATE]):
-        if msg.topic == topics.SAMPLE:
-            s = deserialize_message(msg.data, PlantSample)
-            samples[s.index] = s
-        else:
-            e = deserialize_message(msg.data, IdentifierEstimate)
-            estimates[e.index] = e
-    idx = sorted(set(samples) & set(estimates))
-    if not idx:
-        raise UserError(f'{path}: no sample has an estimate ({len(samples)} samples, '
-                        f'{len(estimates)} estimates); nothing to report')
-    S = [samples[i] for i in idx]
-    E = [estimate_to_arrays(estimates[i]) for i in idx]
-    data = {'index': np.array(idx),
-            't': np.array([time_from_stamp(s.header.stamp) for s in S]),
-            'x': np.array([s.x for s in S]), 'u': np.array([s.u for s in S]),
-            'x_abs': np.array([s.x_abs for s in S]), 'u_abs': np.array([s.u_abs for s in S])}
-    for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'percent_error',
-                'percent_error_linear', 'normalized_error', 'normalized_error_linear',
-                'lyapunov', 'gamma', 'lam'):
-        data[key] = np.array([e[key] for e in E])
-    return data, text
+    run = history_from_bag(reader)
+    return run.results(), run.scenario_yaml
 
 
 def load_run(source) -> tuple[dict, object, str]:

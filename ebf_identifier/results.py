@@ -1,47 +1,56 @@
 """Results files: the trajectories of one run, for numpy (``.npz``) and pandas (``.csv``).
 
-One format for every source -- a live run (the orchestrator's monitor), a bag, the offline
-core -- so the report and the user's own scripts read them alike.
+One format for every source -- a live run, a bag, the offline core -- so the report and the
+user's own scripts read them alike. The keys derive from the estimate record
+(:data:`ebf_identifier.core.estimate.FIELDS`): every field of it, N samples first, plus the
+samples' states and inputs and the time in seconds.
 
-``<name>.npz`` (``numpy.load``) holds, N samples first:
+``<name>.npz`` (``numpy.load``) holds:
 
 ========================  ============  =============================================
 key                       shape         meaning (units of the plant's states/inputs)
 ========================  ============  =============================================
-index, t                  (N,)          sample index, simulation time (s)
+t                         (N,)          simulation time (s), from t_ns
 x, u                      (N,n), (N,m)  state and input perturbations
 x_abs, u_abs              (N,n), (N,m)  absolute state and input
-y, e                      (N,n)         identifier state, e = y - x
-x_linear, e_linear        (N,n)         linear model state, x_linear - x
-percent_error(_linear)    (N,n)         eq. 49, percent (NaN where x_i = 0)
-normalized_error(_linear) (N,n)         percent of the peak |x_i| so far
-G, H                      (N,n,n/m)     estimated coefficients
-gamma, lam                (N,n,n/m)     gains in force
-lyapunov                  (N,)          e^T P e
+*each record field*       (N, ...)      as :data:`~ebf_identifier.core.estimate.FIELDS`
+                                        (index, t_ns, G, H, y, e, x_linear, e_linear,
+                                        percent_error(_linear), normalized_error(_linear),
+                                        lyapunov, gamma, lam, gains_revision,
+                                        samples_missed)
 scenario_yaml             ()            the scenario as a ROS 2 parameter file
 source                    ()            'live', 'bag', 'offline-sampled', 'offline-joint'
 ========================  ============  =============================================
 
 ``<name>.csv`` (``pandas.read_csv``) has one row per sample and one column per scalar:
-``t, index, x1.., u1.., y1.., e1.., x_linear1.., e_linear1.., g11.., h11.., lyapunov``.
+``t``, ``x1..``, ``u1..``, then every record field in order, a scalar as its name, an array
+element by element with the message field as the stem (``y1``, ``g11``, ``gamma_gains11``).
 """
 
 import pathlib
 
 import numpy as np
 
-__all__ = ['KEYS', 'from_history', 'load_results', 'save_csv', 'save_results']
+from ebf_identifier.core.estimate import FIELDS
 
-KEYS = ('index', 't', 'x', 'u', 'x_abs', 'u_abs', 'y', 'e', 'x_linear', 'e_linear',
-        'percent_error', 'percent_error_linear', 'normalized_error',
-        'normalized_error_linear', 'G', 'H', 'gamma', 'lam', 'lyapunov')
+__all__ = ['KEYS', 'csv_columns', 'from_history', 'load_results', 'save_csv', 'save_results']
+
+#: The samples' part of a results file (not in the estimate record).
+SAMPLE_KEYS = ('t', 'x', 'u', 'x_abs', 'u_abs')
+#: Every key of a results file.
+KEYS = SAMPLE_KEYS + tuple(spec.name for spec in FIELDS)
 
 
-def from_history(history, x_ref, u_ref) -> dict:
-    """Arrays of a core :class:`~ebf_identifier.core.identifier.History`, absolute values added."""
+def from_history(history, x_ref=None, u_ref=None, *, x_abs=None, u_abs=None) -> dict:
+    """Arrays of a core :class:`~ebf_identifier.core.estimate.History`, absolute values added.
+
+    :param x_ref: reference state (n,): ``x_abs = x + x_ref`` (unless ``x_abs`` is given).
+    :param u_ref: reference input (m,), likewise.
+    :param x_abs: absolute states (N, n) as recorded; ``u_abs`` (N, m).
+    """
     data = {k: np.asarray(getattr(history, k)) for k in KEYS if hasattr(history, k)}
-    data['x_abs'] = data['x'] + np.asarray(x_ref)
-    data['u_abs'] = data['u'] + np.asarray(u_ref)
+    data['x_abs'] = np.asarray(x_abs) if x_abs is not None else data['x'] + np.asarray(x_ref)
+    data['u_abs'] = np.asarray(u_abs) if u_abs is not None else data['u'] + np.asarray(u_ref)
     return data
 
 
@@ -60,31 +69,44 @@ def save_results(path, data: dict, scenario_yaml: str, source: str) -> pathlib.P
 
 
 def load_results(path) -> tuple[dict, str, str]:
-    """``(data, scenario_yaml, source)`` of a results file."""
+    """``(data, scenario_yaml, source)`` of a results file.
+
+    :raises KeyError: a key of :data:`KEYS` is missing (e.g. a file of an older version).
+    """
     with np.load(path, allow_pickle=False) as z:
+        missing = [k for k in KEYS if k not in z.files]
+        if missing:
+            raise KeyError(f'missing {", ".join(missing)}')
         data = {k: z[k] for k in KEYS}
         return data, str(z['scenario_yaml']), str(z['source'])
 
 
+def _elements(stem: str, values: np.ndarray):
+    """``(name, column)`` of every element of ``values`` (N, ...): stem + 1-based indices."""
+    if values.ndim == 1:
+        yield stem, values
+        return
+    for where in np.ndindex(values.shape[1:]):
+        yield stem + ''.join(str(i + 1) for i in where), values[(slice(None),) + where]
+
+
+def csv_columns(data: dict) -> list[tuple[str, np.ndarray]]:
+    """The CSV's ``(name, column)`` pairs: t, x, u, then every record field."""
+    cols = list(_elements('t', np.asarray(data['t'])))
+    cols += _elements('x', np.asarray(data['x']))
+    cols += _elements('u', np.asarray(data['u']))
+    for spec in FIELDS:
+        stem = spec.name if spec.shape == 'scalar' else spec.msg
+        cols += _elements(stem, np.asarray(data[spec.name]))
+    return cols
+
+
 def save_csv(path, data: dict) -> pathlib.Path:
-    """Write the scalar columns of ``data`` as CSV (one row per sample)."""
+    """Write the scalar columns of ``data`` as CSV (one row per sample); never overwrites."""
     path = pathlib.Path(path)
-    n, m = data['x'].shape[1], data['u'].shape[1]
-    cols, names = [data['t'], data['index']], ['t', 'index']
-    for key, width in (('x', n), ('u', m), ('y', n), ('e', n), ('x_linear', n),
-                       ('e_linear', n)):
-        for i in range(width):
-            cols.append(data[key][:, i])
-            names.append(f'{key}{i + 1}')
-    for key, letter, w in (('G', 'g', n), ('H', 'h', m)):
-        for r in range(n):
-            for c in range(w):
-                cols.append(data[key][:, r, c])
-                names.append(f'{letter}{r + 1}{c + 1}')
-    cols.append(data['lyapunov'])
-    names.append('lyapunov')
-    table = np.column_stack(cols)
+    cols = csv_columns(data)
+    table = np.column_stack([c for _, c in cols])
     with open(path, 'x') as fh:
-        np.savetxt(fh, table, delimiter=',', header=','.join(names), comments='',
-                   fmt='%.17g')
+        np.savetxt(fh, table, delimiter=',', header=','.join(n for n, _ in cols),
+                   comments='', fmt='%.17g')
     return path

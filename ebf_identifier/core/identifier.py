@@ -17,13 +17,15 @@ Beside it, the linear model of the experiment, ``x_lin_dot = A x_lin + B u`` wit
 linearisation at the reference, is integrated from the same inputs, so every estimate
 carries both errors, as the thesis reports them.
 
-:class:`Identifier` sees only samples ``(t_k, x_k, u_k)``, as the identifier node does.
-:meth:`Identifier.update` takes one sample and returns one :class:`Estimate`;
-:meth:`Identifier.run` takes arrays of samples and returns a :class:`History`. Both use the
-same step (:meth:`Identifier._advance`), so their results are identical.
+:class:`Identifier` sees only samples ``(t_ns, x_k, u_k)``, as the identifier node does,
+stamped in integer nanoseconds (:mod:`.clock`). :meth:`Identifier.update` takes one sample
+and returns one :class:`~.estimate.Estimate`; :meth:`Identifier.run` takes arrays of
+samples and returns a :class:`~.estimate.History`. Both use the same step
+(:meth:`Identifier._advance`), so their results are identical.
 
 Between two samples the identifier ODE is integrated over the real elapsed time
-``h = t_{k+1} - t_k`` by the configured integrator:
+``h = seconds(t_ns[k+1] - t_ns[k])`` (from the integer difference) by the configured
+integrator:
 
 - ``hamming`` evaluates the right-hand side only at sample times, so it uses the samples
   exactly;
@@ -34,14 +36,10 @@ Between two samples the identifier ODE is integrated over the real elapsed time
 Gains (schedules of Table 2) are evaluated from the sample at the start of each interval and
 held over it.
 
-Robustness (docs/failure.md). Every sample is checked before it is used; a bad one raises
-:class:`SampleRejected` with a reason code and leaves the state exactly as it was:
-
-- ``'shape'``: x or u of the wrong length (also a dimension change mid-run);
-- ``'non_finite'``: NaN or infinity in t, x or u;
-- ``'stamp_not_increasing'``: a stamp that repeats or goes backwards;
-- ``'index_not_increasing'``: a sample index that repeats or goes backwards;
-- ``'envelope'``: ``|x_i| > x_max_i`` or ``|u_j| > u_max_j`` (an absurd magnitude).
+Robustness (docs/failure.md). Every sample is checked before it is used
+(:mod:`.admission`); a bad one raises :class:`SampleRejected` with a reason code
+(``'shape'``, ``'non_finite'``, ``'stamp_not_increasing'``, ``'index_not_increasing'``,
+``'envelope'``) and leaves the state exactly as it was.
 
 A *gap* (samples missing between two accepted ones, from the indices or, with ``dt``
 known, from the stamps) adds to :attr:`Identifier.samples_missed`. Up to ``max_gap`` dt it is
@@ -59,93 +57,23 @@ restart at the sample, the integrator history is reset, and
 non-finite value is ever kept in the state or returned.
 """
 
-from dataclasses import dataclass
-import math
-
 import numpy as np
 
+from ebf_identifier.core.admission import check_sample
+from ebf_identifier.core.admission import check_stamp
+from ebf_identifier.core.admission import REJECT_REASONS
+from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.estimate import Estimate
+from ebf_identifier.core.estimate import History
+from ebf_identifier.core.estimate import history_from_estimates
+from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.integrators import make_integrator
 
 __all__ = ['Estimate', 'History', 'Identifier', 'REJECT_REASONS', 'SampleRejected',
            'percent_error']
-
-#: Every reason a sample can be rejected for.
-REJECT_REASONS = ('shape', 'non_finite', 'stamp_not_increasing', 'index_not_increasing',
-                  'envelope')
-
-
-class SampleRejected(ValueError):
-    """A sample was not used; the identifier state is exactly as it was before it.
-
-    :ivar reason: a short machine-readable code, one of :data:`REJECT_REASONS`.
-    """
-
-    def __init__(self, reason: str, message: str):
-        super().__init__(message)
-        self.reason = reason
-
-
-def percent_error(err: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Eq. 49: ``100 e_i / x_i`` in percent; NaN where ``x_i == 0`` (undefined there).
-
-    Also NaN where the quotient overflows (``x_i`` subnormal): never infinite.
-    """
-    with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-        out = 100.0 * err / x
-    # x_i = 0 gives inf or nan (0/0), an overflow inf: all undefined
-    out[~np.isfinite(out)] = np.nan
-    return out
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """The identifier's output for one sample (the IdentifierEstimate message, as arrays).
-
-    Matrices are (n, n) / (n, m) arrays; errors in the units of the states; percent errors
-    in percent.
-    """
-
-    index: int
-    t: float
-    G: np.ndarray
-    H: np.ndarray
-    y: np.ndarray
-    e: np.ndarray
-    x_linear: np.ndarray
-    e_linear: np.ndarray
-    percent_error: np.ndarray
-    percent_error_linear: np.ndarray
-    normalized_error: np.ndarray
-    normalized_error_linear: np.ndarray
-    lyapunov: float
-    gamma: np.ndarray
-    lam: np.ndarray
-    gains_revision: int
-    samples_missed: int
-
-
-@dataclass(frozen=True)
-class History:
-    """Estimates of a whole run, stacked along the first axis (N samples)."""
-
-    index: np.ndarray
-    t: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    G: np.ndarray
-    H: np.ndarray
-    y: np.ndarray
-    e: np.ndarray
-    x_linear: np.ndarray
-    e_linear: np.ndarray
-    percent_error: np.ndarray
-    percent_error_linear: np.ndarray
-    normalized_error: np.ndarray
-    normalized_error_linear: np.ndarray
-    lyapunov: np.ndarray
-    gamma: np.ndarray
-    lam: np.ndarray
 
 
 class Identifier:
@@ -169,6 +97,7 @@ class Identifier:
         self._sh = slice(n + nn, n + nn + nm)
         self._sl = slice(n + nn + nm, 2 * n + nn + nm)
         self._integrator = make_integrator(config.integrator)
+        self._dt_ns = None if config.dt is None else dt_ns(config.dt)
         self.gains_revision = 0
         #: samples not processed before the last accepted one (index or stamp gaps)
         self.samples_missed = 0
@@ -180,7 +109,8 @@ class Identifier:
         self.last_divergence: tuple[int, str] | None = None
         self._pending_config: IdentifierConfig | None = None
         self._s: np.ndarray | None = None
-        self._last: tuple[int, float, np.ndarray, np.ndarray] | None = None
+        # the last accepted sample: (index, t_ns, x, u)
+        self._last: tuple[int, int, np.ndarray, np.ndarray] | None = None
         self._peak = np.zeros(n)
         self._gains = None
         self._restart_next = False
@@ -210,48 +140,44 @@ class Identifier:
             'counters': (self.samples_missed, self.gaps, self.gap_restarts, self.divergences,
                          self.gains_revision, self._restart_next),
             'checkpoints': [(g.copy(), h.copy()) for g, h in self._checkpoints],
-            'integrator_history': self._integrator_history(),
+            'integrator_history': self._integrator.history(),
         }
 
-    def _integrator_history(self):
-        ys = getattr(self._integrator, '_ys', None)
-        return None if ys is None else [y.copy() for y in ys]
-
-    def resume(self, *, index: int, t: float, x, u, G, H, y, x_linear, peak=None,
-               samples_missed: int = 0, gains_revision: int = 0) -> None:
+    def resume_from(self, estimate: Estimate, u=None) -> None:
         """Continue from a published estimate (a restart after a crash).
 
-        The multistep history is not in the estimate, so a Hamming integrator starts again
-        with RK4 steps from here.
+        G, H, y, x_linear continue from the estimate, and so do ``samples_missed`` and
+        ``gains_revision``; the sample state is ``x = y - e``. The multistep history is not
+        in the estimate, so a Hamming integrator starts again with RK4 steps from here.
 
+        :param estimate: the last estimate of the run.
         :param u: the input of that sample; ``None`` when it is not known (an estimate carries
             no u): the next sample then starts the integration again (as after a gap beyond
             ``max_gap``: y and x_linear restart at it, G and H continue from here).
-        :param samples_missed: the estimate's count, continued from.
-        :param gains_revision: the estimate's revision, continued from.
         :raises ValueError: for non-finite values or wrong shapes.
         """
         n, m = self._n, self._m
+        est = estimate
         s = np.empty(self._sl.stop)
-        s[self._sy] = np.asarray(y, dtype=float).reshape(n)
-        s[self._sg] = np.asarray(G, dtype=float).reshape(n * n)
-        s[self._sh] = np.asarray(H, dtype=float).reshape(n * m)
-        s[self._sl] = np.asarray(x_linear, dtype=float).reshape(n)
-        x = np.asarray(x, dtype=float).reshape(n).copy()
+        s[self._sy] = np.asarray(est.y, dtype=float).reshape(n)
+        s[self._sg] = np.asarray(est.G, dtype=float).reshape(n * n)
+        s[self._sh] = np.asarray(est.H, dtype=float).reshape(n * m)
+        s[self._sl] = np.asarray(est.x_linear, dtype=float).reshape(n)
+        x = (np.asarray(est.y, dtype=float) - np.asarray(est.e, dtype=float)).reshape(n)
         known_u = u is not None
         u = np.zeros(m) if u is None else np.asarray(u, dtype=float).reshape(m).copy()
-        if not (np.isfinite(s).all() and np.isfinite(x).all() and np.isfinite(u).all()
-                and math.isfinite(float(t))):
+        if not (np.isfinite(s).all() and np.isfinite(x).all() and np.isfinite(u).all()):
             raise ValueError('resume: non-finite values in the estimate')
+        index = int(est.index)
         self._s = s
-        self._last = (int(index), float(t), x, u)
-        self._peak = np.abs(x) if peak is None else np.asarray(peak, float).copy()
+        self._last = (index, check_stamp(est.t_ns), x, u)
+        self._peak = np.abs(x)
         self._gains = self.config.gains(x, u)
         self._restart_next = not known_u
-        self.samples_missed = int(samples_missed)
-        self.gains_revision = int(gains_revision)
+        self.samples_missed = int(est.samples_missed)
+        self.gains_revision = int(est.gains_revision)
         self._checkpoints = [(s[self._sg].copy(), s[self._sh].copy())]
-        self._checkpoint_index = int(index)
+        self._checkpoint_index = index
         self._integrator.reset()
 
     def set_config(self, config: IdentifierConfig) -> None:
@@ -265,7 +191,13 @@ class Identifier:
         self._pending_config = config
 
     # ------------------------------------------------------------------ model
-    def _rhs(self, s, x, u, gamma, lam):
+    def rhs(self, s, x, u, gamma, lam) -> np.ndarray:
+        """The identifier ODE (eq. 26, 30, 31) and the linear model, ``sdot``.
+
+        :param s: state ``[y, vec(G), vec(H), x_linear]``, shape (2n + n^2 + n m,).
+        :param x: state perturbation (n,); ``u``: input perturbation (m,).
+        :param gamma: gains Gamma (n, n); ``lam``: gains Lambda (n, m).
+        """
         n, m = self._n, self._m
         cfg = self.config
         sg, sh, sl = self._sg, self._sh, self._sl
@@ -283,37 +215,7 @@ class Identifier:
         return out
 
     # ------------------------------------------------------------------ samples
-    def _check(self, index, t, x, u):
-        n, m = self._n, self._m
-        if x.shape != (n,) or u.shape != (m,):
-            what = 'a dimension change mid-run: ' if self._last is not None else ''
-            raise SampleRejected(
-                'shape', f'sample {index}: {what}expected x of length {n} and u of length {m}, '
-                f'got {x.size} and {u.size}')
-        if not (math.isfinite(t) and np.isfinite(x).all() and np.isfinite(u).all()):
-            raise SampleRejected('non_finite', f'sample {index}: non-finite t, x or u')
-        if self._last is not None:
-            if not t > self._last[1]:
-                raise SampleRejected(
-                    'stamp_not_increasing', f'sample {index}: stamp {t!r} s is not after the '
-                    f'previous sample\'s {self._last[1]!r} s')
-            if not index > self._last[0]:
-                raise SampleRejected(
-                    'index_not_increasing', f'sample {index}: index is not after the previous '
-                    f'sample\'s {self._last[0]}')
-        cfg = self.config
-        if not ((np.abs(x) <= cfg.x_max).all() and (np.abs(u) <= cfg.u_max).all()):
-            bad_x = np.flatnonzero(np.abs(x) > cfg.x_max)
-            if bad_x.size:
-                i = int(bad_x[0])
-                what = f'|x{i + 1}| = {abs(x[i]):.6g} > x_max {cfg.x_max[i]:.6g}'
-            else:
-                j = int(np.flatnonzero(np.abs(u) > cfg.u_max)[0])
-                what = f'|u{j + 1}| = {abs(u[j]):.6g} > u_max {cfg.u_max[j]:.6g}'
-            raise SampleRejected('envelope', f'sample {index}: {what} (outside the sample '
-                                 'envelope)')
-
-    def _advance(self, index, t, x, u) -> Estimate:
+    def _advance(self, index, t_ns, x, u) -> Estimate:
         """Take one checked sample: integrate from the previous one, then evaluate outputs."""
         if self._s is None:
             s = np.empty(self._sl.stop)
@@ -328,12 +230,12 @@ class Identifier:
             self._checkpoints = [(self.config.G0.copy(), self.config.H0.copy())]
             self._checkpoint_index = index
         else:
-            li, t0, x0, u0 = self._last
-            h = t - t0
-            dt = self.config.dt
-            steps = h / dt if dt is not None else float(index - li)
+            li, t0_ns, x0, u0 = self._last
+            # the elapsed time from the integer stamps: h = seconds(t_k+1 - t_k)
+            h_ns = t_ns - t0_ns
+            steps = h_ns / self._dt_ns if self._dt_ns is not None else float(index - li)
             missed = index - li - 1
-            if dt is not None:
+            if self._dt_ns is not None:
                 missed = max(missed, int(round(steps)) - 1)
             if missed > 0:
                 self.gaps += 1
@@ -343,18 +245,19 @@ class Identifier:
                 self.gap_restarts += int(not self._restart_next)
                 self._restart_next = False
             else:
-                self._step(t0, x0, u0, h, x, u)
+                self._step(seconds(t0_ns), x0, u0, seconds(h_ns), x, u)
             if self._pending_config is not None:
                 if self._pending_config.integrator != self.config.integrator:
                     self._integrator = make_integrator(self._pending_config.integrator)
                 self.config = self._pending_config
+                self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
                 self._pending_config = None
                 self.gains_revision += 1
             gamma, lam = self.config.gains(x, u)
             self._guard(index, x)
-        self._last = (index, t, x, u)
+        self._last = (index, t_ns, x, u)
         self._gains = (gamma, lam)
-        return self._outputs(index, t, x, gamma, lam)
+        return self._outputs(index, t_ns, x, gamma, lam)
 
     def _restart_at(self, x) -> None:
         """Start the integration again at sample state ``x``: y, x_linear = x; G, H kept."""
@@ -413,7 +316,7 @@ class Identifier:
         """Integrate the identifier ODE from the previous sample to this one."""
         # the gains in force at the previous sample (published with its estimate)
         gamma, lam = self._gains
-        rhs = self._rhs
+        rhs = self.rhs
         dx, du = x - x0, u - u0
 
         def fun(tau, s):
@@ -429,7 +332,7 @@ class Identifier:
         with np.errstate(over='ignore', invalid='ignore'):
             self._s = self._integrator.step(fun, t0, self._s, h)
 
-    def _outputs(self, index, t, x, gamma, lam) -> Estimate:
+    def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
         y = s[self._sy].copy()
@@ -440,7 +343,7 @@ class Identifier:
         denom = np.maximum(self._peak, self.config.error_floor)
         pe = percent_error(np.stack((e, el)), x)
         return Estimate(
-            index=index, t=t,
+            index=index, t_ns=t_ns,
             G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
             y=y, e=e, x_linear=xl, e_linear=el,
             percent_error=pe[0], percent_error_linear=pe[1],
@@ -450,51 +353,64 @@ class Identifier:
             gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed)
 
-    def update(self, t: float, x, u, index: int | None = None) -> Estimate:
+    def update(self, t_ns: int, x, u, index: int | None = None) -> Estimate:
         """Take one sample and return the estimate at its time.
 
-        :param t: sample time, s (strictly increasing).
+        :param t_ns: sample stamp, integer ns (strictly increasing; :mod:`.clock`).
         :param x: state perturbation, shape (n,).
         :param u: input perturbation, shape (m,).
         :param index: sample index (default: previous + 1, or 0).
         :raises SampleRejected: the sample is unusable; the state is unchanged.
+        :raises TypeError: ``t_ns`` is not an integer.
         """
+        t_ns = check_stamp(t_ns)
         x = np.array(x, dtype=float).ravel()
         u = np.array(u, dtype=float).ravel()
         if index is None:
             index = 0 if self._last is None else self._last[0] + 1
-        t = float(t)
-        self._check(index, t, x, u)
-        return self._advance(index, t, x, u)
+        check_sample(index, t_ns, x, u, self._last, self.config)
+        return self._advance(index, t_ns, x, u)
 
-    def run(self, t, X, U, index=None) -> History:
+    def run(self, t_ns, X, U, index=None) -> History:
         """Take N samples at once; identical to N calls of :meth:`update`.
 
-        :param t: sample times, shape (N,).
+        :param t_ns: sample stamps, integer ns, shape (N,).
         :param X: state perturbations, shape (N, n).
         :param U: input perturbations, shape (N, m).
         :param index: sample indices, shape (N,) (default 0..N-1 after the last one).
         """
-        t = np.asarray(t, dtype=float).ravel()
-        X = np.asarray(X, dtype=float).reshape(len(t), self._n)
-        U = np.asarray(U, dtype=float).reshape(len(t), self._m)
-        N, n, m = len(t), self._n, self._m
+        t_ns = np.asarray(t_ns).ravel()
+        if t_ns.size and t_ns.dtype.kind not in 'iu':
+            raise TypeError(f't_ns: expected integer nanoseconds (see core.clock), got an '
+                            f'array of {t_ns.dtype}')
+        N = len(t_ns)
+        X = np.asarray(X, dtype=float).reshape(N, self._n)
+        U = np.asarray(U, dtype=float).reshape(N, self._m)
         start = 0 if self._last is None else self._last[0] + 1
         idx = np.arange(start, start + N) if index is None else np.asarray(index, dtype=int)
-        out = {k: np.empty((N, n)) for k in (
-            'y', 'e', 'x_linear', 'e_linear', 'percent_error', 'percent_error_linear',
-            'normalized_error', 'normalized_error_linear')}
-        G = np.empty((N, n, n))
-        H = np.empty((N, n, m))
-        gam = np.empty((N, n, n))
-        lam = np.empty((N, n, m))
-        lyap = np.empty(N)
+        ests = []
         for k in range(N):
             xk, uk = X[k].copy(), U[k].copy()
-            self._check(int(idx[k]), float(t[k]), xk, uk)
-            est = self._advance(int(idx[k]), float(t[k]), xk, uk)
-            for name, arr in out.items():
-                arr[k] = getattr(est, name)
-            G[k], H[k], gam[k], lam[k], lyap[k] = est.G, est.H, est.gamma, est.lam, est.lyapunov
-        return History(index=idx, t=t, x=X, u=U, G=G, H=H, lyapunov=lyap, gamma=gam, lam=lam,
-                       **out)
+            t_k = int(t_ns[k])
+            check_sample(int(idx[k]), t_k, xk, uk, self._last, self.config)
+            ests.append(self._advance(int(idx[k]), t_k, xk, uk))
+        return history_from_estimates(ests, X, U)
+
+    # ------------------------------------------------------------------ joint integration
+    def state_vector(self) -> np.ndarray | None:
+        """A copy of the state ``[y, vec(G), vec(H), x_linear]`` (None before the first sample)."""
+        return None if self._s is None else self._s.copy()
+
+    def load_state(self, s, t_ns: int, x, u, index: int) -> Estimate:
+        """Take state ``s`` as integrated by someone else to sample ``(t_ns, x, u)``.
+
+        For an integration of this identifier's :meth:`rhs` jointly with the plant
+        (:func:`~.simulate.run_joint`): the state becomes ``s`` at that sample, its gains
+        are evaluated there, and its estimate is returned. No admission check, no guard.
+        """
+        x = np.array(x, dtype=float).ravel()
+        u = np.array(u, dtype=float).ravel()
+        self._s = np.array(s, dtype=float).reshape(self._sl.stop)
+        self._last = (int(index), check_stamp(t_ns), x, u)
+        self._gains = self.config.gains(x, u)
+        return self._outputs(int(index), int(t_ns), x, *self._gains)

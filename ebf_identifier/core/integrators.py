@@ -13,8 +13,9 @@ Both advance ``ydot = fun(t, y)`` (1-D arrays) by one step ``h``:
   at grid points ``t + h`` -- which is why a sampled identifier driven by Hamming needs no
   interpolation between samples. The thesis integrated the EBF/STOL runs with it (section IV).
 
-An integrator is a small object with ``step(fun, t, y, h) -> y_next`` and ``reset()``; the
-history of a multistep method belongs to the object, and a change of step size restarts it
+An integrator is a small object with ``step(fun, t, y, h) -> y_next``, ``reset()`` and
+``history()`` (a copy of what it remembers, for checks); the history of a multistep method
+belongs to the object, and a change of step size restarts it
 (the history would be on another grid). ``METHODS`` maps names to classes, as scipy does.
 """
 
@@ -54,6 +55,10 @@ class RK4:
 
     def reset(self) -> None:
         """Nothing to forget: RK4 keeps no history."""
+
+    def history(self) -> None:
+        """RK4 keeps no history: None."""
+        return None
 
     @property
     def restarts(self) -> int:
@@ -108,6 +113,10 @@ class Hamming:
     def history_length(self) -> int:
         """Points of history held (4 means Hamming steps are being taken)."""
         return len(self._ys)
+
+    def history(self) -> list[np.ndarray]:
+        """Copies of the states held, ``y_{n-3} .. y_n`` (fewer while starting)."""
+        return [y.copy() for y in self._ys]
 
     def reset(self) -> None:
         """Forget the history: the next steps are RK4 start-up steps again."""

@@ -10,14 +10,21 @@ Three ways to compute the same experiment, all from a :class:`~.scenario.Scenari
   integrator, as the thesis ran them on the IBM 370: the identifier then sees the exact
   plant state at every integrator stage, with no sampling.
 
-Time: sample ``k`` is at ``t_k = k dt`` (computed, not accumulated, so no drift).
+Time: sample ``k`` is stamped ``t_ns = k dt_ns`` in integer nanoseconds
+(:mod:`.clock`; computed, not accumulated, so no drift), and every time in seconds -- the
+control program's argument, the integrators' -- is ``seconds(t_ns)``: the plant simulator
+node, the identifier node and these functions compute from bit-identical times.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ebf_identifier.core.identifier import History
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import sample_time_ns
+from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.estimate import History
+from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.integrators import make_integrator
 
 __all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'run_joint', 'run_sampled',
@@ -34,14 +41,19 @@ class PlantLeftEnvelope(RuntimeError):
 
 @dataclass(frozen=True)
 class PlantSample:
-    """One sample: index, time (s), absolute and perturbation state and input."""
+    """One sample: index, stamp (ns), absolute and perturbation state and input."""
 
     index: int
-    t: float
+    t_ns: int
     x_abs: np.ndarray
     u_abs: np.ndarray
     x: np.ndarray
     u: np.ndarray
+
+    @property
+    def t(self) -> float:
+        """Sample time, s (from :attr:`t_ns`)."""
+        return seconds(self.t_ns)
 
 
 class PlantSimulation:
@@ -57,6 +69,7 @@ class PlantSimulation:
         self.plant = scenario.make_plant()
         self.program = scenario.make_program(self.plant)
         self.dt = scenario.dt
+        self.dt_ns = dt_ns(scenario.dt)
         self.samples_total = scenario.samples_total
         self._integrator = make_integrator(scenario.plant_integrator)
         self._check = check_envelope
@@ -68,13 +81,14 @@ class PlantSimulation:
 
     def current(self) -> PlantSample:
         """The sample at the current index."""
-        t = self.index * self.dt
+        t_ns = sample_time_ns(self.index, self.dt_ns)
+        t = seconds(t_ns)
         u = np.asarray(self.program.u(t), dtype=float)
         if self._check:
             reason = self.plant.check_envelope(self._x, u)
             if reason is not None:
                 raise PlantLeftEnvelope(self.index, t, reason)
-        return PlantSample(index=self.index, t=t, x_abs=self._x.copy(), u_abs=u.copy(),
+        return PlantSample(index=self.index, t_ns=t_ns, x_abs=self._x.copy(), u_abs=u.copy(),
                            x=self._x - self.plant.x_ref, u=u - self.plant.u_ref)
 
     @property
@@ -84,8 +98,8 @@ class PlantSimulation:
 
     def advance(self) -> PlantSample:
         """Integrate one step and return the new sample."""
-        t = self.index * self.dt
-        self._x = self._integrator.step(self._f, t, self._x, self.dt)
+        t = seconds(sample_time_ns(self.index, self.dt_ns))
+        self._x = self._integrator.step(self._f, t, self._x, seconds(self.dt_ns))
         self.index += 1
         return self.current()
 
@@ -96,11 +110,13 @@ class PlantSimulation:
 
 
 def simulate_plant(scenario, *, check_envelope: bool = True) -> dict:
-    """All samples of the plant: arrays ``t`` (N,), ``x``, ``x_abs`` (N, n), ``u``, ``u_abs``."""
+    """All samples of the plant: arrays ``index``, ``t_ns`` (int64), ``t`` (s) (N,),
+    ``x``, ``x_abs`` (N, n), ``u``, ``u_abs`` (N, m)."""
     samples = list(PlantSimulation(scenario, check_envelope=check_envelope))
+    t_ns = np.array([s.t_ns for s in samples], dtype=np.int64)
     return {
         'index': np.array([s.index for s in samples]),
-        't': np.array([s.t for s in samples]),
+        't_ns': t_ns, 't': seconds(t_ns),
         'x': np.array([s.x for s in samples]), 'u': np.array([s.u for s in samples]),
         'x_abs': np.array([s.x_abs for s in samples]),
         'u_abs': np.array([s.u_abs for s in samples]),
@@ -110,7 +126,7 @@ def simulate_plant(scenario, *, check_envelope: bool = True) -> dict:
 def run_sampled(scenario, samples: dict | None = None) -> History:
     """The sampled identifier over the plant's samples (as the node graph computes it)."""
     samples = simulate_plant(scenario) if samples is None else samples
-    return scenario.make_identifier().run(samples['t'], samples['x'], samples['u'],
+    return scenario.make_identifier().run(samples['t_ns'], samples['x'], samples['u'],
                                           index=samples.get('index'))
 
 
@@ -127,45 +143,32 @@ def run_joint(scenario) -> History:
     integ = make_integrator(scenario.identifier.integrator)
     n = plant.n
     x_ref, u_ref = plant.x_ref, plant.u_ref
-    dt, N = scenario.dt, scenario.samples_total
+    step_ns, N = dt_ns(scenario.dt), scenario.samples_total
+    h = seconds(step_ns)
 
     def joint_rhs(t, z, gamma, lam):
         x_abs = z[:n]
         u_abs = np.asarray(program.u(t), dtype=float)
         out = np.empty_like(z)
         out[:n] = plant.f(t, x_abs, u_abs)
-        out[n:] = ident._rhs(z[n:], x_abs - x_ref, u_abs - u_ref, gamma, lam)
+        out[n:] = ident.rhs(z[n:], x_abs - x_ref, u_abs - u_ref, gamma, lam)
         return out
 
     # sample 0 initialises the identifier exactly as update() does
     u0 = np.asarray(program.u(0.0), dtype=float)
-    first = ident.update(0.0, np.zeros(n) + (x_ref - x_ref), u0 - u_ref, index=0)
-    z = np.concatenate([np.array(x_ref, dtype=float), ident._s])
+    first = ident.update(0, np.zeros(n) + (x_ref - x_ref), u0 - u_ref, index=0)
+    z = np.concatenate([np.array(x_ref, dtype=float), ident.state_vector()])
     ests = [first]
     xs, us = [np.zeros(n)], [u0 - u_ref]
     for k in range(1, N):
-        t0 = (k - 1) * dt
+        t0 = seconds(sample_time_ns(k - 1, step_ns))
         x0 = z[:n] - x_ref
         gamma, lam = ident.config.gains(x0, np.asarray(program.u(t0)) - u_ref)
-        z = integ.step(lambda t, zz: joint_rhs(t, zz, gamma, lam), t0, z, dt)
-        t = k * dt
+        z = integ.step(lambda t, zz: joint_rhs(t, zz, gamma, lam), t0, z, h)
+        t_ns = sample_time_ns(k, step_ns)
         x = z[:n] - x_ref
-        u = np.asarray(program.u(t), dtype=float) - u_ref
-        ident._s = z[n:].copy()
-        ident._last = (k, t, x, u)
-        ests.append(ident._outputs(k, t, x, *ident.config.gains(x, u)))
+        u = np.asarray(program.u(seconds(t_ns)), dtype=float) - u_ref
+        ests.append(ident.load_state(z[n:], t_ns, x, u, index=k))
         xs.append(x)
         us.append(u)
-    return _stack(ests, np.array(xs), np.array(us))
-
-
-def _stack(ests, X, U) -> History:
-    def col(name):
-        return np.array([getattr(e, name) for e in ests])
-    return History(
-        index=col('index'), t=col('t'), x=X, u=U, G=col('G'), H=col('H'), y=col('y'),
-        e=col('e'), x_linear=col('x_linear'), e_linear=col('e_linear'),
-        percent_error=col('percent_error'), percent_error_linear=col('percent_error_linear'),
-        normalized_error=col('normalized_error'),
-        normalized_error_linear=col('normalized_error_linear'), lyapunov=col('lyapunov'),
-        gamma=col('gamma'), lam=col('lam'))
+    return history_from_estimates(ests, np.array(xs), np.array(us))

@@ -29,7 +29,7 @@ received and, when estimates stop for ``stall_timeout``, publishes it on
 :data:`RESUME_TOPIC` (``IdentifierEstimate``, transient-local depth 1). A started identifier
 whose first sample is not sample 0 is joining a run: it waits up to ``resume_timeout`` s
 (buffering samples) for that message and resumes from it
-(:meth:`~ebf_identifier.core.identifier.Identifier.resume`: G, H, y, x_linear, samples_missed,
+(:meth:`~ebf_identifier.core.identifier.Identifier.resume_from`: G, H, y, x_linear, samples_missed,
 gains_revision continue; samples missed in between are counted). Without it, it starts from
 G0, H0 and says so. The identifier itself cannot keep this message: a transient-local
 sample dies with its writer, and the point is to survive SIGKILL.
@@ -55,13 +55,13 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import estimate_from_msg
+from ebf_identifier.conversions import estimate_msg
+from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
-from ebf_identifier.nodes.conversions import estimate_msg
-from ebf_identifier.nodes.conversions import estimate_to_arrays
-from ebf_identifier.nodes.conversions import sample_to_arrays
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
 from ebf_identifier.nodes.params import node_main
@@ -166,16 +166,16 @@ class IdentifierNode(Node):
         return time.monotonic() - self._created >= self.join_settle
 
     def _process(self, msg: PlantSample):
-        index, t, x, u = sample_to_arrays(msg)
         try:
-            est = self.core.update(t, x, u, index=index)
+            sample = sample_from_msg(msg, self.core.config.n, self.core.config.m)
+            est = self.core.update(sample.t_ns, sample.x, sample.u, index=sample.index)
         except SampleRejected as exc:
             self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1
             self.last_problem = str(exc)
             return
-        self.last_index = index
+        self.last_index = sample.index
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
-        self.pub_estimate.publish(estimate_msg(est, msg.header.stamp, msg.header.frame_id))
+        self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id))
         self.estimates_out += 1
         if self.core.divergences > self._div_reported:
             now = time.monotonic()
@@ -206,11 +206,7 @@ class IdentifierNode(Node):
         self._buffer = []
         if msg is not None and not self.core.started:
             try:
-                a = estimate_to_arrays(msg)
-                self.core.resume(index=a['index'], t=a['t'], x=a['y'] - a['e'], u=None,
-                                 G=a['G'], H=a['H'], y=a['y'], x_linear=a['x_linear'],
-                                 samples_missed=a['samples_missed'],
-                                 gains_revision=a['gains_revision'])
+                self.core.resume_from(estimate_from_msg(msg))
             except ValueError as exc:
                 self.get_logger().warn(f'cannot resume from the last estimate ({exc}); '
                                        f'starting from G0, H0')

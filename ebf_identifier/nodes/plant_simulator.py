@@ -55,13 +55,13 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import description_msg
+from ebf_identifier.conversions import sample_msg
+from ebf_identifier.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
-from ebf_identifier.nodes.conversions import description_msg
-from ebf_identifier.nodes.conversions import sample_msg
-from ebf_identifier.nodes.conversions import status_msg
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
@@ -140,10 +140,10 @@ class PlantSimulator(Node):
 
     # ------------------------------------------------------------------ helpers
     def _status(self, state, message=''):
-        t = 0.0 if self._next is None else self._next.t
+        t_ns = 0 if self._next is None else self._next.t_ns
         self.pub_status.publish(status_msg(
             node=self.get_fully_qualified_name(), state=state, samples=self.published,
-            samples_total=self.sim.samples_total, t=t, frame_id=self.scenario.name,
+            samples_total=self.sim.samples_total, t_ns=t_ns, frame_id=self.scenario.name,
             message=message))
 
     @property

@@ -41,8 +41,8 @@ def valid_bags(tmp_path_factory):
     from rclpy.serialization import serialize_message
     from ebf_identifier.core.scenario import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
-    from ebf_identifier.nodes.conversions import estimate_msg
-    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.conversions import estimate_msg
+    from ebf_identifier.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
     root = tmp_path_factory.mktemp('valid')
     offer = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
@@ -62,9 +62,9 @@ def valid_bags(tmp_path_factory):
                 msg = sample_msg(s, scenario.name)
                 t_ns = 10**18 + k * 10**7
                 w.write(topics.SAMPLE, serialize_message(msg), t_ns, t_ns)
-                est = core.update(s.t, s.x, s.u, index=k)
+                est = core.update(s.t_ns, s.x, s.u, index=k)
                 w.write(topics.ESTIMATE, serialize_message(
-                    estimate_msg(est, msg.header.stamp, scenario.name)), t_ns + 1, t_ns + 1)
+                    estimate_msg(est, scenario.name)), t_ns + 1, t_ns + 1)
         bags[compression] = path
     return bags
 

@@ -94,8 +94,8 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
     samples get exactly the estimates of a clean core run."""
     from ebf_identifier_msgs.msg import PlantSample
     from ebf_identifier.nodes import qos
-    from ebf_identifier.nodes.conversions import sample_msg
-    from ebf_identifier.nodes.conversions import stamp_from_time
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.conversions import stamp_from_ns
     path = REPO / 'config' / 'spring_stiffness_step.yaml'
     scenario = load_scenario(path)
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(path),
@@ -117,9 +117,9 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
             m.x.extend([0.0, 0.0])
             m.u.extend([0.0])
         elif kind == 'stamp_back':
-            m.header.stamp = stamp_from_time(prev.t - 0.001)
+            m.header.stamp = stamp_from_ns(prev.t_ns - 1_000_000)
         elif kind == 'stamp_repeat':
-            m.header.stamp = stamp_from_time(prev.t)
+            m.header.stamp = stamp_from_ns(prev.t_ns)
         elif kind == 'index_repeat':
             m.index = prev.index
         elif kind == 'absurd':
@@ -150,11 +150,11 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
     assert values['rejected_envelope'] == '1'
     assert values['samples_missed'] == '1' and values['gaps'] == '1'
     # the good samples: exactly the clean core run (with the same lost sample)
-    from ebf_identifier.nodes.conversions import sample_to_arrays
+    from ebf_identifier.conversions import sample_from_msg
     core = scenario.make_identifier()
     for s, est in zip(sent, listen.estimates):
-        index, t, x, u = sample_to_arrays(sample_msg(s, scenario.name))   # as the node does
-        ref = core.update(t, x, u, index=index)
+        k = sample_from_msg(sample_msg(s, scenario.name))   # as the node does
+        ref = core.update(k.t_ns, k.x, k.u, index=k.index)
         assert est.index == s.index
         assert np.array_equal(est.g, ref.G.ravel()) and np.array_equal(est.y, ref.y)
         assert est.samples_missed == ref.samples_missed
@@ -207,8 +207,8 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
     from ebf_identifier.nodes import qos
-    from ebf_identifier.nodes.conversions import estimate_to_arrays
-    from ebf_identifier.nodes.conversions import sample_to_arrays
+    from ebf_identifier.conversions import estimate_from_msg
+    from ebf_identifier.conversions import sample_from_msg
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     scenario = load_scenario(path)
     total = scenario.samples_total
@@ -261,19 +261,17 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     assert all(e.index >= first_new for e in after)
     # continuity, by computation: resume the core exactly as the node does, feed it the
     # same samples, and compare with every estimate of the new identifier the test has
-    a = estimate_to_arrays(latched[-1])
+    a = estimate_from_msg(latched[-1])
     core = scenario.make_identifier()
-    core.resume(index=a['index'], t=a['t'], x=a['y'] - a['e'], u=None, G=a['G'], H=a['H'],
-                y=a['y'], x_linear=a['x_linear'], samples_missed=a['samples_missed'],
-                gains_revision=a['gains_revision'])
+    core.resume_from(a)
     seen = {e.index: e for e in after}
     checked = 0
     for k in range(first_new, total):
-        index, t, x, u = sample_to_arrays(samples[k])
-        est = core.update(t, x, u, index=index)
+        s = sample_from_msg(samples[k])
+        est = core.update(s.t_ns, s.x, s.u, index=s.index)
         if k == first_new:
             # the first new estimate starts from the resumed G, H (not G0)
-            assert np.array_equal(est.G, a['G']) and np.array_equal(est.H, a['H'])
+            assert np.array_equal(est.G, a.G) and np.array_equal(est.H, a.H)
         if k in seen:
             assert np.array_equal(est.G.ravel(), np.array(seen[k].g)), k
             assert np.array_equal(est.y, np.array(seen[k].y)), k
@@ -326,7 +324,7 @@ def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, gr
     from ebf_identifier_msgs.msg import PlantSample
     from ebf_identifier.bag import BagReader
     from ebf_identifier.nodes import qos
-    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
     stream = iter(sample_stream(scenario, 2501))
     pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)

@@ -31,7 +31,7 @@ def test_fast_mode_one_estimate_per_sample_equal_to_the_core(name, tmp_path, dom
     data, _, source = load_results(result.results)
     assert source == 'live'
     assert np.array_equal(data['index'], np.arange(total))
-    core = scenario.make_identifier().run(data['t'], data['x'], data['u'], index=data['index'])
+    core = scenario.make_identifier().run(data['t_ns'], data['x'], data['u'], index=data['index'])
     for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'lyapunov', 'gamma', 'lam',
                 'normalized_error'):
         assert np.array_equal(getattr(core, key), data[key]), key
@@ -84,7 +84,7 @@ def test_run_time_gain_change(procs, graph):
     from ebf_identifier import topics
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes import qos
-    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.conversions import sample_msg
     scenario_path = REPO / 'config' / 'spring_stiffness_step.yaml'
     procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
                                '--ros-args', '--params-file', str(scenario_path)])

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.config import Schedule
@@ -16,19 +18,23 @@ B_TRUE = np.array([[0.0], [1.5]])
 
 
 def lti_samples(T=40.0, dt=0.01):
-    """A stable 2-state LTI plant under a two-tone input, integrated finely with RK4."""
+    """A stable 2-state LTI plant under a two-tone input, integrated finely with RK4.
+
+    :return: ``(t_ns, X, U)``, stamps in integer ns.
+    """
     def u_of(t):
         return np.array([np.sin(0.9 * t) + 0.6 * np.sin(2.3 * t + 0.4)])
 
     def f(t, x):
         return A_TRUE @ x + B_TRUE @ u_of(t)
     N = int(round(T / dt)) + 1
-    t = np.arange(N) * dt
+    t_ns = np.arange(N, dtype=np.int64) * dt_ns(dt)
+    t = seconds(t_ns)
     X = np.zeros((N, 2))
     for k in range(1, N):
         X[k] = rk4_step(f, t[k - 1], X[k - 1], dt)
     U = np.array([u_of(tk) for tk in t])
-    return t, X, U
+    return t_ns, X, U
 
 
 def config(**kw):
@@ -114,8 +120,8 @@ def test_linear_model_matches_plant_when_it_is_the_plant(lti):
     (dict(u=[np.inf]), 'non_finite'),
     (dict(x=[0.0, 0.0, 0.0]), 'shape'),
     (dict(u=[]), 'shape'),
-    (dict(t=0.05), 'stamp_not_increasing'),
-    (dict(t=0.1), 'stamp_not_increasing'),
+    (dict(t=50_000_000), 'stamp_not_increasing'),
+    (dict(t=100_000_000), 'stamp_not_increasing'),
 ], ids=['nan_x', 'inf_u', 'long_x', 'empty_u', 'backwards', 'repeated'])
 def test_rejected_sample_changes_nothing(lti, bad, reason):
     t, X, U = lti
@@ -147,6 +153,19 @@ def test_run_time_gain_change_applies_from_the_next_sample(lti):
     assert est.gains_revision == 1 and np.all(est.gamma == 2.0)
 
 
+@pytest.mark.parametrize('stamp', [0.01, np.float64(0.0), True, '0'],
+                         ids=['float', 'numpy_float', 'bool', 'str'])
+def test_stamp_must_be_integer_nanoseconds(stamp):
+    with pytest.raises(TypeError, match=r't_ns: expected integer nanoseconds'):
+        Identifier(config()).update(stamp, [0.0, 0.0], [0.0])
+
+
+def test_run_refuses_stamps_in_seconds(lti):
+    t_ns, X, U = lti
+    with pytest.raises(TypeError, match=r't_ns: expected integer nanoseconds.*float64'):
+        Identifier(config()).run(seconds(t_ns[:5]), X[:5], U[:5])
+
+
 def test_percent_error_undefined_at_zero():
     pe = percent_error(np.array([0.1, 0.2, 0.0]), np.array([1.0, 0.0, 0.0]))
     assert pe[0] == pytest.approx(10.0) and np.isnan(pe[1]) and np.isnan(pe[2])
@@ -155,8 +174,8 @@ def test_percent_error_undefined_at_zero():
 def test_normalised_error_is_relative_to_the_peak_so_far():
     cfg = config(error_floor=[1e-3, 1e-3])
     ident = Identifier(cfg)
-    ident.update(0.0, [0.0, 0.0], [0.0])
-    est = ident.update(0.01, [0.5, 0.0], [0.0])
+    ident.update(0, [0.0, 0.0], [0.0])
+    est = ident.update(10_000_000, [0.5, 0.0], [0.0])
     assert np.all(np.isfinite(est.normalized_error))
     assert est.normalized_error[0] == pytest.approx(100 * est.e[0] / 0.5)
     assert est.normalized_error[1] == pytest.approx(100 * est.e[1] / 1e-3)

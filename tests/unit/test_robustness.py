@@ -6,6 +6,8 @@ rejected sample changes nothing -- the clean samples after it get exactly the es
 a run that never saw it.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -13,7 +15,10 @@ from hypothesis import HealthCheck
 from hypothesis import settings
 from hypothesis import strategies as st
 
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
 from ebf_identifier.core.identifier import SampleRejected
@@ -21,6 +26,7 @@ from ebf_identifier.core.scenario import load_scenario
 from ebf_identifier.core.simulate import simulate_plant
 
 DT = 0.01
+DT_NS = dt_ns(DT)
 FAST = settings(max_examples=60, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -34,14 +40,15 @@ def lti_config(n=2, m=1, integrator='rk4', **kw):
 
 
 def stream(N, n, m, seed=0, amp=1.0):
-    """A smooth multi-tone stream (t, X, U), sample k at k dt."""
+    """A smooth multi-tone stream (t_ns, X, U), sample k at k dt_ns."""
     rng = np.random.default_rng(seed)
-    t = np.arange(N) * DT
+    t_ns = np.arange(N, dtype=np.int64) * DT_NS
+    t = seconds(t_ns)
     fx = rng.uniform(0.3, 3.0, n)
     fu = rng.uniform(0.3, 3.0, m)
     X = amp * np.sin(np.outer(t, fx) + rng.uniform(0, 6, n))
     U = amp * np.cos(np.outer(t, fu) + rng.uniform(0, 6, m))
-    return t, X, U
+    return t_ns, X, U
 
 
 def assert_finite_state(ident):
@@ -49,7 +56,7 @@ def assert_finite_state(ident):
 
 
 def assert_same_estimate(a, b):
-    for key in ('index', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'lyapunov', 'gamma',
+    for key in ('index', 't_ns', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'lyapunov', 'gamma',
                 'lam', 'normalized_error', 'samples_missed', 'gains_revision'):
         assert np.array_equal(getattr(a, key), getattr(b, key)), key
     assert np.array_equal(a.percent_error, b.percent_error, equal_nan=True)
@@ -64,8 +71,6 @@ def bad_sample(kind, t, x, u, last_t, last_index, n, m):
         x[0] = np.nan
     elif kind == 'inf_u':
         u[-1] = -np.inf
-    elif kind == 'nan_t':
-        t = np.nan
     elif kind == 'short_x':
         x = x[:-1]
     elif kind == 'long_u':
@@ -75,7 +80,7 @@ def bad_sample(kind, t, x, u, last_t, last_index, n, m):
     elif kind == 'stamp_repeat':
         t = last_t
     elif kind == 'stamp_backwards':
-        t = last_t - 0.5 * DT
+        t = last_t - DT_NS // 2
     elif kind == 'index_repeat':
         index = last_index
     elif kind == 'index_backwards':
@@ -89,7 +94,7 @@ def bad_sample(kind, t, x, u, last_t, last_index, n, m):
     return t, x, u, index
 
 
-REASON_OF = {'nan_x': 'non_finite', 'inf_u': 'non_finite', 'nan_t': 'non_finite',
+REASON_OF = {'nan_x': 'non_finite', 'inf_u': 'non_finite',
              'short_x': 'shape', 'long_u': 'shape', 'dimension_change': 'shape',
              'stamp_repeat': 'stamp_not_increasing', 'stamp_backwards': 'stamp_not_increasing',
              'index_repeat': 'index_not_increasing', 'index_backwards': 'index_not_increasing',
@@ -125,16 +130,16 @@ def test_dimension_change_mid_run_is_named():
     ident = Identifier(lti_config())
     ident.run(t, X, U)
     with pytest.raises(SampleRejected, match='dimension change mid-run: expected x of length 2'):
-        ident.update(1.0, np.zeros(4), np.zeros(3))
+        ident.update(10**9, np.zeros(4), np.zeros(3))
 
 
 def test_envelope_message_names_the_element_and_the_limit():
     ident = Identifier(lti_config(x_max=[1.0, 2.0], u_max=0.5))
-    ident.update(0.0, [0.5, 0.5], [0.1])
+    ident.update(0, [0.5, 0.5], [0.1])
     with pytest.raises(SampleRejected, match=r'\|x2\| = 3 > x_max 2'):
-        ident.update(DT, [0.5, -3.0], [0.1])
+        ident.update(DT_NS, [0.5, -3.0], [0.1])
     with pytest.raises(SampleRejected, match=r'\|u1\| = 0.6 > u_max 0.5'):
-        ident.update(DT, [0.5, 0.5], [0.6])
+        ident.update(DT_NS, [0.5, 0.5], [0.6])
 
 
 # ------------------------------------------------------------------ generated streams
@@ -232,7 +237,7 @@ def test_short_gap_is_integrated_over_the_real_time_and_counted():
     ident = Identifier(lti_config())
     hist = ident.run(t[keep], X[keep], U[keep], index=np.flatnonzero(keep))
     assert ident.samples_missed == 3 and ident.gaps == 1 and ident.gap_restarts == 0
-    est = ident.update(t[-1] + DT, X[-1], U[-1], index=200)
+    est = ident.update(t[-1] + DT_NS, X[-1], U[-1], index=200)
     assert est.samples_missed == 3
     # integrated across the gap (RK4 with h = 4 dt): close to the run that saw every sample
     assert np.abs(hist.G[-1] - full.G[-1]).max() < 1e-3
@@ -241,8 +246,8 @@ def test_short_gap_is_integrated_over_the_real_time_and_counted():
 
 def test_gap_detected_from_the_stamps_when_indices_are_consecutive():
     ident = Identifier(lti_config())
-    ident.update(0.0, [0.1, 0.0], [0.0], index=0)
-    est = ident.update(5 * DT, [0.1, 0.0], [0.0], index=1)
+    ident.update(0, [0.1, 0.0], [0.0], index=0)
+    est = ident.update(5 * DT_NS, [0.1, 0.0], [0.0], index=1)
     assert est.samples_missed == 4 and ident.gaps == 1
 
 
@@ -287,7 +292,7 @@ def test_divergence_guard_catches_the_hamming_transition(transition_hamming):
     sc, s = transition_hamming
     ident = sc.make_identifier()
     with np.errstate(all='raise'):       # and no overflow warning escapes either
-        hist = ident.run(s['t'], s['x'], s['u'])
+        hist = ident.run(s['t_ns'], s['x'], s['u'])
     assert ident.divergences >= 1
     index, reason = ident.last_divergence
     assert 0 < index <= s['index'][-1] and 'bound' in reason
@@ -296,7 +301,7 @@ def test_divergence_guard_catches_the_hamming_transition(transition_hamming):
     assert np.abs(hist.G).max() <= sc.identifier.bound
     # and with RK4 (the shipped scenario) the guard never fires
     rk4 = sc.with_parameters(**{'identifier.integrator': 'rk4'}).make_identifier()
-    rk4.run(s['t'], s['x'], s['u'])
+    rk4.run(s['t_ns'], s['x'], s['u'])
     assert rk4.divergences == 0
 
 
@@ -306,7 +311,7 @@ def test_divergence_goes_back_to_the_initial_values_when_asked(transition_hammin
     ident = sc.make_identifier()
     first = None
     for k in range(len(s['t'])):
-        est = ident.update(s['t'][k], s['x'][k], s['u'][k], index=k)
+        est = ident.update(s['t_ns'][k], s['x'][k], s['u'][k], index=k)
         if ident.divergences:
             first = est
             break
@@ -345,14 +350,12 @@ def test_resume_from_an_estimate_continues_g_and_h():
         last = first.update(t[k], X[k], U[k])
     # exact resume (x, u known): RK4 has no history, so the rest is bit-identical
     again = Identifier(cfg)
-    again.resume(index=last.index, t=last.t, x=last.y - last.e, u=U[149], G=last.G, H=last.H,
-                 y=last.y, x_linear=last.x_linear)
+    again.resume_from(last, u=U[149])
     rest = again.run(t[150:], X[150:], U[150:], index=np.arange(150, 300))
     assert np.abs(rest.G - full.G[150:]).max() < 1e-12
     # resume from a message (u unknown) after 40 lost samples: G, H continue, y restarts
     node = Identifier(cfg)
-    node.resume(index=last.index, t=last.t, x=last.y - last.e, u=None, G=last.G, H=last.H,
-                y=last.y, x_linear=last.x_linear, samples_missed=2, gains_revision=1)
+    node.resume_from(dataclasses.replace(last, samples_missed=2, gains_revision=1))
     est = node.update(t[190], X[190], U[190], index=190)
     assert np.array_equal(est.G, last.G) and np.array_equal(est.y, X[190])
     assert est.samples_missed == 2 + 40 and est.gains_revision == 1
@@ -362,12 +365,17 @@ def test_resume_from_an_estimate_continues_g_and_h():
 def test_resume_refuses_non_finite_values():
     ident = Identifier(lti_config())
     with pytest.raises(ValueError, match='non-finite'):
-        ident.resume(index=3, t=0.03, x=[0.0, 0.0], u=None, G=np.full((2, 2), np.nan),
-                     H=np.zeros((2, 1)), y=[0.0, 0.0], x_linear=[0.0, 0.0])
+        ident.resume_from(Estimate(
+            index=3, t_ns=3 * DT_NS, G=np.full((2, 2), np.nan), H=np.zeros((2, 1)),
+            y=np.zeros(2), e=np.zeros(2), x_linear=np.zeros(2), e_linear=np.zeros(2),
+            percent_error=np.zeros(2), percent_error_linear=np.zeros(2),
+            normalized_error=np.zeros(2), normalized_error_linear=np.zeros(2), lyapunov=0.0,
+            gamma=np.zeros((2, 2)), lam=np.zeros((2, 1)), gains_revision=0,
+            samples_missed=0))
     assert not ident.started
 
 
 def test_first_sample_after_zero_counts_the_missed_ones():
     ident = Identifier(lti_config())
-    est = ident.update(0.5, [0.0, 0.0], [0.0], index=50)
+    est = ident.update(50 * DT_NS, [0.0, 0.0], [0.0], index=50)
     assert est.samples_missed == 50

@@ -1,0 +1,173 @@
+"""Messages <-> core objects: the one place where ROS messages meet the numpy core.
+
+The nodes, the replay, the report and the tests all convert through this module, like
+ros2_numpy's numpify/msgify. Importing it needs the message packages, not rclpy.
+
+Time: a stamp is integer nanoseconds (:mod:`ebf_identifier.core.clock`), converted exactly
+(:func:`stamp_from_ns`, :func:`ns_from_stamp`; no float on the way), so a sample's stamp
+in the core, in its message, in its estimate and in a bag are one and the same integer.
+
+The estimate conversions iterate the record's field metadata
+(:data:`ebf_identifier.core.estimate.FIELDS`): a field added to the record (and the
+``.msg``) is converted without a change here.
+"""
+
+import array
+
+from builtin_interfaces.msg import Time
+from ebf_identifier_msgs.msg import IdentifierEstimate
+from ebf_identifier_msgs.msg import PlantDescription
+from ebf_identifier_msgs.msg import PlantSample
+from ebf_identifier_msgs.msg import RunStatus
+import numpy as np
+
+from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.clock import NS_PER_S
+from ebf_identifier.core.estimate import Estimate
+from ebf_identifier.core.estimate import FIELDS
+from ebf_identifier.core.simulate import PlantSample as CorePlantSample
+from ebf_identifier.errors import UserError
+
+__all__ = ['MessageError', 'description_msg', 'estimate_from_msg', 'estimate_msg',
+           'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns', 'status_msg']
+
+#: the stamp is the header's, not a field of its own
+_STAMP = 'header.stamp'
+
+
+class MessageError(UserError, ValueError):
+    """A message whose fields disagree (e.g. an array length against n, m); one line."""
+
+
+def stamp_from_ns(t_ns: int) -> Time:
+    """Integer ns -> ``builtin_interfaces/Time``, exactly."""
+    t_ns = int(t_ns)
+    return Time(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
+
+
+def ns_from_stamp(stamp) -> int:
+    """``builtin_interfaces/Time`` -> integer ns, exactly."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def _f64(values) -> array.array:
+    return array.array('d', np.asarray(values, dtype=float).ravel().tolist())
+
+
+def sample_msg(sample, frame_id: str) -> PlantSample:
+    """A core :class:`~ebf_identifier.core.simulate.PlantSample` as a message."""
+    msg = PlantSample()
+    msg.header.stamp = stamp_from_ns(sample.t_ns)
+    msg.header.frame_id = frame_id
+    msg.index = int(sample.index)
+    msg.x = _f64(sample.x)
+    msg.u = _f64(sample.u)
+    msg.x_abs = _f64(sample.x_abs)
+    msg.u_abs = _f64(sample.u_abs)
+    return msg
+
+
+def sample_from_msg(msg: PlantSample, n: int | None = None,
+                    m: int | None = None) -> CorePlantSample:
+    """A sample message as a core sample; lengths are checked before anything is converted.
+
+    :param n: expected length of x and x_abs (default: that of x).
+    :param m: expected length of u and u_abs (default: that of u).
+    :raises SampleRejected: reason ``'shape'``, for x, u of other lengths than n, m, or
+        x_abs, u_abs of other lengths than x, u (one line, naming the field).
+    """
+    nx, nu = len(msg.x), len(msg.u)
+    if (n is not None and nx != n) or (m is not None and nu != m):
+        raise SampleRejected('shape', f'sample {msg.index}: expected x of length {n} and u of '
+                             f'length {m}, got {nx} and {nu}')
+    for name, want in (('x_abs', nx), ('u_abs', nu)):
+        if len(getattr(msg, name)) != want:
+            raise SampleRejected('shape', f'sample {msg.index}: expected {name} of length '
+                                 f'{want}, got {len(getattr(msg, name))}')
+    return CorePlantSample(
+        index=int(msg.index), t_ns=ns_from_stamp(msg.header.stamp),
+        x_abs=np.array(msg.x_abs, dtype=float), u_abs=np.array(msg.u_abs, dtype=float),
+        x=np.array(msg.x, dtype=float), u=np.array(msg.u, dtype=float))
+
+
+def estimate_msg(est: Estimate, frame_id: str) -> IdentifierEstimate:
+    """A core :class:`~ebf_identifier.core.estimate.Estimate` as a message (its stamp
+    from ``est.t_ns``)."""
+    msg = IdentifierEstimate()
+    msg.header.frame_id = frame_id
+    msg.n, msg.m = est.n, est.m
+    for spec in FIELDS:
+        value = getattr(est, spec.name)
+        if spec.msg == _STAMP:
+            msg.header.stamp = stamp_from_ns(value)
+        elif spec.shape != 'scalar':
+            setattr(msg, spec.msg, _f64(value))
+        else:
+            setattr(msg, spec.msg, spec.dtype(value))
+    return msg
+
+
+def estimate_from_msg(msg: IdentifierEstimate) -> Estimate:
+    """An estimate message as a core :class:`~ebf_identifier.core.estimate.Estimate`.
+
+    :raises MessageError: an array whose length disagrees with n, m (one line, naming the
+        field): a crafted or corrupt message never gets as far as a reshape.
+    """
+    n, m = int(msg.n), int(msg.m)
+    for spec in FIELDS:
+        if spec.shape != 'scalar':
+            want = int(np.prod(spec.dims(n, m)))
+            got = len(getattr(msg, spec.msg))
+            if got != want:
+                raise MessageError(f'estimate {msg.index}: {spec.msg} has {got} values; '
+                                   f'n = {n}, m = {m} need {want}')
+    values = {}
+    for spec in FIELDS:
+        if spec.msg == _STAMP:
+            values[spec.name] = ns_from_stamp(msg.header.stamp)
+        elif spec.shape != 'scalar':
+            values[spec.name] = np.array(getattr(msg, spec.msg), dtype=float).reshape(
+                spec.dims(n, m))
+        else:
+            values[spec.name] = spec.dtype(getattr(msg, spec.msg))
+    return Estimate(**values)
+
+
+def description_msg(scenario, plant) -> PlantDescription:
+    """What the plant simulator simulates, for ``/ebf/plant/description``."""
+    msg = PlantDescription()
+    msg.header.stamp = stamp_from_ns(0)
+    msg.header.frame_id = scenario.name
+    msg.scenario = scenario.name
+    msg.plant = plant.name
+    msg.n, msg.m = plant.n, plant.m
+    msg.state_names = list(plant.state_names)
+    msg.state_units = list(plant.state_units)
+    msg.input_names = list(plant.input_names)
+    msg.input_units = list(plant.input_units)
+    msg.x_ref = _f64(plant.x_ref)
+    msg.u_ref = _f64(plant.u_ref)
+    msg.dt = float(scenario.dt)
+    msg.duration = float(scenario.duration)
+    msg.a = _f64(scenario.A)
+    msg.b = _f64(scenario.B)
+    params = plant.parameters()
+    msg.parameter_names = list(params)
+    msg.parameter_values = _f64([float(v) for v in params.values()])
+    msg.scenario_yaml = scenario.to_yaml()
+    return msg
+
+
+def status_msg(*, node: str, state: int, samples: int, samples_total: int, t_ns: int,
+               frame_id: str, message: str = '') -> RunStatus:
+    """A :class:`RunStatus` message (``state`` one of ``RunStatus.STARTING`` ...), stamped
+    ``t_ns``."""
+    msg = RunStatus()
+    msg.header.stamp = stamp_from_ns(t_ns)
+    msg.header.frame_id = frame_id
+    msg.node = node
+    msg.state = state
+    msg.samples = int(samples)
+    msg.samples_total = int(samples_total)
+    msg.message = message
+    return msg

@@ -1,0 +1,52 @@
+"""A live run's recorded estimates equal the offline sampled core, bit for bit.
+
+One clock (integer-nanosecond stamps) and one record: the plant simulator, identifier and
+recorder run as separate processes (the orchestrator, fast mode); the bag is read back by
+:func:`~ebf_identifier.bag.history.history_from_bag` and compared, field by field and sample
+by sample, with :func:`~ebf_identifier.core.simulate.run_sampled` of the same scenario.
+"""
+
+import numpy as np
+import pytest
+
+from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.core.estimate import FIELDS
+from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.core.simulate import run_sampled
+from ebf_identifier.core.simulate import simulate_plant
+from ebf_identifier.results import load_results
+from tests.integration.graph import recorded_run
+
+pytestmark = pytest.mark.integration
+
+RUN_DOMAIN = 84
+SCENARIO = 'ebf_sinusoid'
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    """A real recorded fast-mode run of the EBF/STOL sinusoid (RunResult)."""
+    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN, SCENARIO)
+
+
+def test_recorded_estimates_equal_the_offline_sampled_core(recorded):
+    scenario = load_scenario(SCENARIO)
+    samples = simulate_plant(scenario)
+    offline = run_sampled(scenario, samples)
+    run = history_from_bag(recorded.bag)
+    live = run.history
+    total = scenario.samples_total
+    assert np.array_equal(live.index, np.arange(total)), 'the bag lacks samples or estimates'
+    assert np.array_equal(live.t_ns, offline.t_ns) and np.array_equal(live.t, offline.t)
+    assert np.array_equal(live.x, offline.x) and np.array_equal(live.u, offline.u)
+    assert np.array_equal(run.x_abs, samples['x_abs'])
+    for spec in FIELDS:
+        a, b = getattr(live, spec.name), getattr(offline, spec.name)
+        assert a.dtype == b.dtype and a.shape == b.shape, spec.name
+        assert np.array_equal(a, b, equal_nan=spec.dtype is float), spec.name
+    # the run's results file is that same history
+    data, _, source = load_results(recorded.results)
+    assert source == 'live'
+    for spec in FIELDS:
+        assert np.array_equal(data[spec.name], getattr(offline, spec.name),
+                              equal_nan=spec.dtype is float), spec.name
