@@ -13,11 +13,10 @@ key                       shape         meaning (units of the plant's states/inp
 t                         (N,)          simulation time (s), from t_ns
 x, u                      (N,n), (N,m)  state and input perturbations
 x_abs, u_abs              (N,n), (N,m)  absolute state and input
-*each record field*       (N, ...)      as :data:`~ebf_identifier.core.estimate.FIELDS`
-                                        (index, t_ns, G, H, y, e, x_linear, e_linear,
-                                        percent_error(_linear), normalized_error(_linear),
-                                        lyapunov, gamma, lam, gains_revision,
-                                        samples_missed)
+*each record field*       (N, ...)      every field of
+                                        :data:`~ebf_identifier.core.estimate.FIELDS`
+                                        (index, t_ns, G, H, y, e, ...), its shape kind
+                                        and unit as given there
 scenario_yaml             ()            the scenario as a ROS 2 parameter file
 source                    ()            'live', 'bag', 'offline-sampled', 'offline-joint'
 ========================  ============  =============================================

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
-from ebf_identifier.core.estimate import Estimate
+from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
 from ebf_identifier.core.identifier import SampleRejected
@@ -56,10 +56,10 @@ def assert_finite_state(ident):
 
 
 def assert_same_estimate(a, b):
-    for key in ('index', 't_ns', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'lyapunov', 'gamma',
-                'lam', 'normalized_error', 'samples_missed', 'gains_revision'):
-        assert np.array_equal(getattr(a, key), getattr(b, key)), key
-    assert np.array_equal(a.percent_error, b.percent_error, equal_nan=True)
+    for spec in FIELDS:
+        assert np.array_equal(getattr(a, spec.name), getattr(b, spec.name),
+                              equal_nan=spec.dtype is float), spec.name
+    assert a.t == b.t
 
 
 # ------------------------------------------------------------------ every rejection
@@ -365,13 +365,9 @@ def test_resume_from_an_estimate_continues_g_and_h():
 def test_resume_refuses_non_finite_values():
     ident = Identifier(lti_config())
     with pytest.raises(ValueError, match='non-finite'):
-        ident.resume_from(Estimate(
-            index=3, t_ns=3 * DT_NS, G=np.full((2, 2), np.nan), H=np.zeros((2, 1)),
-            y=np.zeros(2), e=np.zeros(2), x_linear=np.zeros(2), e_linear=np.zeros(2),
-            percent_error=np.zeros(2), percent_error_linear=np.zeros(2),
-            normalized_error=np.zeros(2), normalized_error_linear=np.zeros(2), lyapunov=0.0,
-            gamma=np.zeros((2, 2)), lam=np.zeros((2, 1)), gains_revision=0,
-            samples_missed=0))
+        ident.resume_from(dataclasses.replace(
+            Identifier(lti_config()).update(0, [0.0, 0.0], [0.0]), index=3, t_ns=3 * DT_NS,
+            G=np.full((2, 2), np.nan)))
     assert not ident.started
 
 
