@@ -196,3 +196,52 @@ def test_integrator_history_is_read_through_a_method():
     assert len(hist) == 4 and np.array_equal(hist[-1], y)
     hist[-1][0] = 99.0                               # a copy: the integrator is unchanged
     assert h.history()[-1][0] == y[0]
+
+
+# ---------------------------------------------------------------------------- bags
+def _bag(path, short, mutate=None, count=40):
+    """A bag of the first ``count`` samples of ``short`` and their estimates."""
+    from rclpy.serialization import serialize_message
+    from ebf_identifier import topics
+    from ebf_identifier.bag import BagWriter
+    offer = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+              'durability': 'volatile'}]
+    core = short.make_identifier()
+    with BagWriter(path, custom_data={'scenario_yaml': short.to_yaml()}) as w:
+        w.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', offer)
+        w.add_topic(topics.ESTIMATE, 'ebf_identifier_msgs/msg/IdentifierEstimate', offer)
+        for s in PlantSimulation(short):
+            if s.index >= count:
+                break
+            est = estimate_msg(core.update(s.t_ns, s.x, s.u, index=s.index), short.name)
+            if mutate is not None:
+                mutate(s.index, est)
+            w.write(topics.SAMPLE, serialize_message(sample_msg(s, short.name)), s.t_ns, s.t_ns)
+            w.write(topics.ESTIMATE, serialize_message(est), s.t_ns + 1, s.t_ns + 1)
+    return path
+
+
+def test_history_from_bag_is_the_offline_history(short, tmp_path):
+    from ebf_identifier.bag.history import history_from_bag
+    run = history_from_bag(_bag(tmp_path / 'bag', short))
+    s = simulate_plant(short)
+    offline = run_sampled(short, s)
+    assert run.scenario_yaml == short.to_yaml()
+    for spec in FIELDS:
+        assert np.array_equal(getattr(run.history, spec.name), getattr(offline, spec.name)[:40],
+                              equal_nan=spec.dtype is float), spec.name
+    assert np.array_equal(run.x_abs, s['x_abs'][:40])
+    assert set(run.results()) == set(KEYS)
+
+
+def test_crafted_bag_is_refused_in_one_line_naming_the_field(short, tmp_path):
+    from ebf_identifier.bag import BagError
+    from ebf_identifier.bag.history import history_from_bag
+
+    def shorten(index, est):
+        if index == 17:
+            est.gamma_gains = est.gamma_gains[:1]
+    bag = _bag(tmp_path / 'bag', short, shorten)
+    with pytest.raises(BagError, match=r'bag: estimate 17: gamma_gains has 1 values; '
+                                       r'n = 2, m = 1 need 4$'):
+        history_from_bag(bag)
