@@ -11,7 +11,7 @@ import pytest
 
 from ebf_identifier.bag.history import history_from_bag
 from ebf_identifier.core.estimate import FIELDS
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.results import load_results

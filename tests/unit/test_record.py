@@ -29,7 +29,7 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import RK4
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
