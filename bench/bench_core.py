@@ -24,7 +24,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ebf_identifier.core.scenario import load_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import simulate_plant
 
@@ -50,7 +50,7 @@ def max_err(a, b):
 def bench_sampled(duration=20.0):
     sc = scenario(duration)
     s = simulate_plant(sc)
-    t, X, U = s['t'], s['x'], s['u']
+    t, X, U = s['t_ns'], s['x'], s['u']
     ident = sc.make_identifier()
     per = []
     states = []

@@ -1,9 +1,9 @@
-"""Offline re-identification of a recorded run, and the progress bar of the replay paths.
+"""Offline re-identification of a recorded run.
 
 :func:`reidentify` reads the ``/ebf/plant/sample`` messages of a bag and feeds them to the
 core :class:`~ebf_identifier.core.identifier.Identifier` exactly as the identifier node does
-(the same :func:`~ebf_identifier.nodes.conversions.sample_to_arrays` time conversion, the
-same index, one ``update()`` per sample, rejected samples skipped), so that with the
+(the same :func:`~ebf_identifier.conversions.sample_from_msg` conversion and integer
+stamps, the same index, one ``update()`` per sample, rejected samples skipped), so that with the
 recorded configuration the estimates are bit for bit the ones recorded live. With other
 gains (``overrides``) it answers "what would the identifier have estimated on this data?".
 It writes a new bag (same layout) with the samples (their recorded bytes and times) and the
@@ -13,12 +13,8 @@ No ROS graph is involved: rclpy is used only for its (de)serialization functions
 when needed, so importing this module does not import rclpy.
 """
 
-import math
 import os
 from pathlib import Path
-import sys
-import tempfile
-import time
 from typing import Any
 from typing import Callable
 from typing import Mapping
@@ -31,10 +27,16 @@ from ebf_identifier import topics
 from ebf_identifier.bag import BagError
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
+from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.config import ConfigError
+from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.errors import UserError
+from ebf_identifier.paths import fresh_path
+from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.scenario_io import scenario_from_text
+from ebf_identifier.results import from_history
 
-__all__ = ['Progress', 'parse_set', 'reidentify', 'scenario_of_bag']
+__all__ = ['parse_set', 'reidentify', 'scenario_of_bag']
 
 SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
 ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
@@ -43,68 +45,6 @@ ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
 #: no recorded estimates.
 _ESTIMATE_OFFER = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
                    'durability': 'volatile'}
-
-
-class Progress:
-    """A text progress bar on stderr, shown once a job has run ``delay`` s.
-
-    Redrawn at most ``max_rate`` times per second (on one line with ``\\r`` on a terminal;
-    elsewhere, e.g. a log file, a new line at most every 5 s). No extra dependency.
-
-    :param total: The value that means done (messages, or seconds of the bag).
-    :param label: Text before the bar.
-    :param unit: Text after the counts (``'msgs'``, ``'s'``).
-    :param stream: Where to write (default ``sys.stderr``).
-    :param delay: Seconds before the bar first appears: short jobs print nothing.
-    :param max_rate: Redraws per second at most.
-    """
-
-    WIDTH = 30
-
-    def __init__(self, total: float, label: str, *, unit: str = '', stream: Any = None,
-                 delay: float = 3.0, max_rate: float = 5.0) -> None:
-        self.total = max(float(total), 0.0)
-        self.label, self.unit = label, unit
-        self.stream = sys.stderr if stream is None else stream
-        self.delay = delay
-        isatty = getattr(self.stream, 'isatty', None)
-        self._tty = bool(isatty and isatty())
-        self._period = 1.0 / max_rate if self._tty else 5.0
-        self._start = time.monotonic()
-        self._last = -math.inf
-        self._shown = False
-        self._line = ''
-        self._done = 0.0
-
-    def update(self, done: float) -> None:
-        """Record progress ``done`` (of ``total``); redraw if it is time to."""
-        self._done = done
-        now = time.monotonic()
-        if now - self._start < self.delay or now - self._last < self._period:
-            return
-        self._last = now
-        self._draw(now)
-
-    def _draw(self, now: float) -> None:
-        frac = min(self._done / self.total, 1.0) if self.total > 0 else 1.0
-        filled = int(round(frac * self.WIDTH))
-        fmt = '{:.0f}' if self.unit != 's' else '{:.1f}'
-        counts = f'{fmt.format(self._done)}/{fmt.format(self.total)} {self.unit}'.rstrip()
-        line = (f'{self.label} [{"#" * filled}{"." * (self.WIDTH - filled)}] '
-                f'{100 * frac:3.0f}%  {counts}  {now - self._start:.1f} s')
-        if line != self._line:
-            self.stream.write(('\r' + line) if self._tty else (line + '\n'))
-            self.stream.flush()
-        self._line = line
-        self._shown = True
-
-    def close(self) -> None:
-        """Draw the final state (if the bar was shown) and end its line."""
-        if self._shown:
-            self._draw(time.monotonic())
-            if self._tty:
-                self.stream.write('\n')
-            self.stream.flush()
 
 
 def parse_set(items: Optional[list]) -> dict:
@@ -141,9 +81,6 @@ def scenario_of_bag(reader: BagReader, scenario: Any = None,
     :param overrides: Dotted parameter changes, validated by the core.
     :raises UserError: If the bag has no scenario and none is given, or a value is invalid.
     """
-    from ebf_identifier.core.scenario import load_scenario
-    from ebf_identifier.core.scenario import parse_parameter_file
-    from ebf_identifier.core.scenario import from_parameters
     try:
         if scenario is not None:
             base = load_scenario(scenario)
@@ -152,15 +89,8 @@ def scenario_of_bag(reader: BagReader, scenario: Any = None,
             if not text:
                 raise UserError(f'{reader.path}: the bag holds no scenario (no scenario_yaml '
                                 'in its custom data); give one with --scenario FILE')
-            # parse_parameter_file reads a file: the same checks as for a scenario file
-            with tempfile.TemporaryDirectory() as tmp:
-                path = Path(tmp, 'scenario.yaml')
-                path.write_text(text)
-                try:
-                    base = from_parameters(parse_parameter_file(path))
-                except ConfigError as exc:
-                    raise ConfigError(str(exc).replace(str(path), 'the bag\'s scenario')) \
-                        from None
+            # the same parse (and bounds) as for a scenario file
+            base = scenario_from_text(text, source=f'{reader.path} (its scenario_yaml)')
         if overrides:
             return base.with_parameters(**dict(overrides))
         return base
@@ -175,11 +105,7 @@ def _new_bag_path(out: Path, name: str) -> Path:
     if not candidate.is_relative_to(root) or candidate == root:
         raise UserError(f'output {name!r} resolves to {candidate}, which is not inside the '
                         f'output folder {root}')
-    path, k = candidate, 1
-    while path.exists() or path.is_symlink():
-        k += 1
-        path = candidate.with_name(f'{candidate.name}-{k}')
-    return path
+    return fresh_path(candidate)
 
 
 def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
@@ -201,9 +127,8 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
     :raises UserError: (one line) a missing or unreadable bag, no samples in it, an invalid
         scenario or override, an output outside ``out``.
     """
-    from ebf_identifier.core.identifier import SampleRejected
-    from ebf_identifier.nodes.conversions import estimate_msg
-    from ebf_identifier.nodes.conversions import sample_to_arrays
+    from ebf_identifier.conversions import estimate_msg
+    from ebf_identifier.conversions import sample_from_msg
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
     from rclpy.serialization import serialize_message
@@ -236,10 +161,7 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
                                                  default_flow_style=True).strip()}
     compression = 'none' if reader.compression == 'none' else 'zstd'
 
-    rows: dict[str, list] = {k: [] for k in (
-        'index', 't', 'x', 'u', 'x_abs', 'u_abs', 'y', 'e', 'x_linear', 'e_linear',
-        'percent_error', 'percent_error_linear', 'normalized_error',
-        'normalized_error_linear', 'G', 'H', 'gamma', 'lam', 'lyapunov')}
+    estimates, accepted = [], []
     rejected: dict[str, int] = {}
     done = 0
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -253,30 +175,26 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
             done += 1
             msg = deserialize_message(bytes(m.data), PlantSample)
             writer.write(topics.SAMPLE, m.data, m.log_time, m.publish_time)
-            # As IdentifierNode.on_sample: message -> arrays -> one update -> message.
-            index, t, x, u = sample_to_arrays(msg)
+            # As IdentifierNode.on_sample: message -> sample -> one update -> message.
             try:
-                est = core.update(t, x, u, index=index)
+                sample = sample_from_msg(msg, core.config.n, core.config.m)
+                est = core.update(sample.t_ns, sample.x, sample.u, index=sample.index)
             except SampleRejected as exc:
                 rejected[exc.reason] = rejected.get(exc.reason, 0) + 1
             else:
-                data = serialize_message(estimate_msg(est, msg.header.stamp,
-                                                      msg.header.frame_id))
+                data = serialize_message(estimate_msg(est, msg.header.frame_id))
                 # the estimate is "received" when its sample was: it follows it in the bag
                 writer.write(topics.ESTIMATE, data, m.log_time, m.log_time)
-                for key in ('index', 't', 'G', 'H', 'y', 'e', 'x_linear', 'e_linear',
-                            'percent_error', 'percent_error_linear', 'normalized_error',
-                            'normalized_error_linear', 'lyapunov', 'gamma', 'lam'):
-                    rows[key].append(getattr(est, key))
-                rows['x'].append(x)
-                rows['u'].append(u)
-                rows['x_abs'].append(np.array(msg.x_abs, dtype=float))
-                rows['u_abs'].append(np.array(msg.u_abs, dtype=float))
+                estimates.append(est)
+                accepted.append(sample)
             if progress is not None:
                 progress(done, total)
-    if not rows['index']:
+    if not estimates:
         raise UserError(f'{reader.path}: the identifier rejected every sample ({rejected}); '
                         f'the new bag {path} holds the samples only')
-    result = {k: np.array(v) for k, v in rows.items()}
+    history = history_from_estimates(estimates, [s.x for s in accepted],
+                                     [s.u for s in accepted])
+    result = from_history(history, x_abs=np.array([s.x_abs for s in accepted]),
+                          u_abs=np.array([s.u_abs for s in accepted]))
     result['rejected'] = rejected
     return result, path

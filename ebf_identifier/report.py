@@ -35,9 +35,9 @@ import os
 import pathlib
 
 import numpy as np
-import yaml
 
 from ebf_identifier.errors import UserError
+from ebf_identifier.scenario_io import scenario_from_text
 
 __all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'load_run', 'reference_kind',
            'reference_subsample', 'summarise', 'write_report']
@@ -48,58 +48,21 @@ REFERENCE_STRIDE = 10
 
 # ---------------------------------------------------------------------------- reading
 def _scenario_from_yaml(text: str, where: str):
-    from ebf_identifier.core.config import ConfigError
-    from ebf_identifier.core.scenario import flatten
-    from ebf_identifier.core.scenario import from_parameters
-    try:
-        doc = yaml.safe_load(text)
-        params = doc['/**']['ros__parameters']
-        return from_parameters(flatten(params))
-    except (yaml.YAMLError, TypeError, KeyError) as exc:
-        raise UserError(f'{where}: the scenario it holds is not a ROS 2 parameter file '
-                        f'({type(exc).__name__})') from None
-    except ConfigError as exc:
-        raise UserError(f'{where}: its scenario is invalid: {exc}') from None
+    # the one parse path of scenario files and bags (bounded, no aliases): a ConfigError,
+    # which is a UserError, beginning with where the text came from
+    return scenario_from_text(text, source=f'{where} (its scenario)')
 
 
 def _from_bag(path: pathlib.Path) -> tuple[dict, str]:
     """Arrays as in a results file from a bag's sample and estimate messages."""
     from ebf_identifier.bag import BagReader
-    from ebf_identifier import topics
+    from ebf_identifier.bag.history import history_from_bag
     reader = BagReader(path)
-    text = reader.custom_data().get('scenario_yaml')
-    if not text:
+    if not reader.custom_data().get('scenario_yaml'):
         raise UserError(f'{path}: the bag has no scenario (custom data scenario_yaml); was it '
                         f'recorded by ebf_identifier?')
-    reader.require_types([topics.SAMPLE, topics.ESTIMATE])
-    from rclpy.serialization import deserialize_message
-    from ebf_identifier_msgs.msg import IdentifierEstimate
-    from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier.nodes.conversions import estimate_to_arrays
-    from ebf_identifier.nodes.conversions import time_from_stamp
-    samples, estimates = {}, {}
-    for msg in reader.messages([topics.SAMPLE, topics.ESTIMATE]):
-        if msg.topic == topics.SAMPLE:
-            s = deserialize_message(msg.data, PlantSample)
-            samples[s.index] = s
-        else:
-            e = deserialize_message(msg.data, IdentifierEstimate)
-            estimates[e.index] = e
-    idx = sorted(set(samples) & set(estimates))
-    if not idx:
-        raise UserError(f'{path}: no sample has an estimate ({len(samples)} samples, '
-                        f'{len(estimates)} estimates); nothing to report')
-    S = [samples[i] for i in idx]
-    E = [estimate_to_arrays(estimates[i]) for i in idx]
-    data = {'index': np.array(idx),
-            't': np.array([time_from_stamp(s.header.stamp) for s in S]),
-            'x': np.array([s.x for s in S]), 'u': np.array([s.u for s in S]),
-            'x_abs': np.array([s.x_abs for s in S]), 'u_abs': np.array([s.u_abs for s in S])}
-    for key in ('G', 'H', 'y', 'e', 'x_linear', 'e_linear', 'percent_error',
-                'percent_error_linear', 'normalized_error', 'normalized_error_linear',
-                'lyapunov', 'gamma', 'lam'):
-        data[key] = np.array([e[key] for e in E])
-    return data, text
+    run = history_from_bag(reader)
+    return run.results(), run.scenario_yaml
 
 
 def load_run(source) -> tuple[dict, object, str]:

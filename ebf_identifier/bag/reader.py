@@ -33,6 +33,7 @@ from typing import Optional
 from mcap.records import Channel
 from mcap.records import Message
 
+from ebf_identifier.ament import search_path_text
 from ebf_identifier.bag import qos_yaml
 from ebf_identifier.bag import schema as schema_mod
 from ebf_identifier.bag.chunks import DEFAULT_MAX_CHUNK_SIZE
@@ -238,7 +239,7 @@ class BagReader:
             if not schema_mod.is_installed(topic.type):
                 raise BagError(
                     f'{self.path}: topic {topic.name} has type {topic.type}, which is not '
-                    f'installed here (searched {schema_mod._search_path_text()})')
+                    f'installed here (searched {search_path_text()})')
 
     # ------------------------------------------------------------------ messages
     def messages(self, topics: Optional[Iterable[str]] = None) -> Iterator[BagMessage]:

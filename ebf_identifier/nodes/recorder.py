@@ -1,11 +1,19 @@
 """The ``recorder`` node: record topics of the graph into an MCAP bag, as ``ros2 bag record``.
 
-It discovers publishers of the wanted topics (a timer polls the graph), subscribes with
-``raw=True`` and a QoS adapted to the offers as rosbag2 does (reliable only if every publisher
-is, transient_local only if every publisher is; a deep KEEP_LAST so a 100 Hz stream is not
-dropped while the executor is busy), and writes the serialized bytes untouched with
-``log_time`` = receive time and ``publish_time`` = source time. Each topic keeps its
-publishers' offered QoS and type hash, so the bag replays like one made by rosbag2.
+It discovers publishers of the wanted topics (a timer polls the graph every
+``discovery_period``, 0.1 s as rosbag2's ``--polling-interval``), subscribes with ``raw=True``
+and a QoS adapted to the offers as rosbag2 does (reliable only if every publisher is,
+transient_local only if every publisher is; a deep KEEP_LAST so a 100 Hz stream is not dropped
+while the executor is busy), and writes the serialized bytes untouched with ``log_time`` =
+receive time and ``publish_time`` = source time. Each topic keeps the offered QoS and type hash
+of the publishers it was first recorded from -- in the MCAP channel and in ``metadata.yaml``
+alike, as rosbag2 does; a publisher that joins later is recorded too (with a warning if its
+QoS cannot reach the subscription) -- so the bag replays like one made by rosbag2.
+
+A topic is subscribed only once the recorder has discovered a publisher of it, so a recorder's
+subscription on the graph means it has found that publisher: a plant simulator that waits for
+the recorder's subscriptions (``wait_for_*_subscribers``; ``ebf_identifier run`` counts a
+recorder started before it) loses none of its first messages to it.
 
 The scenario is stored with the bag: the first ``/ebf/plant/description`` received is decoded
 (the only message that is) and its ``scenario`` and ``scenario_yaml`` go into the bag's
@@ -24,7 +32,8 @@ Parameters (all read once at start):
   bag beside it, ``<output>-2`` (then ``-3``, ...), so the first bag is never touched and stays
   readable (recovered up to its last chunk if the recorder was killed); ``fail`` refuses.
   Nothing is ever overwritten.
-- ``discovery_period`` (double, s): how often the graph is polled for new publishers.
+- ``discovery_period`` (double, s): how often the graph is polled for new publishers
+  (default 0.1, rosbag2's default polling interval).
 
 Run: ``ros2 run ebf_identifier recorder --ros-args -p output:=runs/run1`` or
 ``python -m ebf_identifier.nodes.recorder --ros-args -p output:=runs/run1``; Ctrl-C (SIGINT)
@@ -42,9 +51,7 @@ import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
 from ebf_identifier import topics as topic_names
@@ -57,6 +64,7 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
+from ebf_identifier.paths import fresh_path
 
 #: History depth of the recording subscriptions (reader side): 200 s of a 100 Hz stream, so a
 #: recorder that falls behind loses nothing (see ebf_identifier.nodes.qos).
@@ -91,21 +99,16 @@ def resolve_output(output: str, output_root: str = '') -> Path:
     return resolved
 
 
-def next_free_output(output: Path) -> Path:
-    """``output`` if nothing is there, else the first free ``<output>-2``, ``-3``, ... beside it.
-
-    A dangling symlink counts as taken, so the new bag can never be written through a link.
-    """
-    candidate, k = output, 1
-    while candidate.exists() or candidate.is_symlink():
-        k += 1
-        candidate = output.with_name(f'{output.name}-{k}')
-    return candidate
-
-
-def _qos_from_offers(offers: list) -> QoSProfile:
+def _policies_from_offers(offers: list) -> tuple[str, str]:
     adapted = adapt_request_to_offers(offers)
-    return qos_profile(adapted['reliability'], adapted['durability'], RECORD_DEPTH)
+    return adapted['reliability'], adapted['durability']
+
+
+def _reaches(offer: dict, policies: tuple[str, str]) -> bool:
+    """Whether a publisher offering ``offer`` delivers to a subscription with ``policies``."""
+    reliability, durability = policies
+    return not ((offer['reliability'] == 'best_effort' and reliability == 'reliable')
+                or (offer['durability'] == 'volatile' and durability == 'transient_local'))
 
 
 class Recorder(Node):
@@ -125,7 +128,7 @@ class Recorder(Node):
             raise UserError(f"parameter 'if_exists' must be new or fail, not {if_exists!r}")
         if if_exists == 'new':
             first = output
-            output = next_free_output(output)
+            output = fresh_path(output)
             if output != first:
                 self.get_logger().warning(
                     f'{first} exists (a restart within the same run?): recording into a new '
@@ -141,9 +144,10 @@ class Recorder(Node):
         self._wanted = set(self.get_parameter('topics').value or ())
         period = self.get_parameter('discovery_period').value
         self.bag = BagWriter(output, compression=compression)
-        self._recorded: dict[str, str] = {}  # topic -> type
+        self._recorded: dict[str, str] = {}  # topic -> type, once in the bag
         self._subscriptions_by_topic: dict[str, Any] = {}
-        self._offers: dict[str, list] = {}
+        self._policies: dict[str, tuple[str, str]] = {}  # topic -> (reliability, durability)
+        self._publishers_seen: dict[str, list] = {}
         self._skipped: set[str] = set()
         self._have_description = False
         self._discovery_timer = self.create_timer(period, self._discover)
@@ -169,7 +173,7 @@ class Recorder(Node):
         self.declare_parameter('if_exists', 'new', ParameterDescriptor(
             description="If output exists: 'new' (record into <output>-2, -3, ...) or 'fail'.",
             read_only=True))
-        self.declare_parameter('discovery_period', 0.5, ParameterDescriptor(
+        self.declare_parameter('discovery_period', 0.1, ParameterDescriptor(
             description='Seconds between polls of the graph for new publishers.',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)],
             read_only=True))
@@ -185,47 +189,75 @@ class Recorder(Node):
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
                 continue  # as rosbag2: a topic is recorded once it has a publisher
-            offers = [offered_profile(info.qos_profile) for info in infos]
             if topic in self._recorded:
-                if offers != self._offers[topic]:
-                    self._offers[topic] = offers
-                    self.bag.add_topic(topic, self._recorded[topic], offers)
+                self._check_publishers(topic, infos)
                 continue
             if len(types) != 1:
                 self._skip(topic, f'has several types ({", ".join(types)})')
                 continue
-            self._subscribe(topic, types[0], offers, infos)
+            offers = [offered_profile(info.qos_profile) for info in infos]
+            if adapt_request_to_offers(offers)['mixed']:
+                self.get_logger().warning(
+                    f'{topic}: publishers offer different QoS; recording best-effort/volatile')
+            self._subscribe(topic, types[0], infos)
 
     def _skip(self, topic: str, why: str) -> None:
         self._skipped.add(topic)
         self.get_logger().warning(f'not recording {topic}: {why}')
 
-    def _subscribe(self, topic: str, type_name: str, offers: list, infos: list) -> None:
+    def _subscribe(self, topic: str, type_name: str, infos: list) -> None:
+        """Add ``topic`` to the bag, then subscribe it with a QoS adapted to the offers."""
         try:
             cls = message_class(type_name)
         except UserError as exc:
             self._skip(topic, str(exc))
             return
-        hashes = {str(info.topic_type_hash) for info in infos}
-        type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
-        if not type_hash:
-            type_hash = installed_type_hash(type_name)
-        self.bag.add_topic(topic, type_name, offers, type_hash=type_hash)
-        if adapt_request_to_offers(offers)['mixed']:
-            self.get_logger().warning(
-                f'{topic}: publishers offer different QoS; recording best-effort/volatile')
-        qos = _qos_from_offers(offers)
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        policies = _policies_from_offers(offers)
+        self._policies[topic] = policies
+        self._add_to_bag(topic, type_name, infos)   # before a message can arrive
 
         def callback(data: bytes, info: dict) -> None:
             self._on_message(topic, type_name, cls, data, info)
 
         self._subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, qos, raw=True)
+            cls, topic, callback, qos_profile(*policies, RECORD_DEPTH), raw=True)
+
+    def _add_to_bag(self, topic: str, type_name: str, infos: list) -> None:
+        """Add ``topic`` to the bag with its publishers' offers, which stay as they are then."""
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        hashes = {str(info.topic_type_hash) for info in infos}
+        type_hash = next((h for h in sorted(hashes) if h.startswith('RIHS01_')), '')
+        if not type_hash:
+            type_hash = installed_type_hash(type_name)
+        self.bag.add_topic(topic, type_name, offers, type_hash=type_hash)
         self._recorded[topic] = type_name
-        self._offers[topic] = offers
+        self._publishers_seen[topic] = offers
+        reliability, durability = self._policies[topic]
         self.get_logger().info(
-            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
-            f'{qos.durability.name.lower()}, {len(offers)} publisher(s))')
+            f'recording {topic} [{type_name}] ({reliability}, {durability}, '
+            f'{len(infos)} publisher(s))')
+
+    def _check_publishers(self, topic: str, infos: list) -> None:
+        """A publisher joined (or left) a recorded topic: warn if it cannot be recorded.
+
+        The bag keeps the offers the topic was added with, in the MCAP channel and in
+        ``metadata.yaml`` alike (rosbag2 does the same); readers such as rosbags return no
+        message of a channel whose QoS disagrees with ``metadata.yaml``.
+        """
+        offers = [offered_profile(info.qos_profile) for info in infos]
+        if offers == self._publishers_seen[topic]:
+            return
+        self._publishers_seen[topic] = offers
+        unreachable = [o for o in offers if not _reaches(o, self._policies[topic])]
+        if unreachable:
+            reliability, durability = self._policies[topic]
+            self.get_logger().warning(
+                f'{topic}: a publisher offers {unreachable[0]["reliability"]}/'
+                f'{unreachable[0]["durability"]}, which the {reliability}/{durability} '
+                f'subscription cannot receive: its messages are not recorded')
+        else:
+            self.get_logger().info(f'{topic}: now {len(offers)} publisher(s), all recorded')
 
     # ------------------------------------------------------------------ messages
     def _on_message(self, topic: str, type_name: str, cls: Any, data: bytes,
@@ -263,39 +295,23 @@ class Recorder(Node):
             + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
 
 
+
 def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
-    """Init rclpy, record until SIGINT/SIGTERM/shutdown, close the bag; return the exit code.
+    """Init rclpy, record until SIGINT/SIGTERM/SIGHUP/shutdown, close the bag; exit code.
 
     :param args: rclpy arguments (None: ``sys.argv``).
     :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
     """
-    lifecycle.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Recorder(parameter_overrides=parameter_overrides or [])
-        lifecycle.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except UserError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return lifecycle.main(Recorder, args, prog='recorder',
+                          parameter_overrides=parameter_overrides)
 
 
 def main(args: Optional[list] = None) -> int:
     """Entry point of the ``recorder`` executable (Jazzy demo shape)."""
-    return run(args=args)
+    return lifecycle.main(Recorder, args, prog='recorder')
 
 
-__all__ = ['Recorder', 'main', 'next_free_output', 'resolve_output', 'run']
+__all__ = ['Recorder', 'main', 'resolve_output', 'run']
 
 if __name__ == '__main__':
     sys.exit(main())

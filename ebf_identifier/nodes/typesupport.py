@@ -29,7 +29,8 @@ from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
-from ebf_identifier.bag.schema import ament_prefixes
+from ebf_identifier.ament import prefixes as ament_prefixes
+from ebf_identifier.ament import search_path_text
 from ebf_identifier.errors import UserError
 
 __all__ = ['message_class', 'qos_profile', 'ros_prefix']
@@ -107,8 +108,7 @@ def message_class(type_name: str) -> Any:
     prefix = ros_prefix(package, namespace, name)
     if prefix is None:
         raise UserError(f'message type {type_name} is not installed here: package {package} '
-                        'is in no prefix of AMENT_PREFIX_PATH='
-                        + (os.environ.get('AMENT_PREFIX_PATH') or '(unset)'))
+                        f'is in no prefix of {search_path_text()}')
     _module_in_prefix(type_name, package, prefix)
     try:
         module = importlib.import_module(f'{package}.{namespace}')

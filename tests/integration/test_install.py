@@ -45,6 +45,9 @@ def test_package_prefix_comes_from_the_ament_marker():
     assert (prefix / 'share' / 'ebf_identifier' / 'package.xml').is_file()
     assert sorted(p.name for p in (prefix / 'share' / 'ebf_identifier' / 'config').glob(
         '*.yaml')) == sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
+    claims = prefix / 'share' / 'ebf_identifier' / 'config' / 'claims'    # not scenarios
+    assert sorted(p.name for p in claims.glob('*.yaml')) == sorted(
+        p.name for p in (REPO / 'config' / 'claims').glob('*.yaml'))
 
 
 @pytest.mark.parametrize('exe', console_scripts())
@@ -62,7 +65,7 @@ def test_unknown_package_and_executable_are_errors():
         get_executable_path('ebf_identifier', 'no_such_exe')
 
 
-def _run_until(procs, name, argv, pattern, timeout=20.0):
+def _run_until(procs, name, argv, pattern, timeout=60.0):   # a bound on a hang
     p = procs.start(name, argv)
     ok = wait_until(lambda: re.search(pattern, procs.log(name)) or p.poll() is not None,
                     timeout)

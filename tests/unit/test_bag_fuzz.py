@@ -60,10 +60,10 @@ def _write_valid_bags(root: pathlib.Path) -> dict:
     compressed chunk after them) would differ from one process to the next.
     """
     from mcap_ros2._dynamic import serialize_dynamic
-    from ebf_identifier.core.scenario import load_scenario
+    from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
-    from ebf_identifier.nodes.conversions import estimate_msg
-    from ebf_identifier.nodes.conversions import sample_msg
+    from ebf_identifier.conversions import estimate_msg
+    from ebf_identifier.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
     encoders = {}
     for name in (SAMPLE_TYPE, ESTIMATE_TYPE):
@@ -85,9 +85,9 @@ def _write_valid_bags(root: pathlib.Path) -> dict:
                 msg = sample_msg(s, scenario.name)
                 t_ns = 10**18 + k * 10**7
                 w.write(topics.SAMPLE, encoders[SAMPLE_TYPE](msg), t_ns, t_ns)
-                est = core.update(s.t, s.x, s.u, index=k)
+                est = core.update(s.t_ns, s.x, s.u, index=k)
                 w.write(topics.ESTIMATE, encoders[ESTIMATE_TYPE](
-                    estimate_msg(est, msg.header.stamp, scenario.name)), t_ns + 1, t_ns + 1)
+                    estimate_msg(est, scenario.name)), t_ns + 1, t_ns + 1)
         bags[key] = path
     return bags
 

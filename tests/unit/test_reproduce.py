@@ -65,7 +65,7 @@ def test_structure_matches_the_committed_document(short_doc, part):
 
 
 def test_every_scenario_is_an_experiment(short_doc):
-    from ebf_identifier.core.scenario import list_scenarios
+    from ebf_identifier.scenario_io import list_scenarios
     names = [re.match(r'\[(\w+)\]', e).group(1)
              for e in structure(short_doc.read_text())['experiments']]
     assert names == list_scenarios()
@@ -101,6 +101,8 @@ def test_sampled_core_and_sources_are_stated():
     text = COMMITTED.read_text()
     assert 'offline sampled core' in text and 'run_sampled' in text
     assert 'OCR' in text and 'git commit:' in text and '- date:' in text
+    assert 'A Scheme for Identification of a Set of Nonlinear Equations' in text
+    assert '`thesis_tables.yaml`' in text and '`config/claims/thesis.yaml`' in text
 
 
 @pytest.mark.parametrize('args,match', [
