@@ -14,6 +14,8 @@ importing this module does not import rclpy.
 
 from dataclasses import dataclass
 import os
+from typing import Any
+from typing import Callable
 
 import numpy as np
 
@@ -83,6 +85,31 @@ def history_from_messages(samples, estimates, scenario_yaml: str = '') -> BagHis
                       scenario_yaml=scenario_yaml)
 
 
+def decode(reader: BagReader, msg: Any, position: int, cls: type,
+           deserialize: Callable[[bytes, type], Any]) -> Any:
+    """Deserialise one bag message; a payload that does not decode is a one-line BagError.
+
+    A chunk's CRC only says the bytes are the ones written: a crafted bag can hold CDR that
+    does not decode (a sequence longer than the message, a truncated string).
+
+    :param reader: The bag (named in the error).
+    :param msg: A :data:`~ebf_identifier.bag.reader.BagMessage`.
+    :param position: The message's position among its topic's messages (from 0).
+    :param cls: The message class.
+    :param deserialize: ``rclpy.serialization.deserialize_message`` (rclpy is imported by the
+        caller, when a bag is read).
+    :raises BagError: ``<bag>: <topic> message <position> (log time <ns> ns) does not decode as
+        <type>: <reason>``.
+    """
+    try:
+        return deserialize(msg.data, cls)
+    except (RuntimeError, ValueError, TypeError, MemoryError) as exc:
+        lines = str(exc).strip().splitlines()
+        raise BagError(f'{reader.path}: {msg.topic} message {position} (log time '
+                       f'{msg.log_time} ns) does not decode as {msg.type_name or cls.__name__}: '
+                       f'{lines[0] if lines else type(exc).__name__}') from None
+
+
 def history_from_bag(bag: 'os.PathLike[str] | str | BagReader') -> BagHistory:
     """The run recorded in a bag (``/ebf/plant/sample`` and ``/ebf/identifier/estimate``).
 
@@ -98,9 +125,10 @@ def history_from_bag(bag: 'os.PathLike[str] | str | BagReader') -> BagHistory:
     samples, estimates = [], []
     for msg in reader.messages([topics.SAMPLE, topics.ESTIMATE]):
         if msg.topic == topics.SAMPLE:
-            samples.append(deserialize_message(msg.data, PlantSample))
+            samples.append(decode(reader, msg, len(samples), PlantSample, deserialize_message))
         else:
-            estimates.append(deserialize_message(msg.data, IdentifierEstimate))
+            estimates.append(decode(reader, msg, len(estimates), IdentifierEstimate,
+                                    deserialize_message))
     try:
         return history_from_messages(samples, estimates,
                                      reader.custom_data().get('scenario_yaml') or '')
