@@ -27,6 +27,7 @@ from ebf_identifier import topics
 from ebf_identifier.bag import BagError
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
+from ebf_identifier.bag.history import decode
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.estimate import history_from_estimates
@@ -173,7 +174,7 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
                          type_hash=(est_info.type_hash or None) if est_info else None)
         for m in reader.messages(topics=[topics.SAMPLE]):
             done += 1
-            msg = deserialize_message(bytes(m.data), PlantSample)
+            msg = decode(reader, m, done - 1, PlantSample, deserialize_message)
             writer.write(topics.SAMPLE, m.data, m.log_time, m.publish_time)
             # As IdentifierNode.on_sample: message -> sample -> one update -> message.
             try:

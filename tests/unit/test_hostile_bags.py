@@ -359,18 +359,27 @@ def test_alias_bomb_in_a_channel_qos_string_is_refused(tmp_path):
 
 
 # ---------------------------------------------------------------------------- messages
-def test_message_that_does_not_decode_is_a_bag_error_naming_topic_and_position(tmp_path):
+@pytest.mark.parametrize('reader', ['history_from_bag', 'reidentify'])
+def test_message_that_does_not_decode_is_a_bag_error_naming_topic_and_position(reader,
+                                                                               tmp_path):
     """Valid CRC, undecodable CDR: a PlantSample whose first sequence claims 2**31 entries."""
     from ebf_identifier import topics
     from ebf_identifier.bag.history import history_from_bag
-    with BagWriter(tmp_path / 'bag', flush_period=1e9) as bag:
+    from ebf_identifier.replay import reidentify
+    from ebf_identifier.scenario_io import load_scenario
+    scenario = load_scenario('spring_stiffness_step')
+    custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario.to_yaml()}
+    with BagWriter(tmp_path / 'bag', flush_period=1e9, custom_data=custom) as bag:
         bag.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', [])
         bag.add_topic(topics.ESTIMATE, 'ebf_identifier_msgs/msg/IdentifierEstimate', [])
         bag.write(topics.SAMPLE, b'\x00\x01\x00\x00\xff\xff\xff\x7f', T0, T0)
     with pytest.raises(BagError, match=rf'bag: {topics.SAMPLE} message 0 \(log time {T0} ns\) '
                                        r'does not decode as ebf_identifier_msgs/msg/PlantSample'
                        ) as err:
-        history_from_bag(tmp_path / 'bag')
+        if reader == 'history_from_bag':
+            history_from_bag(tmp_path / 'bag')
+        else:
+            reidentify(tmp_path / 'bag', out=tmp_path / 'out')
     assert '\n' not in str(err.value)
 
 
