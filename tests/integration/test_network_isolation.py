@@ -28,6 +28,8 @@ from tests.integration.graph import wait_until
 PROFILE = REPO / 'config' / 'fastdds' / 'localhost_only.xml'
 #: s the rogue tries to match (a match takes one announcement period, about 3 s)
 MATCH_TIMEOUT = 20.0
+#: without the profile the rogue ends as soon as it matches; a loaded machine may take longer
+MATCH_TIMEOUT_OPEN = 90.0
 
 ROGUE = '''
 import sys, time
@@ -134,9 +136,10 @@ def test_rogue_in_other_namespace(netns, tmp_path, with_profile):
         # LOCALHOST adds the static peer too, and tries 32 participant ports on it
         rogue_env = dict(_without_profile(env), ROS_STATIC_PEERS=victim_addr,
                          ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        wait = MATCH_TIMEOUT if with_profile else MATCH_TIMEOUT_OPEN
         rogue = subprocess.run(
-            ['ip', 'netns', 'exec', rogue_ns, sys.executable, '-c', ROGUE, str(MATCH_TIMEOUT)],
-            env=rogue_env, capture_output=True, text=True, timeout=MATCH_TIMEOUT + 30)
+            ['ip', 'netns', 'exec', rogue_ns, sys.executable, '-c', ROGUE, str(wait)],
+            env=rogue_env, capture_output=True, text=True, timeout=wait + 30)
         if with_profile:
             assert rogue.returncode == 1 and 'no match' in rogue.stdout, rogue.stdout
         else:

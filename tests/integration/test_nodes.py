@@ -23,9 +23,19 @@ def exe(name):
     return str(get_executable_path('ebf_identifier', name))
 
 
-def start_pair(procs, ident_file, plant_file, *plant_args):
+def start_pair(procs, ident_file, plant_file, *plant_args, listen=None):
+    """The identifier, then (once ``listen`` has matched its estimates) the plant simulator.
+
+    The plant simulator counts subscriptions to the estimates, which says nothing about
+    whether the identifier's publisher has matched the test's: on a loaded machine it could
+    publish a whole short run before then.
+    """
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
                                str(ident_file)])
+    if listen is not None:
+        assert listen.graph.spin_until(
+            lambda: listen.estimate_subscription.get_publisher_count() >= 1, 120.0), \
+            procs.log('identifier')
     procs.start('plant_simulator', [exe('plant_simulator'), '--ros-args', '--params-file',
                                     str(plant_file), '-p', 'mode:=fast',
                                     '-p', 'wait_for_estimate_subscribers:=2', *plant_args])
@@ -42,7 +52,7 @@ def test_sigint_in_fast_mode_ends_each_node_with_its_code_and_no_traceback(procs
     traceback (it once ended in a pybind11 RuntimeError, exit 1)."""
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     listen = Listener(graph)
-    sim, ident = start_pair(procs, path, path)
+    sim, ident = start_pair(procs, path, path, listen=listen)
     # the first estimate, then a few hundred more at later repeats
     assert graph.spin_until(lambda: len(listen.raw) > 1 + 300 * repeat, 120.0), \
         procs.log('plant_simulator')
@@ -57,7 +67,7 @@ def test_sigint_in_fast_mode_ends_each_node_with_its_code_and_no_traceback(procs
 def test_sigterm_mid_run_ends_the_plant_simulator_with_143(procs, graph):
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     listen = Listener(graph)
-    sim, ident = start_pair(procs, path, path)
+    sim, ident = start_pair(procs, path, path, listen=listen)
     assert graph.spin_until(lambda: len(listen.raw) > 1, 120.0), procs.log('plant_simulator')
     sim.send_signal(signal.SIGTERM)
     sim.wait(20)
@@ -127,7 +137,7 @@ def test_identifier_takes_dt_from_the_plant_and_reports_its_own(procs, graph, tm
     ident_file = scenario_copy(tmp_path / 'ident', 'spring_stiffness_step',
                                **short, **{'simulation.dt': 0.01})
     listen = Listener(graph)
-    sim, ident = start_pair(procs, ident_file, plant_file)
+    sim, ident = start_pair(procs, ident_file, plant_file, listen=listen)
     assert graph.spin_until(lambda: sim.poll() is not None, 120.0), procs.log('plant_simulator')
     assert sim.returncode == 0, procs.log('plant_simulator')
     total = 501
