@@ -111,15 +111,9 @@ class Estimate:
         """Sample time, s (from :attr:`t_ns`)."""
         return seconds(self.t_ns)
 
-    @property
-    def n(self) -> int:
-        """Number of states."""
-        return self.H.shape[0]
-
-    @property
-    def m(self) -> int:
-        """Number of inputs."""
-        return self.H.shape[1]
+    #: numbers of states and of inputs, from the shape of H (n, m)
+    n = property(lambda self: self.H.shape[0], doc='Number of states.')
+    m = property(lambda self: self.H.shape[1], doc='Number of inputs.')
 
 
 #: The fields of :class:`Estimate`, in order.

@@ -82,6 +82,15 @@ def _finite(value, field):
     return float(value)
 
 
+#: How a program argument is checked: ``rule(value, field, m) -> value``.
+_RULES = {
+    'inputs': _vector,                                     # scalar, 1 or m values
+    'vector': lambda value, field, m: _vector(value, field),   # any non-empty vector
+    'finite': lambda value, field, m: _finite(value, field),
+    'positive': lambda value, field, m: _positive(value, field),
+}
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
 class ControlProgram:
     """Base class: holds u_ref (m,) and evaluates u(t).
@@ -91,10 +100,14 @@ class ControlProgram:
 
     u_ref: np.ndarray
 
-    kind = ''
+    #: the program's name in a scenario (``program.kind``), and its arguments' rules:
+    #: ``{argument: rule}``, a rule one of ``_RULES`` (applied in order, after u_ref)
+    kind, rules = '', {}
 
     def __post_init__(self):
         object.__setattr__(self, 'u_ref', _vector(self.u_ref, 'u_ref'))
+        for name, rule in self.rules.items():
+            object.__setattr__(self, name, _RULES[rule](getattr(self, name), name, self.m))
 
     @property
     def m(self) -> int:
@@ -120,7 +133,7 @@ class ControlProgram:
 class HoldProgram(ControlProgram):
     """u(t) = u_ref."""
 
-    kind = 'hold'
+    kind, rules = 'hold', {}
 
     def _values(self, ts):
         return np.broadcast_to(self.u_ref, (ts.size, self.m)).copy()
@@ -137,12 +150,7 @@ class StepProgram(ControlProgram):
     amplitude: object
     t0: float = 0.0
 
-    kind = 'step'
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, 'amplitude', _vector(self.amplitude, 'amplitude', self.m))
-        object.__setattr__(self, 't0', _finite(self.t0, 't0'))
+    kind, rules = 'step', {'amplitude': 'inputs', 't0': 'finite'}
 
     def _values(self, ts):
         # u = u_ref + amplitude 1(t >= t0)
@@ -161,12 +169,7 @@ class RampProgram(ControlProgram):
     amplitude: object
     ramp_time: float
 
-    kind = 'ramp'
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, 'amplitude', _vector(self.amplitude, 'amplitude', self.m))
-        object.__setattr__(self, 'ramp_time', _positive(self.ramp_time, 'ramp_time'))
+    kind, rules = 'ramp', {'amplitude': 'inputs', 'ramp_time': 'positive'}
 
     def _values(self, ts):
         # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + amplitude s
@@ -188,12 +191,11 @@ class SinusoidProgram(ControlProgram):
     period: float
     index: int | None = None
 
-    kind = 'sinusoid'
+    kind, rules = 'sinusoid', {'amplitude': 'inputs', 'period': 'positive'}
 
     def __post_init__(self):
         super().__post_init__()
-        amplitude = _vector(self.amplitude, 'amplitude', self.m)
-        object.__setattr__(self, 'period', _positive(self.period, 'period'))
+        amplitude = np.array(self.amplitude)
         index = self.index
         if amplitude.ndim == 0:
             index = 0 if index is None else index
@@ -228,16 +230,13 @@ class TransitionProgram(ControlProgram):
     u_target: object
     ramp_time: float
 
-    kind = 'transition'
+    kind, rules = 'transition', {'u_target': 'vector', 'ramp_time': 'positive'}
 
     def __post_init__(self):
         super().__post_init__()
-        u_target = _vector(self.u_target, 'u_target')
-        if u_target.shape != (self.m,):
+        if self.u_target.shape != (self.m,):
             raise ConfigError(f'expected {self.m} values (one per input), got '
-                              f'{u_target.size}', field='u_target')
-        object.__setattr__(self, 'u_target', u_target)
-        object.__setattr__(self, 'ramp_time', _positive(self.ramp_time, 'ramp_time'))
+                              f'{self.u_target.size}', field='u_target')
 
     def _values(self, ts):
         # s = min(max(t, 0) / ramp_time, 1);  u = u_ref + (u_target - u_ref) s
