@@ -81,6 +81,8 @@ RUNS = {
                         r'no subscribers after 0.5 s', 1),
     'recorder': (['-p', 'output:={tmp}/bag'], r'[Rr]ecording', 0),
     'replayer': (['-p', 'bag:={tmp}/no_such_bag'], r'no_such_bag', None),
+    'foxglove_bridge': (['-p', 'port:=0'], r'Foxglove WebSocket server on ws://127\.0\.0\.1:'
+                        r'\d+, this machine only', 0),
 }
 
 
