@@ -232,7 +232,8 @@ def _recorders_started_before(monitor, procs, own: int, deadline: float) -> int:
 
 def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                  domain_id: int | None = None, record: bool = True, localhost_only: bool = True,
-                 timeout: float | None = None, echo=print) -> RunResult:
+                 timeout: float | None = None, echo=print,
+                 foxglove: tuple[str, int] | None = None) -> RunResult:
     """Run a scenario end to end on a real graph; see the module docstring.
 
     :param scenario_path: scenario name or file.
@@ -243,6 +244,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :param localhost_only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the loopback Fast DDS
         profile (unless FASTRTPS_DEFAULT_PROFILES_FILE is set); else SUBNET, without it.
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
+    :param foxglove: ``(host, port)``: also start the ``foxglove_bridge`` node there (the live
+        view in the Foxglove app); None: not.
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
@@ -279,9 +282,12 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         t_start = time.monotonic()
         try:
             _start_nodes(procs, monitor, params, mode, record, bag, run_dir,
-                         t_start + timeout)
+                         t_start + timeout, foxglove)
             say(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
                 f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
+            if foxglove is not None:
+                say(f'live view: Foxglove app -> Open connection -> ws://{foxglove[0]}:'
+                    f'{foxglove[1]} (log: {procs.logs["foxglove_bridge"]})')
             _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, say)
             # in this order: no new sample, the last estimate, then the bag is closed
             procs.stop(['plant_simulator', 'identifier', 'recorder'])
@@ -314,8 +320,17 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                      samples_total=scenario.samples_total, collected=len(data['index']))
 
 
-def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline) -> None:
-    """Recorder, identifier, then the plant simulator (which waits for its listeners)."""
+def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
+                 foxglove=None) -> None:
+    """Recorder, identifier (, Foxglove bridge), then the plant simulator.
+
+    The plant simulator waits for its listeners; the bridge is not one of them (a viewer
+    may join at any time), so it does not hold the run back.
+    """
+    if foxglove is not None:
+        host, port = foxglove
+        procs.start('foxglove_bridge', ros2_run_command('ebf_identifier', 'foxglove_bridge', [
+            *params, '-p', f'host:={host}', '-p', f'port:={int(port)}']))
     if record:
         procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
             '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))

@@ -22,6 +22,14 @@ def add_arguments(parser):
                         help='discover nodes on the subnet too (default: this machine only)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='also serve the live view to the Foxglove app (foxglove_bridge '
+                             'node, ws://127.0.0.1:8765; see README "Watching a run live")')
+    parser.add_argument('--foxglove-host', default='127.0.0.1',
+                        help='address the bridge serves on (default 127.0.0.1: this machine '
+                             'only; 0.0.0.0: every network, without authentication)')
+    parser.add_argument('--foxglove-port', type=int, default=8765,
+                        help='TCP port of the bridge (default 8765)')
 
 
 def main(args) -> int:
@@ -33,7 +41,9 @@ def main(args) -> int:
     from ebf_identifier.scenario_io import load_scenario
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
-                          localhost_only=not args.subnet, timeout=args.timeout)
+                          localhost_only=not args.subnet, timeout=args.timeout,
+                          foxglove=(args.foxglove_host, args.foxglove_port)
+                          if args.foxglove else None)
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',

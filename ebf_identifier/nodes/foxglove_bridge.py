@@ -38,7 +38,6 @@ Node parameters (read once): ``host`` (string), ``port`` (integer, 0: any free p
 """
 
 import ipaddress
-import json
 import sys
 import threading
 

@@ -181,6 +181,20 @@ def test_the_reference_channel_is_the_described_jacobian(watched):
     assert description.a == [0.0, 1.0, -1.0, -5.0]       # eq. 39
 
 
+def test_run_with_foxglove_starts_the_bridge_with_the_graph(tmp_path, domain):
+    from ebf_identifier.orchestrate import run_scenario
+    port = free_port()
+    said = []
+    result = run_scenario('spring_stiffness_step', mode='fast', out_root=tmp_path,
+                          domain_id=domain, record=False, echo=said.append,
+                          foxglove=('127.0.0.1', port))
+    assert result.estimates == result.samples_total and not result.partial
+    log = (result.run_dir / 'logs' / 'foxglove_bridge.log').read_text()
+    assert f'Foxglove WebSocket server on ws://127.0.0.1:{port}, this machine only' in log
+    assert 'Traceback' not in log
+    assert any(f'ws://127.0.0.1:{port}' in line for line in said)
+
+
 def test_layouts_plot_fields_of_the_served_schemas():
     """Every path of the shipped layouts is a field of a served channel, in range for n, m."""
     sizes = {'spring': (2, 1), 'ebf_stol': (4, 3)}
