@@ -1,8 +1,12 @@
 """``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph."""
 
+from ebf_identifier.errors import UserError
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import format_summary
 from ebf_identifier.orchestrate import run_scenario
+
+#: where ``--foxglove`` serves without a value
+FOXGLOVE_ADDRESS = '127.0.0.1:8765'
 
 HELP = ('run a scenario on a real graph (plant_simulator, identifier, recorder as separate '
         'processes), print the summary')
@@ -22,14 +26,11 @@ def add_arguments(parser):
                         help='discover nodes on the subnet too (default: this machine only)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
-    parser.add_argument('--foxglove', action='store_true',
+    parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_ADDRESS, default=None,
+                        metavar='HOST:PORT',
                         help='also serve the live view to the Foxglove app (foxglove_bridge '
-                             'node, ws://127.0.0.1:8765; see README "Watching a run live")')
-    parser.add_argument('--foxglove-host', default='127.0.0.1',
-                        help='address the bridge serves on (default 127.0.0.1: this machine '
-                             'only; 0.0.0.0: every network, without authentication)')
-    parser.add_argument('--foxglove-port', type=int, default=8765,
-                        help='TCP port of the bridge (default 8765)')
+                             f'node) on HOST:PORT, default {FOXGLOVE_ADDRESS}: this machine '
+                             'only; 0.0.0.0:PORT serves every network, without authentication')
 
 
 def main(args) -> int:
@@ -42,8 +43,7 @@ def main(args) -> int:
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
                           localhost_only=not args.subnet, timeout=args.timeout,
-                          foxglove=(args.foxglove_host, args.foxglove_port)
-                          if args.foxglove else None)
+                          foxglove=_host_port(args.foxglove))
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',
@@ -66,6 +66,20 @@ def main(args) -> int:
             out = report.write_report(result.results, result.run_dir / 'report')
             _print(f'report:     {out}')
     return 0
+
+
+def _host_port(address: str | None) -> tuple[str, int] | None:
+    """``('host', port)`` of ``--foxglove HOST:PORT`` (None: not given).
+
+    :raises UserError: naming the value, when it is not HOST:PORT with a port 0..65535.
+    """
+    if address is None:
+        return None
+    host, _, port = address.rpartition(':')
+    if not host or not port.isdigit() or int(port) > 65535:
+        raise UserError(f'--foxglove: expected HOST:PORT such as {FOXGLOVE_ADDRESS}, '
+                        f'got {address!r}')
+    return host, int(port)
 
 
 def _print(text: str) -> None:

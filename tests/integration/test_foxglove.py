@@ -209,3 +209,27 @@ def test_layouts_plot_fields_of_the_served_schemas():
                 assert 0 <= int(index) < length, pid
         assert layout['configById']['DiagnosticSummary!diag']['topicToRender'] == \
             topics.DIAGNOSTICS
+
+
+@pytest.mark.parametrize('address, expected', [
+    ('127.0.0.1:8765', ('127.0.0.1', 8765)), ('0.0.0.0:9000', ('0.0.0.0', 9000)),
+    ('::1:8765', ('::1', 8765)), (None, None)], ids=['loopback', 'any', 'ipv6', 'off'])
+def test_run_foxglove_address(address, expected):
+    from ebf_identifier.commands.run import _host_port
+    assert _host_port(address) == expected
+
+
+@pytest.mark.parametrize('address', ['ebf_sinusoid', '127.0.0.1:', ':8765', 'h:70000'])
+def test_run_foxglove_address_refused_naming_it(address):
+    from ebf_identifier.commands.run import _host_port
+    from ebf_identifier.errors import UserError
+    with pytest.raises(UserError, match=f"--foxglove: expected HOST:PORT .*got '{address}'"):
+        _host_port(address)
+
+
+@pytest.mark.parametrize('host, loopback', [('127.0.0.1', True), ('localhost', True),
+                                            ('::1', True), ('0.0.0.0', False),
+                                            ('192.168.1.5', False)])
+def test_only_loopback_hosts_count_as_this_machine_only(host, loopback):
+    from ebf_identifier.nodes.foxglove_bridge import is_loopback
+    assert is_loopback(host) is loopback
