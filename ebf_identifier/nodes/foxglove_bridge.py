@@ -152,8 +152,10 @@ class FoxgloveBridge(Node):
         self.port = declare_node_parameter(self, 'port', 8765, d(
             description='TCP port of the WebSocket server (0: any free port)', read_only=True),
             low=0, high=65535)
-        self.target = declare_node_parameter(self, 'identifier_node', 'identifier', d(
+        target = declare_node_parameter(self, 'identifier_node', 'identifier', d(
             description='node whose live parameters are offered', read_only=True))
+        #: fully qualified name of that node, '/identifier'
+        self.target = f'/{target.lstrip("/")}'
         self.service_timeout = declare_node_parameter(self, 'service_timeout', 3.0, d(
             description='s to wait for an answer of the identifier to a get or set',
             read_only=True), low=0.1)
@@ -174,10 +176,9 @@ class FoxgloveBridge(Node):
         self.create_subscription(PlantDescription, topics.DESCRIPTION, self._on_description,
                                  qos.LATCHED)
         # called from the server's threads; the answers come on the executor's (main) thread
-        prefix = f'/{self.target.lstrip("/")}'
-        self.lister = self.create_client(ListParameters, f'{prefix}/list_parameters')
-        self.getter = self.create_client(GetParameters, f'{prefix}/get_parameters')
-        self.setter = self.create_client(SetParameters, f'{prefix}/set_parameters')
+        self.lister = self.create_client(ListParameters, f'{self.target}/list_parameters')
+        self.getter = self.create_client(GetParameters, f'{self.target}/get_parameters')
+        self.setter = self.create_client(SetParameters, f'{self.target}/set_parameters')
         self._types: dict[str, int] = {}   # ROS type of each live parameter seen
         self._lock = threading.Lock()
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_parameter_event,
@@ -194,25 +195,24 @@ class FoxgloveBridge(Node):
                  'EVERY NETWORK this machine is on, without authentication')
         self.get_logger().info(
             f'Foxglove WebSocket server on ws://{self.host}:{self.server.port}, {where}; '
-            f'{len(self.channels) + 1} channels, gains of /{self.target.lstrip("/")} as '
+            f'{len(self.channels) + 1} channels, gains of {self.target} as '
             f'parameters')
 
     # ------------------------------------------------------------------ topics
     def _forwarder(self, channel):
-        latched = channel.topic() in LATCHED_TOPICS
+        """The raw-subscription callback of ``channel``'s topic: the bytes as they came."""
+        topic = channel.topic()
+        latched = topic in LATCHED_TOPICS
+        estimate = topic == topics.ESTIMATE
 
         def forward(data: bytes, info: dict) -> None:
             log_time = int(info.get('source_timestamp') or 0) or None
             if latched:
-                self._latched[channel.topic()] = (data, log_time)
+                self._latched[topic] = (data, log_time)
             channel.log(data, log_time=log_time)
-            if channel is self.channels[topics.ESTIMATE] and self._ab is not None:
-                self._log_reference(data, info)
+            if estimate and self._ab is not None:
+                self.reference.log({'g': self._ab[0], 'h': self._ab[1]}, log_time=log_time)
         return forward
-
-    def _log_reference(self, data: bytes, info: dict) -> None:
-        self.reference.log({'g': self._ab[0], 'h': self._ab[1]},
-                           log_time=int(info.get('source_timestamp') or 0) or None)
 
     def _on_description(self, msg: PlantDescription) -> None:
         self._ab = ([float(v) for v in msg.a], [float(v) for v in msg.b])
@@ -261,7 +261,7 @@ class FoxgloveBridge(Node):
 
     def _unavailable(self, what: str) -> None:
         self.server.publish_status(
-            f'{what} parameters: no answer from /{self.target.lstrip("/")} within '
+            f'{what} parameters: no answer from {self.target} within '
             f'{self.service_timeout} s', StatusLevel.Warning, id='parameters')
 
     def on_get_parameters(self, client, param_names, request_id=None):
@@ -278,8 +278,7 @@ class FoxgloveBridge(Node):
         requests, refused = [], []
         for p in parameters:
             if not is_live(p.name) or p.name not in self._types:
-                refused.append(f'{p.name}: not a live parameter of '
-                               f'/{self.target.lstrip("/")}')
+                refused.append(f'{p.name}: not a live parameter of {self.target}')
                 continue
             try:
                 requests.append(to_ros(p.name, p.get_value(), self._types[p.name]))
@@ -301,7 +300,7 @@ class FoxgloveBridge(Node):
         return self._get(names)
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
-        if event.node != f'/{self.target.lstrip("/")}':
+        if event.node != self.target:
             return
         changed = [to_foxglove(p.name, p.value) for p in event.changed_parameters
                    if is_live(p.name)]

@@ -15,6 +15,7 @@ import json
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 import numpy as np
+import psutil
 import pytest
 
 from ebf_identifier import topics
@@ -67,6 +68,10 @@ def watched(tmp_path_factory, module_domain):
             '-p', 'wait_for_sample_subscribers:=3', '-p', 'wait_for_estimate_subscribers:=2'])
         assert wait_until(lambda: 'Foxglove WebSocket server on' in procs.log(
             'foxglove_bridge'), 60.0), procs.log('foxglove_bridge')
+        bridge = psutil.Process(procs.procs['foxglove_bridge'].pid)
+        out['listening'] = [c.laddr for c in bridge.net_connections(kind='tcp')
+                            if c.status == psutil.CONN_LISTEN]
+        out['port'] = port
         client = stack.enter_context(FoxgloveClient(f'ws://127.0.0.1:{port}'))
         wanted = set(CHANNELS) | {REFERENCE_TOPIC}
         assert client.wait_for(lambda: wanted <= {c['topic'] for c in client.channels.values()},
@@ -106,6 +111,7 @@ def watched(tmp_path_factory, module_domain):
 
 def test_binds_to_localhost_and_says_so(watched):
     assert 'this machine only (host:=0.0.0.0 serves every network)' in watched['bridge_log']
+    assert [(a.ip, a.port) for a in watched['listening']] == [('127.0.0.1', watched['port'])]
     assert watched['bridge_code'] == 0 and 'Traceback' not in watched['bridge_log']
     assert 'parameters' in watched['server_info']['capabilities']
     assert watched['subprotocol'] == 'foxglove.sdk.v1'
