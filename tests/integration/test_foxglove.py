@@ -215,6 +215,18 @@ def test_layouts_plot_fields_of_the_served_schemas():
                 assert 0 <= int(index) < length, pid
         assert layout['configById']['DiagnosticSummary!diag']['topicToRender'] == \
             topics.DIAGNOSTICS
+        assert 'Parameters!gains' in layout['configById']
+        # the app's export format: every panel of the tree is configured, and only those
+        assert sorted(_panels(layout['layout'], layout['configById'])) == sorted(
+            layout['configById'])
+
+
+def _panels(node, configs):
+    """Panel ids of a mosaic tree, tabs included."""
+    if isinstance(node, str):
+        inner = [_panels(tab['layout'], configs) for tab in configs[node].get('tabs', [])]
+        return [node] + [pid for ids in inner for pid in ids]
+    return _panels(node['first'], configs) + _panels(node['second'], configs)
 
 
 @pytest.mark.parametrize('address, expected', [

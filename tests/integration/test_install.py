@@ -48,6 +48,9 @@ def test_package_prefix_comes_from_the_ament_marker():
     claims = prefix / 'share' / 'ebf_identifier' / 'config' / 'claims'    # not scenarios
     assert sorted(p.name for p in claims.glob('*.yaml')) == sorted(
         p.name for p in (REPO / 'config' / 'claims').glob('*.yaml'))
+    layouts = prefix / 'share' / 'ebf_identifier' / 'config' / 'foxglove'
+    assert sorted(p.name for p in layouts.glob('*.json')) == sorted(
+        p.name for p in (REPO / 'config' / 'foxglove').glob('*.json')) != []
 
 
 @pytest.mark.parametrize('exe', console_scripts())
