@@ -48,6 +48,9 @@ def test_package_prefix_comes_from_the_ament_marker():
     claims = prefix / 'share' / 'ebf_identifier' / 'config' / 'claims'    # not scenarios
     assert sorted(p.name for p in claims.glob('*.yaml')) == sorted(
         p.name for p in (REPO / 'config' / 'claims').glob('*.yaml'))
+    layouts = prefix / 'share' / 'ebf_identifier' / 'config' / 'foxglove'
+    assert sorted(p.name for p in layouts.glob('*.json')) == sorted(
+        p.name for p in (REPO / 'config' / 'foxglove').glob('*.json')) != []
 
 
 @pytest.mark.parametrize('exe', console_scripts())
@@ -81,6 +84,8 @@ RUNS = {
                         r'no subscribers after 0.5 s', 1),
     'recorder': (['-p', 'output:={tmp}/bag'], r'[Rr]ecording', 0),
     'replayer': (['-p', 'bag:={tmp}/no_such_bag'], r'no_such_bag', None),
+    'foxglove_bridge': (['-p', 'port:=0'], r'Foxglove WebSocket server on ws://127\.0\.0\.1:'
+                        r'\d+, this machine only', 0),
 }
 
 
