@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ebf_identifier.core.integrators import METHODS
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.schedule import element_name
 from ebf_identifier.core.schedule import Schedule
@@ -113,7 +114,8 @@ class IdentifierConfig:
         element with a non-zero gain varies.
     :param schedules: gain schedules (Table 2); a scheduled gain replaces the element of
         Gamma/Lambda, band by band.
-    :param integrator: ``'rk4'`` or ``'hamming'``.
+    :param integrator: ``'rk4'``, ``'hamming'`` or ``'hpcg'`` (:mod:`.integrators`).
+    :param integrator_tolerance: local error tolerance of ``'hpcg'``, > 0.
     :param error_floor: per state, the smallest denominator of the normalised error (units
         of the state); defaults to 1e-6 for every state.
     :param dt: nominal sample period, s (``None``: unknown; gaps are then found from the
@@ -143,6 +145,7 @@ class IdentifierConfig:
     vary: tuple[str, ...] | None = None
     schedules: tuple[Schedule, ...] = ()
     integrator: str = 'rk4'
+    integrator_tolerance: float = 1e-6
     error_floor: np.ndarray | None = None
     dt: float | None = None
     max_gap: float = 10.0
@@ -201,9 +204,14 @@ class IdentifierConfig:
                 raise ConfigError(
                     f'expected every gain >= 0, got {name}[{r}][{c}] = {float(g[r, c])!r} '
                     f'({"gamma" if name == "Gamma" else "lambda"}_{r + 1}{c + 1})', field=name)
-        if not isinstance(self.integrator, str) or self.integrator not in ('rk4', 'hamming'):
-            raise ConfigError(f"expected 'rk4' or 'hamming', got {self.integrator!r}",
+        if not isinstance(self.integrator, str) or self.integrator not in METHODS:
+            raise ConfigError(f'expected one of {sorted(METHODS)}, got {self.integrator!r}',
                               field='integrator')
+        tol = self.integrator_tolerance
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
+                math.isfinite(tol) and tol > 0):
+            raise ConfigError(f'expected a finite number > 0, got {tol!r}',
+                              field='integrator_tolerance')
         # schedules
         try:
             scheds = tuple(self.schedules)
@@ -353,6 +361,7 @@ class IdentifierConfig:
         """Return a copy with ``changes`` applied and validated by the same rules."""
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
+            'integrator_tolerance',
             'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'bound', 'on_divergence',
             'checkpoint_interval')}
         unknown = set(changes) - set(kwargs)

@@ -105,6 +105,10 @@ class Estimate:
                              'accepted run-time gain changes so far')
     samples_missed: int = _f('scalar', int, 'samples_missed', '1',
                              'samples not processed before this one')
+    step_halvings: int = _f('scalar', int, 'step_halvings', '1',
+                            "sub-step halvings of the 'hpcg' integrator so far")
+    step_doublings: int = _f('scalar', int, 'step_doublings', '1',
+                             "sub-step doublings of the 'hpcg' integrator so far")
 
     @property
     def t(self) -> float:

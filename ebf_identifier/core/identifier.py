@@ -32,6 +32,10 @@ integrator:
 - ``rk4`` also needs ``x`` and ``u`` at ``t_k + h/2``; they are interpolated linearly between
   the two samples (first-order hold). That is the one approximation of sampled against
   joint integration (see :mod:`ebf_identifier.core.simulate` for the joint one).
+- ``hpcg`` (Hamming with step-size control) evaluates at sub-step times ``t_k + j h / 2^L``
+  when it has halved its step; there, too, ``x`` and ``u`` are the first-order hold of the
+  two samples: the samples stay the only inputs. Its halvings and doublings are counted in
+  every estimate (``step_halvings``, ``step_doublings``).
 
 Gains (schedules of Table 2) are evaluated from the sample at the start of each interval and
 held over it.
@@ -96,7 +100,9 @@ class Identifier:
         self._sg = slice(n, n + nn)
         self._sh = slice(n + nn, n + nn + nm)
         self._sl = slice(n + nn + nm, 2 * n + nn + nm)
-        self._integrator = make_integrator(config.integrator)
+        self._integrator = make_integrator(config.integrator, config.integrator_tolerance)
+        # step-control counts of integrators replaced by a run-time change
+        self._control_base = (0, 0)
         self._dt_ns = None if config.dt is None else dt_ns(config.dt)
         self.gains_revision = 0
         #: samples not processed before the last accepted one (index or stamp gaps)
@@ -129,6 +135,13 @@ class Identifier:
     def integrator_restarts(self) -> int:
         """How often the multistep history was restarted (0 for RK4)."""
         return self._integrator.restarts
+
+    def step_control(self) -> tuple[int, int]:
+        """Sub-step halvings and doublings of a step-controlled integrator (``'hpcg'``)
+        so far, ``(0, 0)`` for the fixed-step ones."""
+        b = self._control_base
+        return (b[0] + getattr(self._integrator, 'halvings', 0),
+                b[1] + getattr(self._integrator, 'doublings', 0))
 
     def state(self) -> dict:
         """A copy of everything the next update depends on (for checks and restarts)."""
@@ -247,8 +260,12 @@ class Identifier:
             else:
                 self._step(seconds(t0_ns), x0, u0, seconds(h_ns), x, u)
             if self._pending_config is not None:
-                if self._pending_config.integrator != self.config.integrator:
-                    self._integrator = make_integrator(self._pending_config.integrator)
+                new = self._pending_config
+                if (new.integrator, new.integrator_tolerance) != (
+                        self.config.integrator, self.config.integrator_tolerance):
+                    self._control_base = self.step_control()
+                    self._integrator = make_integrator(new.integrator,
+                                                       new.integrator_tolerance)
                 self.config = self._pending_config
                 self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
                 self._pending_config = None
@@ -342,6 +359,7 @@ class Identifier:
         np.maximum(self._peak, np.abs(x), out=self._peak)
         denom = np.maximum(self._peak, self.config.error_floor)
         pe = percent_error(np.stack((e, el)), x)
+        halvings, doublings = self.step_control()
         return Estimate(
             index=index, t_ns=t_ns,
             G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
@@ -351,7 +369,8 @@ class Identifier:
             lyapunov=float(e @ self.config.P @ e),
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
-            gains_revision=self.gains_revision, samples_missed=self.samples_missed)
+            gains_revision=self.gains_revision, samples_missed=self.samples_missed,
+            step_halvings=halvings, step_doublings=doublings)
 
     def update(self, t_ns: int, x, u, index: int | None = None) -> Estimate:
         """Take one sample and return the estimate at its time.

@@ -62,8 +62,12 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'transition' or 'hold'"),
     _P('simulation.dt', 'double', None, 'Integration and sample step, s'),
     _P('simulation.duration', 'double', None, 'Length of the control program, s'),
-    _P('simulation.integrator', 'string', 'rk4', "Plant integrator: 'rk4' or 'hamming'"),
-    _P('identifier.integrator', 'string', 'rk4', "Identifier integrator: 'rk4' or 'hamming'"),
+    _P('simulation.integrator', 'string', 'rk4', "Plant integrator: 'rk4', 'hamming' or "
+       "'hpcg'"),
+    _P('identifier.integrator', 'string', 'rk4', "Identifier integrator: 'rk4', 'hamming' or "
+       "'hpcg' (Hamming with step-size control, as IBM SSP's HPCG)"),
+    _P('identifier.integrator_tolerance', 'double', 1e-6, "Local error tolerance of 'hpcg': "
+       'a sub-step is halved when 9/121 of the mean |corrector - predictor| exceeds it'),
     _P('identifier.C', 'double_array', None, 'C, n*n values row-major, negative definite, 1/s',
        live=True),
     _P('identifier.P', 'double_array', None, 'P, n*n values row-major, symmetric positive '

@@ -17,6 +17,7 @@ node, the identifier node and these functions compute from bit-identical times.
 """
 
 from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 
@@ -134,13 +135,16 @@ def run_joint(scenario) -> History:
     """Plant, identifier and linear model as one ODE (the thesis's set-up).
 
     The combined state ``[x_abs, y, vec(G), vec(H), x_lin]`` is integrated by the scenario's
-    identifier integrator (the thesis used one method for both). The inputs are the control
+    identifier integrator (the thesis used one method for both; with ``'hpcg'`` the whole
+    combined state is step-controlled, and its halvings and doublings are the estimates'
+    ``step_halvings``, ``step_doublings``). The inputs are the control
     program evaluated at every stage time; gains are evaluated at the start of each step.
     """
     ident = scenario.make_identifier()
     plant = scenario.make_plant()
     program = scenario.make_program(plant)
-    integ = make_integrator(scenario.identifier.integrator)
+    integ = make_integrator(scenario.identifier.integrator,
+                            scenario.identifier.integrator_tolerance)
     n = plant.n
     x_ref, u_ref = plant.x_ref, plant.u_ref
     step_ns, N = dt_ns(scenario.dt), scenario.samples_total
@@ -168,7 +172,10 @@ def run_joint(scenario) -> History:
         t_ns = sample_time_ns(k, step_ns)
         x = z[:n] - x_ref
         u = np.asarray(program.u(seconds(t_ns)), dtype=float) - u_ref
-        ests.append(ident.load_state(z[n:], t_ns, x, u, index=k))
+        est = ident.load_state(z[n:], t_ns, x, u, index=k)
+        # the joint integrator's step control, not the (unused) identifier's
+        ests.append(replace(est, step_halvings=getattr(integ, 'halvings', 0),
+                            step_doublings=getattr(integ, 'doublings', 0)))
         xs.append(x)
         us.append(u)
     return history_from_estimates(ests, np.array(xs), np.array(us))

@@ -50,3 +50,9 @@ uint32 gains_revision
 # Samples the identifier did not process before this one (rejected, lost or missed while
 # it was down), counted from the start of the run.
 uint64 samples_missed
+
+# Step control of the 'hpcg' integrator (Hamming with step-size control, as IBM SSP's HPCG):
+# sub-step halvings (local error above the tolerance) and doublings so far in the run;
+# 0 for the fixed-step integrators.
+uint64 step_halvings
+uint64 step_doublings

@@ -193,7 +193,7 @@ def test_normalised_error_is_relative_to_the_peak_so_far():
      r'Q = -\(C\^T P \+ P C\) positive definite'),
     (dict(G0=np.zeros((3, 3))), r'G0: expected shape 2 x 2'),
     (dict(Lambda=np.zeros((2, 2))), r'Lambda: expected shape 2 x 1'),
-    (dict(integrator='euler'), r"integrator: expected 'rk4' or 'hamming', got 'euler'"),
+    (dict(integrator='euler'), r"integrator: expected one of \[.hamming., .hpcg., .rk4.\], got 'euler'"),
     (dict(vary=('g31',)), r"element 'g31': outside G \(2 x 2\)"),
     (dict(vary=('g11',), Gamma=np.zeros((2, 2))), r'vary: g11 is listed as varying but its gain'),
     (dict(error_floor=[1.0]), r'error_floor: expected 2 finite values > 0'),

@@ -85,6 +85,6 @@ def test_hamming_restarts_on_changed_step_or_state():
 
 
 def test_unknown_integrator_named():
-    with pytest.raises(ValueError, match=r"integrator: expected one of \['hamming', 'rk4'\], "
+    with pytest.raises(ValueError, match=r"integrator: expected one of \['hamming', 'hpcg', 'rk4'\], "
                                          r"got 'euler'"):
         make_integrator('euler')
