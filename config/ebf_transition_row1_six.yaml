@@ -29,11 +29,14 @@
       duration: 100.0            # s
       integrator: hamming
     identifier:
-      # RK4, not the thesis's Hamming, for the identifier: on this transition Table 2's gains
-      # give the adaptation loops of row 1 (and 3) eigenvalues near -25 +- 66j 1/s, where
-      # fixed-step Hamming at dt = 0.01 s is unstable (it diverges after 14-37 s; the thesis's
-      # IBM SSP Hamming routine, HPCG, controlled its step size). docs/scenarios.md.
-      integrator: rk4
+      # Hamming with step-size control, as the thesis's IBM SSP routine HPCG (sec. IV): on this
+      # transition Table 2's gains give the adaptation loops eigenvalues -25 +- omega j 1/s,
+      # omega from 72 to 96 rad/s in the row1 runs and up to 157 rad/s in the rows runs; they
+      # need steps of 0.008 to 0.004 s, so fixed-step Hamming at dt = 0.01 s is unstable (it
+      # diverges after 14-37 s). HPCG halves its sub-step where the predictor-corrector
+      # difference exceeds the tolerance and keeps the output step 0.01 s. docs/scenarios.md.
+      integrator: hpcg
+      integrator_tolerance: 1.0e-6
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.

@@ -129,11 +129,14 @@ TRANS = '''      kind: transition           # all three inputs linear from the r
       target: [0.25288084, -11.33099914, 45.0]   # u1, delta_e deg, delta_f deg
       ramp_time: 50.0            # s'''
 HAMMING = '      integrator: hamming'
-RK4_TRANSITION = """      # RK4, not the thesis's Hamming, for the identifier: on this transition Table 2's gains
-      # give the adaptation loops of row 1 (and 3) eigenvalues near -25 +- 66j 1/s, where
-      # fixed-step Hamming at dt = 0.01 s is unstable (it diverges after 14-37 s; the thesis's
-      # IBM SSP Hamming routine, HPCG, controlled its step size). docs/scenarios.md.
-      integrator: rk4"""
+HPCG_TRANSITION = """      # Hamming with step-size control, as the thesis's IBM SSP routine HPCG (sec. IV): on this
+      # transition Table 2's gains give the adaptation loops eigenvalues -25 +- omega j 1/s,
+      # omega from 72 to 96 rad/s in the row1 runs and up to 157 rad/s in the rows runs; they
+      # need steps of 0.008 to 0.004 s, so fixed-step Hamming at dt = 0.01 s is unstable (it
+      # diverges after 14-37 s). HPCG halves its sub-step where the predictor-corrector
+      # difference exceeds the tolerance and keeps the output step 0.01 s. docs/scenarios.md.
+      integrator: hpcg
+      integrator_tolerance: 1.0e-6"""
 ebf = [
     ('ebf_sinusoid', SIN, 'g11, g22, g32', '', '', 'sinusoidal thrust (eq. 48); g11, g22, g32 vary',
      'sec. IV.B, Fig. 19-26'),
@@ -149,7 +152,7 @@ ebf = [
      'transition to 120 ft/s; one element per row vary, g11, g22, g32 start at 0', 'sec. IV.C, Fig. 37-42 (b)'),
 ]
 for name, prog, vary, inames, ivals, desc, thesis in ebf:
-    integ = HAMMING if prog is SIN else RK4_TRANSITION
+    integ = HAMMING if prog is SIN else HPCG_TRANSITION
     (out / f'{name}.yaml').write_text(EBF.format(
         identifier_integrator=integ,
         title=f'EBF/STOL: {desc}.', thesis=thesis, name=name, description=desc, program=prog,
