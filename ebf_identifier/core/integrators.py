@@ -24,6 +24,7 @@ belongs to the object, and a change of step size restarts it
 (the history would be on another grid). ``METHODS`` maps names to classes, as scipy does.
 """
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -235,7 +236,10 @@ class HPCG:
       grid and ``2 k <= h`` with the output time still on the doubled grid: ``k`` is
       doubled, the history taken from every other point (:attr:`doublings`).
 
-    The modifier's ``p_n - c_n`` is scaled by ``2^-5`` (halving) or ``2^5`` (doubling), the
+    During a start the starter's error is estimated from two half steps (Richardson:
+    ``|y_k - y_{k/2, k/2}| / 15``, weighted as ``delta``); above the tolerance the start begins
+    again at the current point with half the sub-step (a halving too). The modifier's
+    ``p_n - c_n`` is scaled by ``2^-5`` (halving) or ``2^5`` (doubling), the
     factor of a local error of order 5. After a (re)start the first three sub-steps are
     steps of Ralston's fourth-order Runge-Kutta (:func:`ralston_step`), as HPCG starts; with
     ``starter='rk4'`` they are classical RK4 steps, and with an infinite tolerance the method
@@ -351,7 +355,19 @@ class HPCG:
             tau = t + (h - left * k)
             delta = None
             if len(self._ys) < 4:
-                y_next = self._start(fun, tau, self._ys[-1], k)
+                y0 = self._ys[-1]
+                y_next = self._start(fun, tau, y0, k)
+                if k > h / 2 ** self.MAX_HALVINGS and math.isfinite(self.tolerance):
+                    # the starter's error, from two half steps (Richardson, order 4: / 15)
+                    half = self._start(fun, tau + 0.5 * k, self._start(fun, tau, y0, 0.5 * k),
+                                       0.5 * k)
+                    if not self._error(half, y_next) * (121.0 / 9.0) / 15.0 <= self.tolerance:
+                        # start again from here with half the sub-step
+                        self._ys, self._fs, self._pc = [y0], [self._fs[-1]], None
+                        self._k = 0.5 * k
+                        self.halvings += 1
+                        left *= 2
+                        continue
             else:
                 p, c, y_next = hamming_pmc(fun, tau, k, self._ys[-4:], self._fs[-3:], self._pc)
                 delta = self._error(p, c)
