@@ -11,14 +11,25 @@
 # scenario, `series` a list of them; the measure gets their runs. Claims that several
 # scenarios share are written once under `shared` and used by YAML alias.
 #
+# `extras` are scenarios the thesis did not run (or reported nothing for): they are run and
+# shown, with the reason, and carry no claim and no verdict.
+#
 # This file is in a folder of its own because every config/*.yaml is a scenario.
+
+extras:
+  spring_stiffness_G0_zero_ramp: >-
+    the thesis ran the G0 = 0 start with the step input only (sec. III.D, Fig. 5, 7); the
+    ramp is an extra experiment of this project
+  spring_stiffness_damping_G0_zero_ramp: >-
+    the thesis ran the G0 = 0 start with the step input only (sec. III.D, Fig. 13, 14); the
+    ramp is an extra experiment of this project
 
 shared:
   spring_fig4: &spring_fig4
-    thesis: state identification error < 0.15 in every case
-    where: sec. III.D, Fig. 4
-    criterion: max |e_i| < 0.15 for every state
-    measure: max_error_below
+    thesis: state identification error < 0.15 % in every case
+    where: sec. III.D, Fig. 4 (plotted in percent)
+    criterion: peak error 100 max|e_i| / max|x_i| < 0.15 % for every state
+    measure: peak_percent_below
     args: {limit: 0.15}
   spring_g0: &spring_g0
     thesis: 'with g21, g22 starting at 0: x2 error peaks about 3 % within 3 s, then < 0.1 %'
@@ -69,11 +80,9 @@ scenarios:
   spring_stiffness_step: [*spring_fig4, *g21]
   spring_stiffness_ramp: [*spring_fig4, *g21]
   spring_stiffness_G0_zero_step: [*spring_g0, *g21_g0]
-  spring_stiffness_G0_zero_ramp: [*spring_g0, *g21_g0]
   spring_stiffness_damping_step: [*spring_fig4, *g21, *g22]
   spring_stiffness_damping_ramp: [*spring_fig4, *g21, *g22]
   spring_stiffness_damping_G0_zero_step: [*spring_g0, *g21_g0, *g22]
-  spring_stiffness_damping_G0_zero_ramp: [*spring_g0, *g21_g0, *g22]
   spring_stiffness_input_step: [*spring_fig4, *input]
   spring_stiffness_input_ramp:
     - *spring_fig4

@@ -19,7 +19,8 @@ from ebf_identifier.errors import UserError
 from ebf_identifier.reproduce.measures import MEASURES
 from ebf_identifier.reproduce.measures import Outcome
 
-__all__ = ['CLAIMS_FILE', 'Claim', 'RUN_ARGUMENTS', 'load_claims']
+__all__ = ['CLAIMS_FILE', 'Claim', 'RUN_ARGUMENTS', 'load_claims', 'load_extras',
+           'load_notes']
 
 #: The claims table, relative to the scenario folder (a subfolder: every ``*.yaml`` directly
 #: in it is a scenario).
@@ -101,6 +102,56 @@ def _claim(entry, where: str) -> Claim:
                  measure=name, args=dict(args))
 
 
+def _read(path: pathlib.Path) -> dict:
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise UserError(f'{path}: cannot read the claims table '
+                        f'({str(exc).splitlines()[0]})') from None
+    return doc if isinstance(doc, dict) else {}
+
+
+def load_extras(path: 'os.PathLike[str] | str') -> dict[str, str]:
+    """The extra experiments of ``path`` (``extras:``): scenario name -> why it carries no
+    thesis claim.
+
+    :raises UserError: a reason that is not a non-empty string, or an extra that also has
+        claims.
+    """
+    path = pathlib.Path(path)
+    doc = _read(path)
+    extras = doc.get('extras') or {}
+    if not isinstance(extras, dict):
+        raise UserError(f'{path}: expected a mapping "extras: {{name: reason}}"')
+    claimed = set(doc.get('scenarios') or {})
+    for name, why in extras.items():
+        if not isinstance(why, str) or not why.strip():
+            raise UserError(f'{path}: extras: {name}: the reason must be a non-empty string, '
+                            f'got {why!r}')
+        if name in claimed:
+            raise UserError(f'{path}: {name} is an extra and has claims: it is one or the '
+                            'other')
+    return {str(k): v for k, v in extras.items()}
+
+
+def load_notes(path: 'os.PathLike[str] | str') -> tuple[list[str], list[dict]]:
+    """The table's ``notes`` (strings for the document) and ``changes`` (each a mapping of
+    ``scenario``, ``before``, ``after``, ``why``: a change of verdict and its reason).
+
+    :raises UserError: a note that is not a string, a change missing one of its keys.
+    """
+    path = pathlib.Path(path)
+    doc = _read(path)
+    notes, changes = doc.get('notes') or [], doc.get('changes') or []
+    if not all(isinstance(n, str) for n in notes):
+        raise UserError(f'{path}: notes must be a list of strings')
+    keys = {'scenario', 'before', 'after', 'why'}
+    for c in changes:
+        if not isinstance(c, dict) or set(c) != keys:
+            raise UserError(f'{path}: changes: each has the keys {sorted(keys)}, got {c!r}')
+    return list(notes), list(changes)
+
+
 def load_claims(path: 'os.PathLike[str] | str') -> dict[str, list[Claim]]:
     """The claims table of ``path``: scenario name -> its claims, in the file's order.
 
@@ -108,12 +159,7 @@ def load_claims(path: 'os.PathLike[str] | str') -> dict[str, list[Claim]]:
         key, an unknown measure, arguments the measure does not take).
     """
     path = pathlib.Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise UserError(f'{path}: cannot read the claims table '
-                        f'({str(exc).splitlines()[0]})') from None
-    table = doc.get('scenarios') if isinstance(doc, dict) else None
+    table = _read(path).get('scenarios')
     if not isinstance(table, dict):
         raise UserError(f'{path}: expected a mapping "scenarios: {{name: [claims]}}"')
     claims = {}

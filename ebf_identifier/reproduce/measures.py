@@ -16,8 +16,12 @@ Shared definitions (also in the document):
 - *typical percent error*: the median of |eq. 49| over the samples where |x_i| is at least
   10 % of max |x_i| (away from zero crossings, where eq. 49 is undefined);
 - *on the order of X*: within half a decade of X (a factor sqrt(10));
-- *follows*: after :data:`FOLLOW_AFTER` s, the element stays within :data:`FOLLOW_TOLERANCE`
-  of its reference's range of variation over the run.
+- *after start-up*: ``t >= AFTER_STARTUP`` (5 s); every rms error, ratio and comparison of
+  errors between runs is taken over this window, so that no verdict hangs on the start-up
+  transient;
+- *follows*: after :data:`FOLLOW_AFTER` s (the same window), the element stays within
+  :data:`FOLLOW_TOLERANCE` of its reference's range of variation over the run; the deviation
+  is also given as a fraction of the reference's mean magnitude (value-relative).
 """
 
 from dataclasses import dataclass
@@ -31,11 +35,13 @@ from ebf_identifier.core.config import element_index
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.report import reference_subsample
 
-__all__ = ['DIVERGED', 'FOLLOW_AFTER', 'FOLLOW_TOLERANCE', 'HALF_DECADE', 'MEASURES',
-           'Outcome', 'Run', 'divergence_time', 'number', 'peak_error', 'typical_percent']
+__all__ = ['AFTER_STARTUP', 'DIVERGED', 'FOLLOW_AFTER', 'FOLLOW_TOLERANCE', 'HALF_DECADE', 'MEASURES',
+           'Outcome', 'Run', 'divergence_time', 'number', 'peak_error', 'rms_after',
+           'typical_percent']
 
 HALF_DECADE = math.sqrt(10.0)
-FOLLOW_AFTER = 5.0          # s
+AFTER_STARTUP = 5.0         # s: the window "after start-up" of every error comparison
+FOLLOW_AFTER = AFTER_STARTUP
 FOLLOW_TOLERANCE = 0.1      # of the reference's range
 DIVERGED = 1000.0           # identifier error / the linear model's largest error
 
@@ -117,6 +123,19 @@ def peak_error(run: Run, i: int, mask=None, key='e') -> float:
         return float(100.0 * np.max(e) / x.max()) if np.isfinite(e).all() else float('nan')
 
 
+def rms_after(run: Run, i: int, key: str = 'e') -> float:
+    """rms of ``run.data[key][:, i]`` after start-up (t >= :data:`AFTER_STARTUP`)."""
+    v = run.data[key][run.data['t'] >= AFTER_STARTUP, i]
+    return float(np.sqrt(np.mean(v ** 2))) if v.size else float('nan')
+
+
+def _ratio_after(run: Run, state: str) -> float:
+    """rms linear / rms identifier error of ``state`` after start-up."""
+    i = run.state_index(state)
+    a, b = rms_after(run, i, 'e_linear'), rms_after(run, i)
+    return a / b if b > 0 else float('inf')
+
+
 def typical_percent(run: Run, i: int, key='percent_error') -> float:
     """Median |eq. 49| where |x_i| >= 10 % of max|x_i| (%)."""
     x = np.abs(run.data['x'][:, i])
@@ -155,6 +174,17 @@ def max_error_below(run: Run, limit: float) -> Outcome:
     return Outcome(', '.join(parts), ok, '' if ok else f'an error >= {limit:g}')
 
 
+def peak_percent_below(run: Run, limit: float) -> Outcome:
+    """Every state's peak error ``100 max|e_i| / max|x_i|`` is below ``limit`` % (the
+    thesis's error plots are in percent)."""
+    names = list(run.plant.state_names)
+    peaks = [peak_error(run, i) for i in range(len(names))]
+    ok = all(p < limit for p in peaks)
+    return Outcome(', '.join(f'peak e_{s} = {_g(p)} % of max|x_{s}|'
+                             for s, p in zip(names, peaks)), bool(ok),
+                   '' if ok else f'a peak error >= {limit:g} %')
+
+
 def percent_peak_then_small(run: Run, state: str, within: float, about: float,
                             after_below: float) -> Outcome:
     """|eq. 49| of ``state`` peaks by ``within`` s, of the order of ``about`` %, then stays
@@ -180,36 +210,38 @@ def percent_peak_then_small(run: Run, state: str, within: float, about: float,
 
 def ratio_at_least(run: Run, state: str, limit: float) -> Outcome:
     """The rms error ratio linear / identifier of ``state`` is at least ``limit``."""
-    r = run.error(state)
+    ratio = _ratio_after(run, state)
     i = run.state_index(state)
-    ok = bool(r['ratio_rms'] >= limit)
-    out = Outcome(f'{state}: rms ratio linear / identifier = {_g(r["ratio_rms"])}; typical '
-                  f'|xi| linear {_g(typical_percent(run, i, "percent_error_linear"))} %, '
+    ok = bool(ratio >= limit)
+    out = Outcome(f'{state}: rms ratio linear / identifier (t >= {AFTER_STARTUP:g} s) = '
+                  f'{_g(ratio)}; typical |xi| linear '
+                  f'{_g(typical_percent(run, i, "percent_error_linear"))} %, '
                   f'identifier {_g(typical_percent(run, i))} %', ok,
-                  '' if ok else f'{state} ratio {_g(r["ratio_rms"])} < {limit:g}')
+                  '' if ok else f'{state} ratio {_g(ratio)} < {limit:g}')
     return _with_divergence(run, out)
 
 
 def ratios_at_least(run: Run, states: list, limit: float) -> Outcome:
     """The rms error ratio linear / identifier of every one of ``states`` is >= ``limit``."""
-    ratios = {s: run.error(s)['ratio_rms'] for s in states}
+    ratios = {s: _ratio_after(run, s) for s in states}
     ok = all(r >= limit for r in ratios.values())
     out = Outcome(', '.join(f'{s}: rms ratio linear / identifier {_g(r)}'
-                            for s, r in ratios.items()), bool(ok),
+                            for s, r in ratios.items()) + f' (t >= {AFTER_STARTUP:g} s)',
+                  bool(ok),
                   '' if ok else f'a ratio < {limit:g}')
     return _with_divergence(run, out)
 
 
 def ratio_below(run: Run, state: str, limit: float) -> Outcome:
     """The rms error ratio linear / identifier of ``state`` is below ``limit``."""
-    r = run.error(state)
+    ratio = _ratio_after(run, state)
     i = run.state_index(state)
-    ok = bool(r['ratio_rms'] < limit)
-    return Outcome(f'{state}: rms ratio = {_g(r["ratio_rms"])}; typical |xi| linear '
-                   f'{_g(typical_percent(run, i, "percent_error_linear"))} %, identifier '
-                   f'{_g(typical_percent(run, i))} %', ok,
+    ok = bool(ratio < limit)
+    return Outcome(f'{state}: rms ratio (t >= {AFTER_STARTUP:g} s) = {_g(ratio)}; typical '
+                   f'|xi| linear {_g(typical_percent(run, i, "percent_error_linear"))} %, '
+                   f'identifier {_g(typical_percent(run, i))} %', ok,
                    '' if ok else f'the identifier reduces the {state} error '
-                                 f'{_g(r["ratio_rms"])} times')
+                                 f'{_g(ratio)} times')
 
 
 def negligible_error(run: Run, state: str, factor: float) -> Outcome:
@@ -261,7 +293,7 @@ def decreasing_error(run: Run, series: list, labels: list, state: str,
                      factor: float) -> Outcome:
     """The rms identifier error of ``state`` does not grow along ``series`` (runs, named
     ``labels`` in the text), and its largest and smallest differ by at most ``factor``."""
-    rms = [r.error(state)['rms_id'] for r in series]
+    rms = [rms_after(r, r.state_index(state)) for r in series]
     finite = all(math.isfinite(v) for v in rms)
     order = finite and all(a >= b for a, b in zip(rms, rms[1:]))
     slight = finite and max(rms) <= factor * min(rms)
@@ -270,7 +302,7 @@ def decreasing_error(run: Run, series: list, labels: list, state: str,
     t_end = min([t for t in t_end if t is not None], default=None)
     unit = series[0].error(state)['unit']
     text = (f'rms {state} error {" / ".join(labels)} elements: '
-            + ' / '.join(_g(v) for v in rms) + f' {unit}')
+            + ' / '.join(_g(v) for v in rms) + f' {unit} (t >= {AFTER_STARTUP:g} s)')
     if t_end is not None:
         i = series[0].state_index(state)
         pre = []
@@ -309,8 +341,13 @@ def follows(run: Run, element: str, reference: str) -> Outcome:
     else:
         settle = f'{ts[outside[-1] + 1]:.1f} s'
     ok = bool(worst <= tol)
+    scale = float(np.mean(np.abs(ref[late])))
+    rel_range = 100.0 * worst / (tol / FOLLOW_TOLERANCE) if tol > 0 else float('nan')
+    rel_value = 100.0 * worst / scale if scale > 0 else float('nan')
     out = Outcome(f'{element}: max|{element} - {reference}| after {FOLLOW_AFTER:g} s = '
-                  f'{_g(worst)} (tolerance {_g(tol)}), within it from t = {settle}', ok,
+                  f'{_g(worst)} = {_g(rel_range, ".2g")} % of its variation, '
+                  f'{_g(rel_value, ".2g")} % of |{reference}| (tolerance {_g(tol)}), within '
+                  f'it from t = {settle}', ok,
                   '' if ok else f'{element} deviates by {_g(worst)} > {_g(tol)}')
     return _with_divergence(run, out)
 
@@ -372,16 +409,18 @@ def same_finals_exactly(run: Run, compare: Run, elements: list, within: float) -
 
 def mixed_errors(run: Run, compare: Run) -> Outcome:
     """rms identifier errors over ``compare``'s: V lower, gamma within a factor 2, q higher."""
-    q = {s: run.error(s)['rms_id'] / compare.error(s)['rms_id'] for s in ('V', 'gamma', 'q')}
+    q = {s: rms_after(run, run.state_index(s)) / rms_after(compare, compare.state_index(s))
+         for s in ('V', 'gamma', 'q')}
     ok = bool(q['V'] < 1.0 and 0.5 <= q['gamma'] <= 2.0 and q['q'] > 1.0)
-    return Outcome('rms identifier error, zero start / Table 1 start: ' + ', '.join(
+    return Outcome(f'rms identifier error (t >= {AFTER_STARTUP:g} s), zero start / Table 1 '
+                   'start: ' + ', '.join(
         f'{s} {_g(v)}' for s, v in q.items()), ok,
         '' if ok else 'not V lower, gamma same (factor 2), q higher')
 
 
 #: The measures by the name the claims table uses.
 MEASURES: dict[str, Callable[..., Outcome]] = {f.__name__: f for f in (
-    max_error_below, percent_peak_then_small, ratio_at_least, ratios_at_least, ratio_below,
+    max_error_below, peak_percent_below, percent_peak_then_small, ratio_at_least, ratios_at_least, ratio_below,
     negligible_error, percent_peak_and_typical, transition_v, decreasing_error, follows,
     stiffness_input, same_equilibrium, some_final_differs, same_finals_exactly,
     mixed_errors)}

@@ -1,9 +1,11 @@
 """Run the shipped scenarios offline, judge them by the claims table, write the document.
 
-:func:`reproduce` runs each scenario of ``config/`` with the offline *sampled* core
-(:func:`~ebf_identifier.core.simulate.run_sampled`: the numbers the node graph computes),
-writes its results and report (:mod:`ebf_identifier.report`) under a new folder of ``out``,
-judges the claims of ``config/claims/thesis.yaml`` on the numbers (:func:`judge`) and writes
+:func:`reproduce` runs each scenario of ``config/`` twice: with the *joint* integration of
+plant and identifier (:func:`~ebf_identifier.core.simulate.run_joint`, the thesis's set-up:
+the primary column, with results and report written under a new folder of ``out``) and with
+the offline *sampled* core (:func:`~ebf_identifier.core.simulate.run_sampled`, the numbers
+the node graph computes: the second column). It judges both by the claims of
+``config/claims/thesis.yaml`` (:func:`judge`; the table's extras carry no claim) and writes
 the Markdown document (:func:`~.document.write_doc`).
 """
 
@@ -20,22 +22,37 @@ from ebf_identifier import report
 from ebf_identifier.scenario_io import config_dir
 from ebf_identifier.scenario_io import list_scenarios
 from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.reproduce.claims import CLAIMS_FILE
 from ebf_identifier.reproduce.claims import load_claims
+from ebf_identifier.reproduce.claims import load_extras
+from ebf_identifier.reproduce.claims import load_notes
 from ebf_identifier.reproduce.document import write_doc
 from ebf_identifier.reproduce.measures import Run
 from ebf_identifier.results import from_history
 from ebf_identifier.results import save_results
 
-__all__ = ['claims_table', 'judge', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
+__all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
+
+
+#: The verdict of an extra experiment (no thesis claim).
+EXTRA = 'extra (no thesis claim)'
+
+#: The two ways of computing a scenario: name -> function(scenario) -> History.
+MODES = {'joint': run_joint, 'sampled': run_sampled}
 
 
 def claims_table() -> dict:
     """The shipped claims table (``<scenario folder>/claims/thesis.yaml``), by scenario."""
     return load_claims(config_dir() / CLAIMS_FILE)
+
+
+def extras_table() -> dict:
+    """The shipped extras: scenario name -> why it carries no thesis claim."""
+    return load_extras(config_dir() / CLAIMS_FILE)
 
 
 def scaled(scenario, duration_scale: float):
@@ -46,45 +63,57 @@ def scaled(scenario, duration_scale: float):
     return scenario.with_parameters(**{'simulation.duration': steps * scenario.dt})
 
 
-def run_scenario_offline(name: str, out_dir: pathlib.Path, duration_scale: float = 1.0) -> Run:
-    """Run one scenario with the sampled core; write results.npz and the report in out_dir."""
+def run_scenario_offline(name: str, out_dir: pathlib.Path | None, duration_scale: float = 1.0,
+                         mode: str = 'joint') -> Run:
+    """Run one scenario (``mode``: a key of :data:`MODES`); with ``out_dir``, write
+    results.npz and the report there."""
     t0 = time.monotonic()
     scenario = scaled(load_scenario(name), duration_scale)
     plant = scenario.make_plant()
     with np.errstate(all='ignore'):
-        data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
-    out_dir.mkdir(parents=True)
-    results = save_results(out_dir / 'results.npz', data, scenario.to_yaml(), 'offline-sampled')
-    report.write_report(results, out_dir / 'report')
+        data = from_history(MODES[mode](scenario), plant.x_ref, plant.u_ref)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True)
+        results = save_results(out_dir / 'results.npz', data, scenario.to_yaml(),
+                               f'offline-{mode}')
+        report.write_report(results, out_dir / 'report')
     with np.errstate(all='ignore'):
         summary = report.summarise(data, scenario, plant)
     return Run(scenario=scenario, plant=plant, data=data, summary=summary,
-               report_dir=out_dir / 'report', elapsed=time.monotonic() - t0)
+               report_dir=None if out_dir is None else out_dir / 'report',
+               elapsed=time.monotonic() - t0)
 
 
 def verdict(outcomes: list) -> str:
-    """*reproduced* if every outcome holds, *not reproduced* if none does, else *partly*."""
+    """*reproduced* if every outcome holds, *not reproduced* if none does, else *partly*;
+    :data:`EXTRA` when there is no claim to judge."""
+    if not outcomes:
+        return EXTRA
     held = [o.ok is True for o in outcomes]
     if outcomes and all(held):
         return 'reproduced'
     return 'partly' if any(held) else 'not reproduced'
 
 
-def judge(runs: dict, claims: dict) -> list[dict]:
+def judge(runs: dict, claims: dict, extras: dict | None = None) -> list[dict]:
     """One row per run (in ``runs``' order): its claims' outcomes and the verdict.
 
     :param runs: scenario name -> :class:`~.measures.Run`.
     :param claims: scenario name -> its claims (:func:`load_claims`).
+    :param extras: scenario name -> why it has no claim (:func:`load_extras`).
     :returns: dicts with ``name``, ``run``, ``outcomes`` (pairs of claim and outcome),
-        ``verdict`` and ``reasons`` (why claims failed, each once).
+        ``verdict``, ``reasons`` (why claims failed, each once) and ``extra`` (the reason
+        of an extra, else '').
     """
+    extras = extras or {}
     rows = []
     for name, run in runs.items():
         outcomes = [(c, c.apply(run, runs)) for c in claims.get(name, [])]
         reasons = [o.reason or 'cannot be judged' for _, o in outcomes if o.ok is not True]
+        extra = extras.get(name, '' if outcomes else 'no claim in the table')
         rows.append({'name': name, 'run': run, 'outcomes': outcomes,
                      'verdict': verdict([o for _, o in outcomes]),
-                     'reasons': list(dict.fromkeys(reasons))})
+                     'reasons': list(dict.fromkeys(reasons)), 'extra': extra})
     return rows
 
 
@@ -112,16 +141,20 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
     doc = pathlib.Path(doc)
     if doc.suffix != '.md':
         raise UserError(f'{doc}: the document must be a .md file')
-    claims = claims_table()
+    claims, extras = claims_table(), extras_table()
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     base = fresh_dir(pathlib.Path(out) / stamp)
     t0 = time.monotonic()
-    runs = {}
+    runs, sampled = {}, {}
     for name in names or list_scenarios():
-        run = run_scenario_offline(name, base / name, duration_scale)
+        run = run_scenario_offline(name, base / name, duration_scale, 'joint')
         runs[name] = run
-        echo(f'  {name}: {len(run.data["t"])} samples, {run.elapsed:.1f} s')
-    rows = judge(runs, claims)
+        sampled[name] = run_scenario_offline(name, None, duration_scale, 'sampled')
+        echo(f'  {name}: {len(run.data["t"])} samples, joint {run.elapsed:.1f} s, sampled '
+             f'{sampled[name].elapsed:.1f} s')
+    rows = judge(runs, claims, extras)
+    for row, other in zip(rows, judge(sampled, claims, extras)):
+        row['sampled'] = other
     commit = _git('rev-parse', 'HEAD') or 'unknown'
     if _git('status', '--porcelain'):
         commit += ' (the working tree had uncommitted changes)'
@@ -130,7 +163,8 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
             'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),
             'commit': commit, 'duration_scale': duration_scale,
             'runtime': time.monotonic() - t0, 'out': os.fspath(base)}
+    meta['notes'], meta['changes'] = load_notes(config_dir() / CLAIMS_FILE)
     path = write_doc(rows, doc, meta)
     for r in rows:
-        echo(f'{r["name"]:40s} {r["verdict"]}')
+        echo(f'{r["name"]:40s} {r["verdict"]} (sampled: {r["sampled"]["verdict"]})')
     return path
