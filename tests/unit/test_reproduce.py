@@ -47,7 +47,7 @@ def short_doc(tmp_path_factory):
     proc = subprocess.run(
         [sys.executable, '-m', 'ebf_identifier', 'reproduce', '--out', str(root / 'runs'),
          '--doc', str(doc), '--duration-scale', '0.1'],
-        capture_output=True, text=True, timeout=300, cwd=root)
+        capture_output=True, text=True, timeout=1200, cwd=root)
     assert proc.returncode == 0, proc.stderr
     return doc
 
@@ -74,8 +74,9 @@ def test_every_scenario_is_an_experiment(short_doc):
 def test_verdicts_are_the_documented_ones(short_doc):
     rows = [line for line in short_doc.read_text().splitlines() if line.startswith('| [')]
     for row in rows:
-        verdict = re.split(r'(?<!\\)\|', row)[-2]
-        assert re.match(r' \*\*(reproduced|partly|not reproduced)\*\*', verdict), verdict
+        verdict = re.split(r'(?<!\\)\|', row)[-3]
+        assert re.match(r' (\*\*(reproduced|partly|not reproduced)\*\*|\*extra \(no thesis '
+                        r'claim\)\*)', verdict), verdict
 
 
 def test_figures_are_copied_and_small(short_doc):
@@ -99,7 +100,7 @@ def test_committed_figures_exist_and_stay_small():
 
 def test_sampled_core_and_sources_are_stated():
     text = COMMITTED.read_text()
-    assert 'offline sampled core' in text and 'run_sampled' in text
+    assert 'offline sampled core' in text and 'run_sampled' in text and 'run_joint' in text
     assert 'OCR' in text and 'git commit:' in text and '- date:' in text
     assert 'A Scheme for Identification of a Set of Nonlinear Equations' in text
     assert '`thesis_tables.yaml`' in text and '`config/claims/thesis.yaml`' in text

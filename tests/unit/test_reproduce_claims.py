@@ -20,13 +20,68 @@ from ebf_identifier.reproduce.claims import Claim
 from ebf_identifier.reproduce.measures import MEASURES
 from ebf_identifier.reproduce.measures import Run
 from ebf_identifier.reproduce.measures import divergence_time
+from ebf_identifier.reproduce.claims import load_extras
+from ebf_identifier.reproduce.measures import rms_after
+from ebf_identifier.reproduce.runner import EXTRA
+from ebf_identifier.reproduce.runner import extras_table
 from ebf_identifier.reproduce.runner import verdict
 
 
 def test_every_scenario_has_one_entry_and_no_entry_is_unknown():
-    table = claims_table()
-    assert set(table) == set(list_scenarios())
+    table, extras = claims_table(), extras_table()
+    assert set(table) | set(extras) == set(list_scenarios())
+    assert not set(table) & set(extras)
     assert all(table[name] for name in table), 'a scenario without claims'
+
+
+def test_the_g0_zero_ramps_are_extras_with_no_claim():
+    extras = extras_table()
+    assert {'spring_stiffness_G0_zero_ramp', 'spring_stiffness_damping_G0_zero_ramp'} <= set(
+        extras)
+    rows = judge({'spring_stiffness_G0_zero_ramp': _run('spring_stiffness_G0_zero_ramp')},
+                 claims_table(), extras)
+    (row,) = rows
+    assert row['outcomes'] == [] and row['verdict'] == EXTRA
+    assert 'step input only' in row['extra']
+
+
+def test_an_extra_with_claims_is_refused(tmp_path):
+    path = tmp_path / 'claims.yaml'
+    path.write_text('extras: {spring_stiffness_step: why}\nscenarios:\n  spring_stiffness_step:\n'
+                    + GOOD % '{limit: 0.15}')
+    with pytest.raises(UserError, match='spring_stiffness_step is an extra and has claims'):
+        load_extras(path)
+
+
+def _long_run(name='a', rel_error=0.0, startup_error=0.0, scale=1.0):
+    """20 s of x = sin t (two states) with e = rel_error x everywhere (times scale), and
+    startup_error added for t < 5 s."""
+    t = np.arange(0.0, 20.0, 0.01)
+    x = np.stack([np.sin(t), 0.5 * np.cos(t)], axis=1)
+    e = scale * rel_error * x + np.where(t[:, None] < 5.0, startup_error, 0.0)
+    data = {'t': t, 'x': x, 'e': e, 'e_linear': 0.1 * x,
+            'percent_error': 100 * e / x, 'percent_error_linear': np.full_like(x, 10.0)}
+    plant = SimpleNamespace(state_names=['V', 'gamma'], n=2)
+    return Run(scenario=SimpleNamespace(name=name), plant=plant, data=data, summary={})
+
+
+@pytest.mark.parametrize('rel,ok', [(0.01, False), (0.001, True)], ids=['1%', '0.1%'])
+def test_the_fig4_claim_is_in_percent_and_fails_with_1_percent_errors(rel, ok):
+    fig4 = claims_table()['spring_stiffness_step'][0]
+    assert fig4.measure == 'peak_percent_below' and '%' in fig4.criterion
+    out = fig4.apply(_long_run(rel_error=rel), {})
+    assert out.ok is ok, out.measured
+
+
+def test_comparisons_of_errors_ignore_the_start_up_transient():
+    """The same window (t >= 5 s) for every error comparison: a start-up error changes
+    nothing, an error after it does."""
+    clean = _long_run('b', rel_error=1e-3)
+    startup = _long_run('a', rel_error=1e-3, startup_error=10.0)
+    ratio = MEASURES['ratio_at_least']
+    assert ratio(startup, state='V', limit=99.0).ok is True       # 0.1 / 1e-3 = 100
+    assert ratio(_long_run(rel_error=2e-3), state='V', limit=99.0).ok is False
+    assert rms_after(startup, 0) == pytest.approx(rms_after(clean, 0))
 
 
 def test_compared_scenarios_exist_and_every_claim_cites_the_thesis():
@@ -114,7 +169,7 @@ def test_a_compared_run_is_passed_by_name_and_a_missing_one_cannot_be_judged():
 
 @pytest.mark.parametrize('oks,want', [
     ([True, True], 'reproduced'), ([True, False], 'partly'), ([None, True], 'partly'),
-    ([False, None], 'not reproduced'), ([], 'not reproduced')],
+    ([False, None], 'not reproduced'), ([], EXTRA)],
     ids=['all', 'some', 'some-unjudged', 'none', 'no-claims'])
 def test_verdict(oks, want):
     assert verdict([SimpleNamespace(ok=ok) for ok in oks]) == want
