@@ -6,13 +6,16 @@ reports (sections III.D, IV.B, IV.C) are quoted from its text and the shared ref
 
 - :mod:`.measures`: the claim measures, pure functions of a run's numbers;
 - :mod:`.claims`: the declarative claims table ``config/claims/thesis.yaml`` (per scenario:
-  the thesis's words, where it says them, the criterion, the measure and its arguments);
-- :mod:`.runner`: runs the scenarios with the offline sampled core and judges them;
+  the thesis's words, where it says them, the criterion, the measure and its arguments;
+  the extra experiments with no claim; notes and the explained changes of verdict);
+- :mod:`.runner`: runs the scenarios with the joint integration (the thesis's set-up, the
+  primary column) and with the offline sampled core (the second column), and judges both;
 - :mod:`.document`: writes ``docs/reproduction.md`` and copies its figures.
 
 Every verdict is computed: a claim holds or not by its criterion (stated in the document); an
 experiment is *reproduced* if all its claims hold, *not reproduced* if none does, *partly*
-otherwise. Nothing here is tuned to match the thesis.
+otherwise; an extra (no thesis claim) has no verdict and is not counted. Nothing here is
+tuned to match the thesis.
 """
 
 from ebf_identifier.reproduce.claims import Claim

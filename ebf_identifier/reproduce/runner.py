@@ -35,7 +35,7 @@ from ebf_identifier.reproduce.measures import Run
 from ebf_identifier.results import from_history
 from ebf_identifier.results import save_results
 
-__all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
+__all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'run_offline', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
 
 
 #: The verdict of an extra experiment (no thesis claim).
@@ -67,8 +67,13 @@ def run_scenario_offline(name: str, out_dir: pathlib.Path | None, duration_scale
                          mode: str = 'joint') -> Run:
     """Run one scenario (``mode``: a key of :data:`MODES`); with ``out_dir``, write
     results.npz and the report there."""
+    return run_offline(scaled(load_scenario(name), duration_scale), out_dir, mode)
+
+
+def run_offline(scenario, out_dir: pathlib.Path | None = None, mode: str = 'joint') -> Run:
+    """Run ``scenario`` (``mode``: a key of :data:`MODES`) into a :class:`Run` the measures
+    judge; with ``out_dir``, write results.npz and the report there."""
     t0 = time.monotonic()
-    scenario = scaled(load_scenario(name), duration_scale)
     plant = scenario.make_plant()
     with np.errstate(all='ignore'):
         data = from_history(MODES[mode](scenario), plant.x_ref, plant.u_ref)
