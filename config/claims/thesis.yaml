@@ -157,3 +157,69 @@ scenarios:
       criterion: 'rms identifier error zero start / Table 1 start: V < 1, gamma 0.5-2, q > 1'
       measure: mixed_errors
       args: {compare: ebf_transition_rows}
+
+# Printed in the document under "Dependence on unpublished choices".
+notes:
+  - >-
+    Trim target. The thesis does not publish the 120 ft/s equilibrium of the transitions; the
+    scenarios use a steady descent at delta_f = 45 deg. Measured with the sampled core at three
+    flap angles (tools/trim_study.py, docs/scenarios.md): the typical |eq. 49| of q in the
+    rows run is 0.029 % at 45 deg, 0.073 % at 47.5 deg and 0.97 % at 50 deg (the criterion's
+    0.63-9.5 % is met only near 50 deg), and the row1 rms V errors are six < four < two at
+    every one of them (3.1e-6 / 3.8e-6 / 6.0e-6 ft/s at 45 deg, 5.5e-6 / 7.6e-6 / 7.9e-6 at
+    50 deg), so the ordering claim fails whatever the target, the q claim depends on it.
+  - >-
+    Value-relative beside variation-relative. The "follows" criterion measures the deviation
+    against the reference's variation over the run. For the damping element g22 of the step
+    run the worst deviation after 5 s is 79 % of a22's variation but 1.9 % of |a22|: g22 is
+    close in value and does not follow the small variation. The thesis warns at eq. 45 that
+    x2 -> 0 (the spring at rest after the step) removes the information that identifies the
+    damping nonlinearity.
+  - >-
+    Joint and sampled columns. The joint integration (plant and identifier as one ODE) is the
+    thesis's set-up; the sampled pipeline (what the node graph computes) holds the samples
+    first-order between sample times, which after an input step is wrong over one sample and
+    gives a start-up artefact in the sampled errors. With the window t >= 5 s for every
+    comparison after start-up, the two columns give the same verdict for every experiment of
+    this document; their numbers differ in the third digit (e.g. the G0 = 0 step x2 peak,
+    20.4 % joint and 20.3 % sampled).
+  - >-
+    Spring gains. The thesis gives no Gamma for the spring; a coarse gain study
+    (tools/gain_study.py, docs/scenarios.md) finds no (Gamma21, Gamma22, C) of the grid that
+    reproduces the G0 = 0 claims, and no x2 peak near 3 % with C = -20 I (15.6 % at best).
+
+# Every change of verdict against the previous document, with its reason (printed under
+# "Changes"; the document marks a note whose "after" disagrees with the run as stale).
+changes:
+  - scenario: spring_stiffness_G0_zero_ramp
+    before: not reproduced
+    after: extra (no thesis claim)
+    why: >-
+      The thesis ran the G0 = 0 start with the step only (Fig. 5, 7); the ramp was scored
+      against claims made for the step. It is now an extra experiment with no claim.
+  - scenario: spring_stiffness_damping_G0_zero_ramp
+    before: not reproduced
+    after: extra (no thesis claim)
+    why: >-
+      As above: the thesis ran the G0 = 0 damping case with the step only (Fig. 13, 14).
+  - scenario: ebf_transition_rows_G0_zero
+    before: partly
+    after: partly
+    why: >-
+      Unchanged verdict, changed measure: the "mixed" check now takes the rms errors after
+      start-up (t >= 5 s), as every other comparison; this flips its gamma sub-claim (now
+      0.89, within 0.5-2) but V (1.35, not < 1) still fails.
+  - scenario: spring_stiffness_step
+    before: reproduced
+    after: reproduced
+    why: >-
+      Unchanged verdicts for every Fig. 4 run: the claim is now tested in percent (peak error
+      < 0.15 % of max|x_i|) instead of absolute units, where it could not fail; the measured
+      peaks are 0.02 % of max|x2|.
+  - scenario: ebf_transition_row1_six
+    before: reproduced
+    after: reproduced
+    why: >-
+      Unchanged verdicts for the transitions, now identified with HPCG (Hamming with step
+      control, the thesis's routine) at the 0.01 s output step instead of RK4, and judged on
+      the joint integration.
