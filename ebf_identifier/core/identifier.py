@@ -40,6 +40,9 @@ integrator:
 Gains (schedules of Table 2) are evaluated from the sample at the start of each interval and
 held over it.
 
+(Over 400 lines: the ODE, its sample loop, the gap and divergence handling and the resume
+share one state, which is clearest in one class.)
+
 Robustness (docs/failure.md). Every sample is checked before it is used
 (:mod:`.admission`); a bad one raises :class:`SampleRejected` with a reason code
 (``'shape'``, ``'non_finite'``, ``'stamp_not_increasing'``, ``'index_not_increasing'``,

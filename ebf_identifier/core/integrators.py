@@ -281,25 +281,14 @@ class HPCG:
         self._t_end: float | None = None
 
     @property
-    def restarts(self) -> int:
-        """How many times the history was started again after the first start."""
-        return self._restarts
-
-    @property
     def sub_step(self) -> float | None:
         """The current sub-step ``k`` (None before the first step)."""
         return self._k
 
-    def history(self) -> list[np.ndarray]:
-        """Copies of the states held on the sub-step grid, oldest first."""
-        return [y.copy() for y in self._ys]
-
-    def reset(self) -> None:
-        """Forget the history (and the sub-step): the next steps start again."""
-        if self._ys:
-            self._restarts += 1
-        self._clear()
-
+    # the same history handling as Hamming's (on the sub-step grid; reset forgets k too)
+    restarts = Hamming.restarts
+    history = Hamming.history
+    reset = Hamming.reset
     _continues = Hamming._continues
 
     def _error(self, p: np.ndarray, c: np.ndarray) -> float:

@@ -6,7 +6,8 @@ A measure is ``f(run, **args) -> Outcome``: ``run`` is a :class:`Run` (the array
 (``config/claims/thesis.yaml``). An argument named ``compare`` is another scenario's
 :class:`Run`, one named ``series`` a list of them: the table names the scenarios, the runner
 passes their runs. A measure reads no file and keeps no state; :data:`MEASURES` maps the
-names the table uses to the functions.
+names the table uses to the functions. (Over 400 lines: one short function per kind of
+claim in the table, which reads best in one place.)
 
 Shared definitions (also in the document):
 
