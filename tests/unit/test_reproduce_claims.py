@@ -59,8 +59,10 @@ def _long_run(name='a', rel_error=0.0, startup_error=0.0, scale=1.0):
     t = np.arange(0.0, 20.0, 0.01)
     x = np.stack([np.sin(t), 0.5 * np.cos(t)], axis=1)
     e = scale * rel_error * x + np.where(t[:, None] < 5.0, startup_error, 0.0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        pe = 100 * e / x            # eq. 49, undefined at the zero crossings
     data = {'t': t, 'x': x, 'e': e, 'e_linear': 0.1 * x,
-            'percent_error': 100 * e / x, 'percent_error_linear': np.full_like(x, 10.0)}
+            'percent_error': pe, 'percent_error_linear': np.full_like(x, 10.0)}
     plant = SimpleNamespace(state_names=['V', 'gamma'], n=2)
     return Run(scenario=SimpleNamespace(name=name), plant=plant, data=data, summary={})
 
