@@ -134,3 +134,18 @@ def test_sampled_identifier_counts_halvings_and_matches_rk4():
     assert rk4.step_halvings[-1] == 0
     assert np.abs(hp.G - rk4.G).max() < 1e-3 * np.abs(rk4.G).max()
     assert make_integrator('hpcg', 1e-4).tolerance == 1e-4
+
+
+def test_joint_transition_with_hpcg_reports_its_step_control_and_agrees_with_sampled():
+    """A transition run briefly, joint and sampled with HPCG: the joint estimates carry the
+    joint integrator's counts, and the two pipelines give nearly the same G."""
+    from ebf_identifier.core.simulate import run_joint
+    sc = load_scenario('ebf_transition_rows').with_parameters(
+        **{'simulation.duration': 3.0, 'identifier.integrator_tolerance': 1e-8})
+    assert sc.identifier.integrator == 'hpcg'
+    joint, sampled = run_joint(sc), run_sampled(sc)
+    assert np.isfinite(joint.G).all() and np.isfinite(sampled.G).all()
+    for h in (joint, sampled):
+        assert np.all(np.diff(h.step_halvings) >= 0) and np.all(np.diff(h.step_doublings) >= 0)
+    assert joint.step_halvings[-1] > 0
+    assert np.abs(joint.G - sampled.G).max() < 1e-3 * np.abs(joint.G).max()
