@@ -28,6 +28,7 @@ from matplotlib.figure import Figure  # noqa: E402  (after the backend is chosen
 import numpy as np  # noqa: E402
 
 from ebf_identifier.core.config import element_index  # noqa: E402
+from ebf_identifier.paths import atomic_write  # noqa: E402
 
 __all__ = ['DPI', 'FIGSIZE', 'SIZE_PX', 'coefficients_figure', 'controls_figure',
            'element_unit', 'error_figure', 'lyapunov_figure', 'save', 'states_figure']
@@ -212,8 +213,13 @@ def lyapunov_figure(data: dict, plant, name: str) -> Figure:
     return fig
 
 
-def save(fig: Figure, path, colors: int = 96) -> pathlib.Path:
-    """Write ``fig`` as a palette PNG of :data:`SIZE_PX`; refuses to overwrite ``path``."""
+def save(fig: Figure, path, colors: int = 96, *, group=None) -> pathlib.Path:
+    """Write ``fig`` as a palette PNG of :data:`SIZE_PX`; refuses to overwrite ``path``.
+
+    Written under a temporary name and put in place when complete
+    (:func:`~ebf_identifier.paths.atomic_write`; ``group``: its
+    :class:`~ebf_identifier.paths.OutputGroup`), so a full disk leaves no truncated PNG.
+    """
     from PIL import Image
     path = pathlib.Path(path)
     buf = io.BytesIO()
@@ -221,6 +227,6 @@ def save(fig: Figure, path, colors: int = 96) -> pathlib.Path:
     buf.seek(0)
     with Image.open(buf) as im:
         small = im.convert('RGB').quantize(colors=colors, method=Image.Quantize.MEDIANCUT)
-        with open(path, 'xb') as fh:
+        with atomic_write(path, 'wb', group=group) as fh:
             small.save(fh, format='PNG', optimize=True)
     return path

@@ -24,7 +24,9 @@ coefficient statistics (final, mean, largest deviation) are taken over those sam
 Numbers that are not finite (an identifier that diverged; a ratio over an error that is
 exactly 0) are written as ``null`` in the JSON and as ``inf``/``nan`` in the Markdown.
 
-Nothing is overwritten: if any report file exists, nothing is written. Files are only written
+Nothing is overwritten: if any report file exists, nothing is written. The files are written
+under temporary names and put in place when complete, all or none
+(:class:`~ebf_identifier.paths.OutputGroup`): a failure (a full disk) leaves no report file. Files are only written
 inside ``out_dir``: a path with ``..``, or a symlink in the way, is refused.
 """
 
@@ -33,10 +35,13 @@ import json
 import math
 import os
 import pathlib
+import zipfile
 
 import numpy as np
 
 from ebf_identifier.errors import UserError
+from ebf_identifier.paths import OutputGroup
+from ebf_identifier.paths import atomic_write
 from ebf_identifier.scenario_io import scenario_from_text
 
 __all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'load_run', 'reference_kind',
@@ -65,6 +70,19 @@ def _from_bag(path: pathlib.Path) -> tuple[dict, str]:
     return run.results(), run.scenario_yaml
 
 
+def _matching_scenario(data: dict, text: str, path: pathlib.Path):
+    """The scenario of ``text``, refused (one line) if its plant's n, m differ from the data's."""
+    scenario = _scenario_from_yaml(text, str(path))
+    plant = scenario.make_plant()
+    got = (np.shape(data['x'])[1:], np.shape(data['u'])[1:])
+    if got != ((plant.n,), (plant.m,)):
+        raise UserError(f'{path}: the data have (n, m) = {got[0] + got[1]}, its scenario\'s '
+                        f'plant {plant.name} has ({plant.n}, {plant.m})')
+    if len(data['t']) == 0:
+        raise UserError(f'{path}: no samples with an estimate; nothing to report')
+    return scenario
+
+
 def load_run(source) -> tuple[dict, object, str]:
     """``(data, scenario, kind)`` of a bag directory, ``.mcap`` file or results ``.npz``.
 
@@ -77,13 +95,13 @@ def load_run(source) -> tuple[dict, object, str]:
         from ebf_identifier.results import load_results
         try:
             data, text, kind = load_results(path)
-        except (OSError, ValueError, KeyError, EOFError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             raise UserError(f'{path}: not a results file ({type(exc).__name__}: '
                             f'{str(exc).splitlines()[0] if str(exc) else "unreadable"})') from None
-        return data, _scenario_from_yaml(text, str(path)), kind
+        return data, _matching_scenario(data, text, path), kind
     if path.is_dir() or path.suffix == '.mcap':
         data, text = _from_bag(path)
-        return data, _scenario_from_yaml(text, str(path)), 'bag'
+        return data, _matching_scenario(data, text, path), 'bag'
     raise UserError(f'{path}: not a results file (.npz) nor a bag (directory or .mcap)')
 
 
@@ -280,9 +298,6 @@ def write_report(source, out_dir) -> pathlib.Path:
             'lyapunov.png': lambda: F.lyapunov_figure(data, plant, scenario.name)}
     for i, s in enumerate(plant.state_names):
         draw[f'error_{s}.png'] = (lambda i=i: F.error_figure(data, plant, scenario.name, i))
-    with np.errstate(all='ignore'):
-        for name in names:
-            F.save(draw[name](), out / name)
     caps = captions(plant, scenario)
     doc = {'scenario': {'name': scenario.name, 'description': scenario.description,
                         'thesis': scenario.thesis, 'plant_model': scenario.plant_model,
@@ -292,10 +307,14 @@ def write_report(source, out_dir) -> pathlib.Path:
            'reference_stride': REFERENCE_STRIDE,
            'figures': [{'file': n, 'caption': caps[n]} for n in names],
            'note': 'non-finite numbers (inf, nan) are written as null'}
-    with open(out / 'summary.json', 'x') as fh:
-        json.dump(_jsonable(doc), fh, indent=1, allow_nan=False)
-        fh.write('\n')
     md = out / 'summary.md'
-    with open(md, 'x') as fh:
-        fh.write(_markdown(summary, scenario, plant, kind, source, names, caps))
+    # all files or none: a full disk half-way leaves nothing that blocks the retry
+    with OutputGroup() as group, np.errstate(all='ignore'):
+        for name in names:
+            F.save(draw[name](), out / name, group=group)
+        with atomic_write(out / 'summary.json', group=group) as fh:
+            json.dump(_jsonable(doc), fh, indent=1, allow_nan=False)
+            fh.write('\n')
+        with atomic_write(md, group=group) as fh:
+            fh.write(_markdown(summary, scenario, plant, kind, source, names, caps))
     return md

@@ -31,6 +31,8 @@ import pathlib
 import numpy as np
 
 from ebf_identifier.core.estimate import FIELDS
+from ebf_identifier.paths import OutputGroup
+from ebf_identifier.paths import atomic_write
 
 __all__ = ['KEYS', 'csv_columns', 'from_history', 'load_results', 'save_csv', 'save_results']
 
@@ -53,31 +55,66 @@ def from_history(history, x_ref=None, u_ref=None, *, x_abs=None, u_abs=None) -> 
     return data
 
 
-def save_results(path, data: dict, scenario_yaml: str, source: str) -> pathlib.Path:
-    """Write ``data`` (the :data:`KEYS`) as a compressed ``.npz``; refuses to overwrite."""
+def save_results(path, data: dict, scenario_yaml: str, source: str, *,
+                 group: OutputGroup | None = None) -> pathlib.Path:
+    """Write ``data`` (the :data:`KEYS`) as a compressed ``.npz``; refuses to overwrite.
+
+    Written under a temporary name and put in place when complete
+    (:func:`~ebf_identifier.paths.atomic_write`): a full disk leaves no partial file.
+
+    :param group: Record the file in this group (removed again if the group fails).
+    :raises FileExistsError: ``path`` exists; results are never overwritten.
+    """
     path = pathlib.Path(path)
-    if path.exists():
-        raise FileExistsError(f'{path}: exists; results are never overwritten')
     missing = [k for k in KEYS if k not in data]
     if missing:
         raise KeyError(f'results: missing {missing}')
-    with open(path, 'xb') as fh:
+    with atomic_write(path, 'wb', group=group) as fh:
         np.savez_compressed(fh, **{k: np.asarray(data[k]) for k in KEYS},
                             scenario_yaml=np.array(scenario_yaml), source=np.array(source))
     return path
 
 
 def load_results(path) -> tuple[dict, str, str]:
-    """``(data, scenario_yaml, source)`` of a results file.
+    """``(data, scenario_yaml, source)`` of a results file, its shapes checked.
 
     :raises KeyError: a key of :data:`KEYS` is missing (e.g. a file of an older version).
+    :raises ValueError: an array has the wrong shape or is not numeric (N samples first,
+        ``x`` (N, n) and ``u`` (N, m) giving n and m, each field's shape as in
+        :data:`~ebf_identifier.core.estimate.FIELDS`), or the file is not an ``.npz``.
     """
     with np.load(path, allow_pickle=False) as z:
-        missing = [k for k in KEYS if k not in z.files]
+        if not hasattr(z, 'files'):
+            raise ValueError('a single array (.npy), not an .npz archive')
+        missing = [k for k in KEYS + ('scenario_yaml', 'source') if k not in z.files]
         if missing:
             raise KeyError(f'missing {", ".join(missing)}')
         data = {k: z[k] for k in KEYS}
-        return data, str(z['scenario_yaml']), str(z['source'])
+        text, source = z['scenario_yaml'], z['source']
+    _check_shapes(data)
+    for key, value in (('scenario_yaml', text), ('source', source)):
+        if value.shape != () or value.dtype.kind != 'U':
+            raise ValueError(f'{key}: expected a string, got {value.dtype} {value.shape}')
+    return data, str(text), str(source)
+
+
+def _check_shapes(data: dict) -> None:
+    """Raise ValueError naming the first key whose array does not fit the others."""
+    for key, value in data.items():
+        if value.dtype.kind not in 'biuf':
+            raise ValueError(f'{key}: expected numbers, got dtype {value.dtype}')
+    x, u = data['x'], data['u']
+    if x.ndim != 2 or u.ndim != 2 or x.shape[1] < 1:
+        raise ValueError(f'x, u: expected (N, n) and (N, m), got {x.shape} and {u.shape}')
+    (N, n), m = x.shape, u.shape[1]
+    if N < 1:
+        raise ValueError('no samples (N = 0)')
+    want = {'t': (N,), 'x': (N, n), 'u': (N, m), 'x_abs': (N, n), 'u_abs': (N, m)}
+    want.update({spec.name: (N,) + spec.dims(n, m) for spec in FIELDS})
+    for key in KEYS:
+        if data[key].shape != want[key]:
+            raise ValueError(f'{key}: expected shape {want[key]} for N = {N}, n = {n}, '
+                             f'm = {m}, got {data[key].shape}')
 
 
 def _elements(stem: str, values: np.ndarray):
@@ -100,12 +137,15 @@ def csv_columns(data: dict) -> list[tuple[str, np.ndarray]]:
     return cols
 
 
-def save_csv(path, data: dict) -> pathlib.Path:
-    """Write the scalar columns of ``data`` as CSV (one row per sample); never overwrites."""
+def save_csv(path, data: dict, *, group: OutputGroup | None = None) -> pathlib.Path:
+    """Write the scalar columns of ``data`` as CSV (one row per sample); never overwrites.
+
+    Written as :func:`save_results` is (temporary name, then put in place).
+    """
     path = pathlib.Path(path)
     cols = csv_columns(data)
     table = np.column_stack([c for _, c in cols])
-    with open(path, 'x') as fh:
+    with atomic_write(path, 'w', group=group) as fh:
         np.savetxt(fh, table, delimiter=',', header=','.join(n for n, _ in cols),
                    comments='', fmt='%.17g')
     return path
