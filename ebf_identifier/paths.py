@@ -11,7 +11,7 @@ place only when complete) and, where several belong together, in an :class:`Outp
 (all or none), so a failure -- a full disk, a read-only file system -- leaves nothing that
 makes the retry refuse with "exists".
 
-This module imports the standard library only: nodes, offline tools and the core's callers
+This module imports the standard library (and the project's errors) only: nodes, offline tools and the core's callers
 can all use it.
 """
 
@@ -22,7 +22,9 @@ import os
 import secrets
 from pathlib import Path
 
-__all__ = ['OutputGroup', 'atomic_write', 'fresh_dir', 'fresh_path']
+from ebf_identifier.errors import UserError
+
+__all__ = ['OutputGroup', 'atomic_write', 'fresh_dir', 'fresh_path', 'output_dir']
 
 
 def _taken(path: Path) -> bool:
@@ -149,3 +151,19 @@ def _link_into_place(tmp: Path, path: Path) -> None:
             raise FileExistsError(errno.EEXIST, 'exists; never overwritten',
                                   str(path)) from None
         os.rename(tmp, path)
+
+
+def output_dir(path: 'os.PathLike[str] | str', option: str = 'output folder') -> Path:
+    """The folder ``path``, created (with its parents) if missing.
+
+    :param option: How the user gave it (``'--out'``), for the error.
+    :raises UserError: ``path`` (or a parent) is something other than a folder.
+    :raises OSError: It cannot be created (read-only file system, permission, full disk).
+    """
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise UserError(f'{option} {out}: exists and is not a folder (or a parent is a '
+                        f'file)') from None
+    return out

@@ -13,8 +13,10 @@ No ROS graph is involved: rclpy is used only for its (de)serialization functions
 when needed, so importing this module does not import rclpy.
 """
 
+import contextlib
 import os
 from pathlib import Path
+import shutil
 from typing import Any
 from typing import Callable
 from typing import Mapping
@@ -32,6 +34,7 @@ from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import fresh_path
+from ebf_identifier.paths import output_dir
 from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.scenario_io import scenario_from_text
 from ebf_identifier.results import from_history
@@ -108,6 +111,23 @@ def _new_bag_path(out: Path, name: str) -> Path:
     return fresh_path(candidate)
 
 
+@contextlib.contextmanager
+def _removed_on_failure(writer: BagWriter):
+    """Close the new bag; if the block (or closing) fails, remove it: no partial bag is left.
+
+    The new bag is derived data (the source bag is never touched), so a failure -- a full
+    disk, Ctrl-C -- removes it, and the retry writes it again under the same name.
+    """
+    try:
+        yield
+        writer.close()
+    except BaseException:
+        with contextlib.suppress(Exception):
+            writer.close()
+        shutil.rmtree(writer.path, ignore_errors=True)
+        raise
+
+
 def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
                overrides: Optional[Mapping[str, Any]] = None,
                out: 'os.PathLike[str] | str | None' = None, name: Optional[str] = None,
@@ -118,6 +138,7 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
     :param scenario: Scenario file or shipped name to use instead of the bag's own.
     :param overrides: Dotted parameter changes, e.g. ``{'identifier.Gamma': [...]}``.
     :param out: Folder for the new bag (default: the folder of ``bag``); created if needed.
+        If the re-identification fails or is interrupted, the new bag is removed again.
     :param name: Name of the new bag directory inside ``out`` (default ``<bag>-reid``; a
         number is appended rather than overwrite anything); it must stay inside ``out``.
     :param progress: Called as ``progress(done, total)`` with sample counts.
@@ -164,8 +185,9 @@ def reidentify(bag: 'os.PathLike[str] | str', *, scenario: Any = None,
     estimates, accepted = [], []
     rejected: dict[str, int] = {}
     done = 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with BagWriter(path, compression=compression, custom_data=custom) as writer:
+    output_dir(path.parent, 'output folder')
+    writer = BagWriter(path, compression=compression, custom_data=custom)
+    with _removed_on_failure(writer):
         writer.add_topic(topics.SAMPLE, SAMPLE_TYPE, sample_info.offered_qos,
                          type_hash=sample_info.type_hash or None)
         writer.add_topic(topics.ESTIMATE, ESTIMATE_TYPE,

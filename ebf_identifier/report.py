@@ -96,8 +96,11 @@ def load_run(source) -> tuple[dict, object, str]:
         try:
             data, text, kind = load_results(path)
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-            raise UserError(f'{path}: not a results file ({type(exc).__name__}: '
-                            f'{str(exc).splitlines()[0] if str(exc) else "unreadable"})') from None
+            why = str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)
+            # numpy's first sentence only (its advice to unpickle is not for this file)
+            why = why.splitlines()[0].split('. ')[0] if why else 'unreadable'
+            raise UserError(f'{path}: not a results file ({type(exc).__name__}: {why})') \
+                from None
         return data, _matching_scenario(data, text, path), kind
     if path.is_dir() or path.suffix == '.mcap':
         data, text = _from_bag(path)

@@ -83,12 +83,14 @@ def load_results(path) -> tuple[dict, str, str]:
         ``x`` (N, n) and ``u`` (N, m) giving n and m, each field's shape as in
         :data:`~ebf_identifier.core.estimate.FIELDS`), or the file is not an ``.npz``.
     """
-    with np.load(path, allow_pickle=False) as z:
-        if not hasattr(z, 'files'):
-            raise ValueError('a single array (.npy), not an .npz archive')
+    z = np.load(path, allow_pickle=False)
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise ValueError('a single array (.npy), not an .npz archive')
+    with z:
         missing = [k for k in KEYS + ('scenario_yaml', 'source') if k not in z.files]
         if missing:
-            raise KeyError(f'missing {", ".join(missing)}')
+            raise KeyError(f'missing {len(missing)} key(s): {", ".join(missing[:6])}'
+                           + (', ...' if len(missing) > 6 else ''))
         data = {k: z[k] for k in KEYS}
         text, source = z['scenario_yaml'], z['source']
     _check_shapes(data)

@@ -12,8 +12,14 @@ Crash safety: a chunk is written and flushed to the operating system when it hol
 (checked on every :meth:`BagWriter.write` and :meth:`BagWriter.flush_if_due`), so after a
 SIGKILL everything up to the last complete chunk is on disk, and
 :class:`ebf_identifier.bag.reader.BagReader` recovers it.
+
+A full or read-only disk: the failing call raises one :class:`OSError` naming the ``.mcap``
+file and the reason, and :meth:`BagWriter.close` then finishes what it can without raising
+again (the module is over 400 lines for these error paths, which belong with the writer).
 """
 
+import contextlib
+import errno
 import os
 import signal
 import threading
@@ -153,6 +159,7 @@ class BagWriter:
         self._custom_data = _check_custom_data(custom_data)
         self._lock = threading.RLock()
         self._closed = False
+        self._error: Optional[str] = None
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._pending_bytes = 0
@@ -267,8 +274,10 @@ class BagWriter:
             publish_time_ns = int(publish_time_ns)
             if log_time_ns < 0 or publish_time_ns < 0:
                 raise BagError(f'{self.path}: negative timestamp on {topic}')
-            self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns,
-                                     data=bytes(data), publish_time=publish_time_ns, sequence=0)
+            with self._disk_errors():
+                self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns,
+                                         data=bytes(data), publish_time=publish_time_ns,
+                                         sequence=0)
             entry.count += 1
             self.message_count += 1
             if self.start_time is None or log_time_ns < self.start_time:
@@ -278,19 +287,22 @@ class BagWriter:
             if not self._pending_bytes:
                 self._pending_since = time.monotonic()
             self._pending_bytes += len(data) + _MESSAGE_OVERHEAD
-            self._maybe_flush()
+            with self._disk_errors():
+                self._maybe_flush()
 
     def flush_if_due(self) -> None:
         """Write the pending chunk if the flush period has passed (call it from a timer)."""
         with self._lock:
             if not self._closed:
-                self._maybe_flush()
+                with self._disk_errors():
+                    self._maybe_flush()
 
     def flush(self) -> None:
         """Write the pending chunk now and flush the file to the operating system."""
         with self._lock:
             self._check_open()
-            self._flush()
+            with self._disk_errors():
+                self._flush()
 
     def set_custom_data(self, custom_data: Mapping[str, str]) -> None:
         """Merge strings into the custom data and write an ``ebf_identifier`` record now.
@@ -303,8 +315,9 @@ class BagWriter:
         with self._lock:
             self._check_open()
             self._custom_data.update(_check_custom_data(custom_data))
-            self._writer.add_metadata(CUSTOM_RECORD, dict(self._custom_data))
-            self._flush()
+            with self._disk_errors():
+                self._writer.add_metadata(CUSTOM_RECORD, dict(self._custom_data))
+                self._flush()
 
     @property
     def custom_data(self) -> dict:
@@ -321,25 +334,82 @@ class BagWriter:
 
         SIGINT and SIGTERM are deferred while it runs (in the main thread), so a signal that
         arrives during shutdown cannot leave a half-written footer.
+
+        After a write failed (:attr:`error`: a full disk) closing does what it still can
+        and raises nothing more, the failure having been raised already: it tries the
+        footer, closes the file, and tries to write ``metadata.yaml`` with the reason in
+        its custom data (``write_error``), which on a disk that is still full fails too
+        and leaves no ``metadata.yaml.tmp``. The MCAP file then holds every chunk written
+        before the failure, which :class:`~ebf_identifier.bag.reader.BagReader` recovers.
+
+        :raises OSError: If finishing fails now (not after an earlier failure); the path of
+            the file is its ``filename``.
         """
         with self._lock, _BlockSignals():
             if self._closed:
                 return
             self._closed = True
+            failed_before = self.error is not None
             try:
-                self._writer.add_metadata(
-                    ROSBAG2_RECORD, {'serialized_metadata': self._rosbag2_yaml()})
-                if self._custom_data:
-                    self._writer.add_metadata(CUSTOM_RECORD, dict(self._custom_data))
-                self._writer.finish()
-                self._stream.flush()
-                os.fsync(self._stream.fileno())
-            finally:
-                self._stream.close()
-            tmp = self.path / (METADATA_FILE + '.tmp')
+                with self._disk_errors():
+                    try:
+                        self._writer.add_metadata(
+                            ROSBAG2_RECORD, {'serialized_metadata': self._rosbag2_yaml()})
+                        if self._custom_data:
+                            self._writer.add_metadata(CUSTOM_RECORD, dict(self._custom_data))
+                        self._writer.finish()
+                        self._stream.flush()
+                        os.fsync(self._stream.fileno())
+                    finally:
+                        self._close_stream()
+            except OSError:
+                if not failed_before:
+                    self._write_metadata_best_effort()
+                    raise
+            if self.error is not None:
+                self._write_metadata_best_effort()
+                return
+            self._write_metadata()
+
+    @property
+    def error(self) -> Optional[str]:
+        """Why writing failed (``'No space left on device (ENOSPC)'``), or None."""
+        return self._error
+
+    def _close_stream(self) -> None:
+        try:
+            self._stream.close()
+        except OSError:
+            # the buffer could not be written out; drop it so the file is closed all the same
+            with contextlib.suppress(OSError, ValueError):
+                os.close(self._stream.fileno())
+
+    def _write_metadata(self) -> None:
+        tmp = self.path / (METADATA_FILE + '.tmp')
+        try:
             tmp.write_text(dump_yaml({'rosbag2_bagfile_information': self.bag_metadata()}),
                            encoding='utf-8')
             os.replace(tmp, self.path / METADATA_FILE)
+        finally:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+    def _write_metadata_best_effort(self) -> None:
+        self._custom_data['write_error'] = self.error or 'unknown'
+        with contextlib.suppress(OSError):
+            self._write_metadata()
+
+    @contextlib.contextmanager
+    def _disk_errors(self):
+        """Turn an OSError of the file into one naming it; remember it (:attr:`error`)."""
+        try:
+            yield
+        except OSError as exc:
+            reason = exc.strerror or str(exc)
+            if exc.errno in errno.errorcode:
+                reason = f'{reason} ({errno.errorcode[exc.errno]})'
+            self._error = self._error or reason
+            raise OSError(exc.errno, reason, str(self.file_path)) from None
 
     # ------------------------------------------------------------------ metadata
     def bag_metadata(self) -> dict:

@@ -3,6 +3,8 @@
 import pathlib
 
 from ebf_identifier.errors import UserError
+from ebf_identifier.paths import OutputGroup
+from ebf_identifier.paths import output_dir
 
 HELP = 'run a scenario with the numpy core only (no ROS) and write its trajectories'
 
@@ -17,7 +19,11 @@ def add_arguments(parser):
 
 
 def main(args) -> int:
-    """Run and write ``<out>/<scenario>-<integration>.npz`` and ``.csv``."""
+    """Run and write ``<out>/<scenario>-<integration>.npz`` and ``.csv``.
+
+    Both files or neither: each is written under a temporary name, and if the second cannot
+    be written (a full disk) the first is removed again, so a retry is not refused.
+    """
     from ebf_identifier.scenario_io import load_scenario
     from ebf_identifier.core.simulate import run_joint
     from ebf_identifier.core.simulate import run_sampled
@@ -25,8 +31,7 @@ def main(args) -> int:
     from ebf_identifier.results import save_csv
     from ebf_identifier.results import save_results
     scenario = load_scenario(args.scenario)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(args.out, '--out')
     stem = out / f'{scenario.name}-{args.integration}'
     for suffix in ('.npz', '.csv'):
         if stem.with_suffix(suffix).exists():
@@ -34,9 +39,10 @@ def main(args) -> int:
     history = run_joint(scenario) if args.integration == 'joint' else run_sampled(scenario)
     plant = scenario.make_plant()
     data = from_history(history, plant.x_ref, plant.u_ref)
-    npz = save_results(stem.with_suffix('.npz'), data, scenario.to_yaml(),
-                       f'offline-{args.integration}')
-    csv = save_csv(stem.with_suffix('.csv'), data)
+    with OutputGroup() as group:
+        npz = save_results(stem.with_suffix('.npz'), data, scenario.to_yaml(),
+                           f'offline-{args.integration}', group=group)
+        csv = save_csv(stem.with_suffix('.csv'), data, group=group)
     print(f'{scenario.name}: {len(data["t"])} samples, {args.integration} integration')
     print(f'numpy:  {npz}   (numpy.load)')
     print(f'pandas: {csv}   (pandas.read_csv)')

@@ -13,6 +13,8 @@ Offline, the core identifier runs over the bag's samples, no ROS graph::
 """
 
 import argparse
+import shutil
+
 from ebf_identifier.errors import UserError
 
 HELP = 'play a bag back onto its topics (timed or flow-controlled), or re-identify it offline'
@@ -114,8 +116,13 @@ def _offline(args: argparse.Namespace) -> int:
     scenario_yaml = BagReader(bag).custom_data()['scenario_yaml']
     try:
         results = save_results(bag.with_name(bag.name + '.npz'), data, scenario_yaml, 'bag')
-    except FileExistsError as exc:
-        raise UserError(str(exc)) from None
+    except BaseException as exc:
+        # the new bag and its results belong together: without the results, no bag either
+        shutil.rmtree(bag, ignore_errors=True)
+        if isinstance(exc, FileExistsError):
+            raise UserError(f'{exc.filename}: exists; results are never overwritten') \
+                from None
+        raise
     rejected = sum(data['rejected'].values())
     print(f'{len(data["index"])} estimates from the samples of {args.bag}'
           + (f' ({rejected} samples rejected: {data["rejected"]})' if rejected else ''))

@@ -1,8 +1,10 @@
 """``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph."""
 
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
+from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import format_summary
 from ebf_identifier.orchestrate import run_scenario
+from ebf_identifier.paths import atomic_write
 
 HELP = ('run a scenario on a real graph (plant_simulator, identifier, recorder as separate '
         'processes), print the summary')
@@ -31,9 +33,12 @@ def main(args) -> int:
     hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
     """
     from ebf_identifier.scenario_io import load_scenario
-    result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
-                          domain_id=args.domain_id, record=not args.no_record,
-                          localhost_only=not args.subnet, timeout=args.timeout)
+    try:
+        result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
+                              domain_id=args.domain_id, record=not args.no_record,
+                              localhost_only=not args.subnet, timeout=args.timeout)
+    except RunFailed as exc:
+        raise RunFailed(one_line_failure(str(exc))) from None
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',
@@ -43,7 +48,8 @@ def main(args) -> int:
         lines.append(f'bag:        {result.bag}   (inspect: python -m ebf_identifier info '
                      f'{result.bag})')
     lines.append(f'results:    {result.results}')
-    (result.run_dir / 'summary.txt').write_text('\n'.join(lines) + '\n')
+    with atomic_write(result.run_dir / 'summary.txt') as fh:
+        fh.write('\n'.join(lines) + '\n')
     _print('\n' + '\n'.join(lines))
     if result.partial:
         return 128 + result.stopped_by
@@ -64,3 +70,19 @@ def _print(text: str) -> None:
         print(text, flush=True)
     except OSError:
         pass
+
+
+def one_line_failure(message: str) -> str:
+    """A failed node's message in one line: its first line and the node's own error lines.
+
+    ``RunFailed`` quotes the last lines of the node's log; the lines that are not ROS log
+    records (``[INFO] ...``) are what the node printed on stderr, its one-line errors
+    (``recorder: error: ... No space left on device ...``). Those are kept, joined by
+    ``'; '``; without any, the last log line.
+    """
+    head, _, tail = message.partition('\n')
+    lines = [line.strip() for line in tail.splitlines() if line.strip()]
+    if not lines:
+        return head
+    own = [line for line in lines if not line.startswith('[')] or lines[-1:]
+    return f'{head.rstrip(":")}: {"; ".join(own)}'

@@ -1,0 +1,5 @@
+/**:
+  ros__parameters:
+    scenario:
+      name: one
+      name: two

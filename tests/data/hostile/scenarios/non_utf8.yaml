@@ -1,0 +1,4 @@
+/**:
+  ros__parameters:
+    scenario:
+      name: café

@@ -1,0 +1,2 @@
+/**:
+  ros__parameters: !!python/object/apply:os.system ["echo pwned"]

@@ -1,0 +1,6 @@
+# A map that contains itself.
+/**: &loop
+  ros__parameters:
+    scenario:
+      name: loop
+    me: *loop

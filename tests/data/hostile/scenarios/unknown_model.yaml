@@ -1,0 +1,6 @@
+/**:
+  ros__parameters:
+    scenario:
+      name: unknown_model
+    plant:
+      model: warp_drive

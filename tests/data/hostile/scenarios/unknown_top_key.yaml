@@ -1,0 +1,6 @@
+/**:
+  ros__parameters:
+    scenario:
+      name: x
+other_node:
+  ros__parameters: {}
