@@ -127,10 +127,16 @@ def atomic_write(path: 'os.PathLike[str] | str', mode: str = 'w', *,
     try:
         if 'b' not in mode:
             open_kwargs.setdefault('encoding', 'utf-8')
-        with open(fd, mode, **open_kwargs) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
+        try:
+            with open(fd, mode, **open_kwargs) as fh:
+                yield fh
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            if exc.filename is not None or exc.errno is None:
+                raise
+            # a write error names no file: name the one being written
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
         _link_into_place(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
