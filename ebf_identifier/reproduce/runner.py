@@ -23,6 +23,7 @@ from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import fresh_dir
+from ebf_identifier.paths import output_dir
 from ebf_identifier.reproduce.claims import CLAIMS_FILE
 from ebf_identifier.reproduce.claims import load_claims
 from ebf_identifier.reproduce.document import write_doc
@@ -112,6 +113,9 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
     doc = pathlib.Path(doc)
     if doc.suffix != '.md':
         raise UserError(f'{doc}: the document must be a .md file')
+    if doc.parent.exists() and not doc.parent.is_dir():
+        raise UserError(f'--doc {doc}: {doc.parent} is not a folder')
+    output_dir(out, '--out')   # a file in the way is refused before the runs, not after
     claims = claims_table()
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     base = fresh_dir(pathlib.Path(out) / stamp)

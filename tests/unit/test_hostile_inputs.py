@@ -114,7 +114,10 @@ def _argv(command: str, case: pathlib.Path, tmp: pathlib.Path) -> list:
     return {'offline': ['offline', case, '--out', tmp / 'out'],
             'run': ['run', case, '--out', tmp / 'out', '--no-report'],
             'report': ['report', case, '--out', tmp / 'report'],
-            'out': ['offline', 'spring_stiffness_step', '--out', case]}[command]
+            'out': ['offline', 'spring_stiffness_step', '--out', case],
+            'reproduce_out': ['reproduce', '--out', case, '--duration-scale', '0.01'],
+            'reproduce_doc': ['reproduce', '--doc', case / 'x.md', '--out', tmp / 'rep'],
+            }[command]
 
 
 def _cli(argv: list, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -150,7 +153,8 @@ def test_hostile_input_gives_one_line(case, command, tmp_path, good_results):
     else:
         path = _make(case['make'], tmp_path, good_results)
     proc = _cli(_argv(command, path, tmp_path))
-    name = 'offline' if command == 'out' else command
+    name = {'out': 'offline', 'reproduce_out': 'reproduce',
+            'reproduce_doc': 'reproduce'}.get(command, command)
     assert_one_line(proc, name, case['error'], case['exit'])
     # nothing was written for a refused input
     assert not any((tmp_path / 'out').glob('**/*.npz'))
@@ -163,7 +167,8 @@ def test_corpus_covers_every_command_and_file_exists():
         assert ('file' in case) != ('make' in case), case['id']
         if 'file' in case:
             assert (HOSTILE / case['file']).is_file(), case['file']
-        assert set(case['commands']) <= {'offline', 'run', 'report', 'out'}, case['id']
+        assert set(case['commands']) <= {'offline', 'run', 'report', 'out', 'reproduce_out',
+                                         'reproduce_doc'}, case['id']
     assert len({c['id'] for c in CASES}) == len(CASES)
 
 

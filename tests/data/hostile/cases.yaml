@@ -7,6 +7,8 @@
 #   run:      python -m ebf_identifier run CASE --out TMP/out --no-report
 #   report:   python -m ebf_identifier report CASE --out TMP/report
 #   out:      python -m ebf_identifier offline spring_stiffness_step --out CASE  (CASE as --out)
+#   reproduce_out: python -m ebf_identifier reproduce --out CASE --duration-scale 0.01
+#   reproduce_doc: python -m ebf_identifier reproduce --doc CASE/x.md --out TMP/rep
 # and each must print exactly one line on stderr, `ebf_identifier <command>: error: ...`
 # matching `error` (a Python regex, searched), exit with `exit`, and show no traceback.
 # Rules are general (the loader's bounds, the results' shape check), never per case: a new
@@ -82,8 +84,10 @@ cases:
   - {id: non-utf8-name, make: non_utf8_name, commands: [offline, report], exit: 2,
      error: "no such file|not a file and not one of the shipped"}
   # --- a file or folder where the other is expected, as the output
-  - {id: file-as-out, make: plain_file, commands: [out], exit: 2,
+  - {id: file-as-out, make: plain_file, commands: [out, reproduce_out], exit: 2,
      error: "--out .*: exists and is not a folder"}
+  - {id: file-as-doc-folder, make: plain_file, commands: [reproduce_doc], exit: 2,
+     error: "--doc .*: .* is not a folder"}
   - {id: out-under-a-file, make: under_a_file, commands: [out], exit: 2,
      error: "--out .*: exists and is not a folder"}
   # --- results files (report)
