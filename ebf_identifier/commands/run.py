@@ -1,5 +1,15 @@
-"""``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph."""
+"""``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph.
 
+Under ``make run`` (``MAKELEVEL`` set), the command asks the kernel for SIGTERM when its
+parent (make) dies, with the same parent-death signal its nodes get: GNU make passes no
+SIGTERM or SIGHUP on to its recipe, so without it ``kill <make>`` would leave the run going.
+The signal then stops the run as any SIGTERM does (nodes in order, bag finished, partial
+results, exit 143).
+"""
+
+import os
+
+from ebf_identifier.node_processes import die_with_parent
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import format_summary
@@ -33,6 +43,9 @@ def main(args) -> int:
     hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
     """
     from ebf_identifier.scenario_io import load_scenario
+    if os.environ.get('MAKELEVEL'):
+        # make's death stops the run (see the module docstring); set before any node starts
+        die_with_parent(os.getppid())()
     try:
         result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                               domain_id=args.domain_id, record=not args.no_record,
