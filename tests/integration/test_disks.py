@@ -191,3 +191,24 @@ def test_run_whose_recorder_fills_the_disk_is_one_line_and_the_retry_succeeds(di
     assert retry.returncode == 0, retry.stderr
     runs = sorted(p for p in d.path.iterdir() if p.name.startswith('spring_stiffness_step-'))
     assert (runs[-1] / 'results.npz').is_file() and (runs[-1] / 'summary.txt').is_file()
+
+
+def test_bag_writer_on_a_full_disk_fails_once_and_closes_what_it_can(disk):
+    from ebf_identifier.bag import BagReader
+    from ebf_identifier.bag import BagWriter
+    d = disk(1 * MiB)
+    d.fill(free=96 * 1024)
+    writer = BagWriter(d.path / 'bag', compression='none', chunk_size=4096)
+    writer.add_topic('/ebf/plant/status', 'ebf_identifier_msgs/msg/RunStatus', [])
+    with pytest.raises(OSError) as info:
+        for k in range(100_000):
+            writer.write('/ebf/plant/status', b'\0\1\0\0' + bytes(512), k + 1, k + 1)
+    assert info.value.filename == str(d.path / 'bag' / 'bag_0.mcap')
+    assert 'No space left on device (ENOSPC)' in str(info.value)
+    writer.close()                      # does not raise a second time
+    assert writer.error.startswith('No space left on device')
+    assert d.entries() == ['bag', 'bag/bag_0.mcap']   # no metadata.yaml.tmp
+    d.free()
+    reader = BagReader(d.path / 'bag')  # every complete chunk is recovered
+    assert reader.recovered
+    assert sum(1 for _ in reader.messages(['/ebf/plant/status'])) > 0
