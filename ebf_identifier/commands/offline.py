@@ -1,6 +1,5 @@
 """``ebf_identifier offline SCENARIO``: the core alone, no ROS; trajectories to .npz and .csv."""
 
-import pathlib
 
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import OutputGroup

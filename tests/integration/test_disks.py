@@ -14,6 +14,8 @@ import sys
 
 import pytest
 
+from ebf_identifier.bag import BagReader
+from ebf_identifier.bag import BagWriter
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.reproduce.runner import scaled
 from ebf_identifier.results import from_history
@@ -194,8 +196,6 @@ def test_run_whose_recorder_fills_the_disk_is_one_line_and_the_retry_succeeds(di
 
 
 def test_bag_writer_on_a_full_disk_fails_once_and_closes_what_it_can(disk):
-    from ebf_identifier.bag import BagReader
-    from ebf_identifier.bag import BagWriter
     d = disk(1 * MiB)
     d.fill(free=96 * 1024)
     writer = BagWriter(d.path / 'bag', compression='none', chunk_size=4096)

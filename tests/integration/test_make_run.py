@@ -7,7 +7,6 @@ killed with SIGTERM, and the run must stop as on its own SIGTERM: nodes gone, ba
 ``summary.txt`` marked partial.
 """
 
-import os
 import signal
 import subprocess
 import sys

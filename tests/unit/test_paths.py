@@ -109,14 +109,14 @@ def test_output_group_removes_what_it_wrote_when_a_later_file_fails(tmp_path):
         with paths.OutputGroup() as group:
             with paths.atomic_write(tmp_path / 'one.txt', group=group) as fh:
                 fh.write('1')
-            with paths.atomic_write(tmp_path / 'two.txt', group=group) as fh:
+            with paths.atomic_write(tmp_path / 'two.txt', group=group):
                 raise OSError(28, 'No space left on device')
     assert sorted(p.name for p in tmp_path.iterdir()) == ['before.txt']
 
 
 def test_a_write_error_names_the_file(tmp_path):
     with pytest.raises(OSError) as info:
-        with paths.atomic_write(tmp_path / 'a.txt') as fh:
+        with paths.atomic_write(tmp_path / 'a.txt'):
             raise OSError(28, 'No space left on device')
     assert info.value.filename == str(tmp_path / 'a.txt')
 
