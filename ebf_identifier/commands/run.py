@@ -8,6 +8,7 @@ results, exit 143).
 """
 
 import os
+import re
 
 from ebf_identifier.node_processes import die_with_parent
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
@@ -88,14 +89,15 @@ def _print(text: str) -> None:
 def one_line_failure(message: str) -> str:
     """A failed node's message in one line: its first line and the node's own error lines.
 
-    ``RunFailed`` quotes the last lines of the node's log; the lines that are not ROS log
-    records (``[INFO] ...``) are what the node printed on stderr, its one-line errors
-    (``recorder: error: ... No space left on device ...``). Those are kept, joined by
-    ``'; '``; without any, the last log line.
+    ``RunFailed`` says ``node <name> failed ...`` and quotes the last lines of the node's
+    log; the lines that begin with ``<name>:`` are what the node printed on stderr, its
+    one-line errors (``recorder: error: ... No space left on device ...``). Those are kept,
+    joined by ``'; '``; without any, the last log line.
     """
     head, _, tail = message.partition('\n')
     lines = [line.strip() for line in tail.splitlines() if line.strip()]
     if not lines:
         return head
-    own = [line for line in lines if not line.startswith('[')] or lines[-1:]
-    return f'{head.rstrip(":")}: {"; ".join(own)}'
+    node = re.match(r'node (\S+) failed', head)
+    own = [line for line in lines if node and line.startswith(f'{node.group(1)}:')]
+    return f'{head.rstrip(":")}: {"; ".join(own or lines[-1:])}'

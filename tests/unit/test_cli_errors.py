@@ -78,3 +78,18 @@ def test_a_user_errors_exit_code_is_kept(failing, capsys):
     exc.exit_code = 143
     assert failing(exc) == 143
     _one_line(capsys)
+
+
+def test_a_failed_nodes_message_keeps_its_own_error_lines():
+    from ebf_identifier.commands.run import one_line_failure
+    message = ('node recorder failed (exit code 1); its last log lines (logs/recorder.log):\n'
+               '    [INFO] [1.0] [recorder]: recording to runs/x\n'
+               '    recorder: error: [Errno 28] No space left on device (ENOSPC): \'b_0.mcap\'\n'
+               '    [INFO] [2.0] [ebf_identifier.recorder]: bag runs/x: 5 messages\n'
+               '      /ebf/plant/sample: 5\n')
+    assert one_line_failure(message) == (
+        'node recorder failed (exit code 1); its last log lines (logs/recorder.log): '
+        "recorder: error: [Errno 28] No space left on device (ENOSPC): 'b_0.mcap'")
+    assert one_line_failure('the run produced no estimate') == 'the run produced no estimate'
+    assert one_line_failure('node identifier failed (exit code 1); log:\n  [WARN] x\n  last\n') \
+        == 'node identifier failed (exit code 1); log: last'
