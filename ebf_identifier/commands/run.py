@@ -1,9 +1,22 @@
-"""``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph."""
+"""``ebf_identifier run SCENARIO``: one experiment end to end on a real ROS 2 graph.
+
+Under ``make run`` (``MAKELEVEL`` set), the command asks the kernel for SIGTERM when its
+parent (make) dies, with the same parent-death signal its nodes get: GNU make passes no
+SIGTERM or SIGHUP on to its recipe, so without it ``kill <make>`` would leave the run going.
+The signal then stops the run as any SIGTERM does (nodes in order, bag finished, partial
+results, exit 143).
+"""
+
+import os
+import re
 
 from ebf_identifier.errors import UserError
+from ebf_identifier.node_processes import die_with_parent
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
+from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import format_summary
 from ebf_identifier.orchestrate import run_scenario
+from ebf_identifier.paths import atomic_write
 
 #: where ``--foxglove`` serves without a value
 FOXGLOVE_ADDRESS = '127.0.0.1:8765'
@@ -40,10 +53,16 @@ def main(args) -> int:
     hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
     """
     from ebf_identifier.scenario_io import load_scenario
-    result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
-                          domain_id=args.domain_id, record=not args.no_record,
-                          localhost_only=not args.subnet, timeout=args.timeout,
-                          foxglove=_host_port(args.foxglove))
+    if os.environ.get('MAKELEVEL'):
+        # make's death stops the run (see the module docstring); set before any node starts
+        die_with_parent(os.getppid())()
+    try:
+        result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
+                              domain_id=args.domain_id, record=not args.no_record,
+                              localhost_only=not args.subnet, timeout=args.timeout,
+                              foxglove=_host_port(args.foxglove))
+    except RunFailed as exc:
+        raise RunFailed(one_line_failure(str(exc))) from None
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',
@@ -53,7 +72,8 @@ def main(args) -> int:
         lines.append(f'bag:        {result.bag}   (inspect: python -m ebf_identifier info '
                      f'{result.bag})')
     lines.append(f'results:    {result.results}')
-    (result.run_dir / 'summary.txt').write_text('\n'.join(lines) + '\n')
+    with atomic_write(result.run_dir / 'summary.txt') as fh:
+        fh.write('\n'.join(lines) + '\n')
     _print('\n' + '\n'.join(lines))
     if result.partial:
         return 128 + result.stopped_by
@@ -88,3 +108,20 @@ def _print(text: str) -> None:
         print(text, flush=True)
     except OSError:
         pass
+
+
+def one_line_failure(message: str) -> str:
+    """A failed node's message in one line: its first line and the node's own error lines.
+
+    ``RunFailed`` says ``node <name> failed ...`` and quotes the last lines of the node's
+    log; the lines that begin with ``<name>:`` are what the node printed on stderr, its
+    one-line errors (``recorder: error: ... No space left on device ...``). Those are kept,
+    joined by ``'; '``; without any, the last log line.
+    """
+    head, _, tail = message.partition('\n')
+    lines = [line.strip() for line in tail.splitlines() if line.strip()]
+    if not lines:
+        return head
+    node = re.match(r'node (\S+) failed', head)
+    own = [line for line in lines if node and line.startswith(f'{node.group(1)}:')]
+    return f'{head.rstrip(":")}: {"; ".join(own or lines[-1:])}'

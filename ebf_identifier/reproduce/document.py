@@ -6,6 +6,7 @@ per experiment its error and coefficient tables and a few report figures) and co
 figures into ``figures/`` beside the document.
 """
 
+import os
 import pathlib
 import shutil
 
@@ -184,5 +185,11 @@ def write_doc(rows: list, doc: pathlib.Path, meta: dict) -> pathlib.Path:
             dst = figdir / f'{r["name"]}-{fig}'
             shutil.copyfile(src, dst)
             L += [f'![{r["name"]} {fig}](figures/{dst.name})', '', f'*{caps[fig]}*', '']
-    doc.write_text('\n'.join(L).rstrip('\n') + '\n')
+    # a generated document is replaced whole: written beside it, then renamed over it
+    tmp = doc.with_name(f'.{doc.name}.tmp')
+    try:
+        tmp.write_text('\n'.join(L).rstrip('\n') + '\n')
+        os.replace(tmp, doc)
+    finally:
+        tmp.unlink(missing_ok=True)
     return doc
