@@ -50,6 +50,7 @@ IDENTIFIER_FIELDS = {
     'integrator': 'identifier.integrator', 'error_floor': 'identifier.error_floor',
     'dt': 'simulation.dt', 'max_gap': 'identifier.limits.max_gap',
     'x_max': 'identifier.limits.x_max', 'u_max': 'identifier.limits.u_max',
+    'max_jump': 'identifier.limits.max_jump',
     'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
     'checkpoint_interval': 'identifier.guard.checkpoint_interval',
 }
@@ -190,6 +191,7 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             integrator=values['identifier.integrator'],
             error_floor=values['identifier.error_floor'] or None,
             dt=values['simulation.dt'], max_gap=values['identifier.limits.max_gap'],
+            max_jump=values['identifier.limits.max_jump'],
             bound=values['identifier.guard.bound'],
             on_divergence=values['identifier.guard.reset'],
             checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)

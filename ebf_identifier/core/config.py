@@ -126,6 +126,10 @@ class IdentifierConfig:
         beyond it is rejected (``'envelope'``). A scalar applies to every state; ``None``:
         1e6 each.
     :param u_max: per input, the largest plausible ``|u_j|``, as ``x_max``.
+    :param max_jump: the largest plausible step ahead from one accepted sample to the next,
+        in samples (by index, or by stamp with ``dt`` known); a longer one is rejected
+        (``'implausible_jump'``) unless a new timeline is confirmed
+        (:mod:`~ebf_identifier.core.admission`).
     :param bound: divergence bound: when an element of ``y``, ``G`` or ``H`` exceeds it in
         magnitude (or any state becomes non-finite) the identifier goes back to a good state.
     :param on_divergence: ``'last'`` (G, H of the last good checkpoint) or ``'initial'``
@@ -148,6 +152,7 @@ class IdentifierConfig:
     max_gap: float = 10.0
     x_max: np.ndarray | float | None = None
     u_max: np.ndarray | float | None = None
+    max_jump: int = 1000
     bound: float = 1e6
     on_divergence: str = 'last'
     checkpoint_interval: int = 100
@@ -327,6 +332,12 @@ class IdentifierConfig:
             raise ConfigError(f'expected an integer in 1..1e9, got {ci!r}',
                               field='checkpoint_interval')
         set_(self, 'checkpoint_interval', int(ci))
+        mj = self.max_jump
+        if isinstance(mj, bool) or not isinstance(mj, (int, np.integer)) or not (
+                1 <= mj <= 10**9):
+            raise ConfigError(f'expected an integer number of samples in 1..1e9, got {mj!r}',
+                              field='max_jump')
+        set_(self, 'max_jump', int(mj))
 
     @property
     def n(self) -> int:
@@ -353,7 +364,8 @@ class IdentifierConfig:
         """Return a copy with ``changes`` applied and validated by the same rules."""
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
-            'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'bound', 'on_divergence',
+            'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'max_jump', 'bound',
+            'on_divergence',
             'checkpoint_interval')}
         unknown = set(changes) - set(kwargs)
         if unknown:

@@ -38,8 +38,14 @@ held over it.
 
 Robustness (docs/failure.md). Every sample is checked before it is used
 (:mod:`.admission`); a bad one raises :class:`SampleRejected` with a reason code
-(``'shape'``, ``'non_finite'``, ``'stamp_not_increasing'``, ``'index_not_increasing'``,
-``'envelope'``) and leaves the state exactly as it was.
+(``'shape'``, ``'non_finite'``, ``'envelope'``, ``'stamp_not_increasing'``,
+``'index_not_increasing'``, ``'implausible_jump'``) and leaves the state exactly as it was.
+A sample must be plausible against the run (its step ahead at most ``max_jump`` samples,
+its stamp advanced with its index, within ``samples_total`` when the run's length is known),
+so one far-future sample cannot become the last sample that every later good one is
+compared with. A genuine discontinuity is confirmed by :data:`~.admission.CONFIRM_SAMPLES`
+mutually plausible samples in a row (:class:`~.admission.Timeline`); the integration then
+starts again at the last of them (G, H kept; :attr:`Identifier.timeline_restarts`).
 
 A *gap* (samples missing between two accepted ones, from the indices or, with ``dt``
 known, from the stamps) adds to :attr:`Identifier.samples_missed`. Up to ``max_gap`` dt it is
@@ -63,6 +69,7 @@ from ebf_identifier.core.admission import check_sample
 from ebf_identifier.core.admission import check_stamp
 from ebf_identifier.core.admission import REJECT_REASONS
 from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.admission import Timeline
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
@@ -82,10 +89,14 @@ class Identifier:
     :param config: gains, initial values, integrator.
     :param A: linear-model state matrix (n, n); defaults to ``config.G0``.
     :param B: linear-model input matrix (n, m); defaults to ``config.H0``.
+    :param samples_total: samples in the run (the plant's description: duration / dt + 1);
+        a sample beyond it is rejected. None: unknown, unbounded.
     """
 
-    def __init__(self, config: IdentifierConfig, *, A=None, B=None):
+    def __init__(self, config: IdentifierConfig, *, A=None, B=None,
+                 samples_total: int | None = None):
         self.config = config
+        self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
         self.B = np.array(config.H0 if B is None else B, dtype=float).reshape(n, m)
@@ -104,6 +115,9 @@ class Identifier:
         #: gaps seen, and those beyond ``max_gap`` (integration started again)
         self.gaps = 0
         self.gap_restarts = 0
+        #: new timelines confirmed (:class:`~.admission.Timeline`)
+        self.timeline_restarts = 0
+        self._timeline = Timeline()
         #: divergence-guard interventions, and the last one as ``(index, reason)``
         self.divergences = 0
         self.last_divergence: tuple[int, str] | None = None
@@ -368,7 +382,21 @@ class Identifier:
         u = np.array(u, dtype=float).ravel()
         if index is None:
             index = 0 if self._last is None else self._last[0] + 1
-        check_sample(index, t_ns, x, u, self._last, self.config)
+        return self._admit(int(index), t_ns, x, u)
+
+    def _admit(self, index, t_ns, x, u) -> Estimate:
+        """Check a sample (:mod:`.admission`), then take it; a confirmed new timeline
+        starts the integration again at it."""
+        try:
+            check_sample(index, t_ns, x, u, self._last, self.config, self.samples_total)
+        except SampleRejected as exc:
+            if not (exc.confirmable and self._timeline.offer(
+                    index, t_ns, self._dt_ns, self.config.max_jump)):
+                raise
+            self.timeline_restarts += 1
+            self._restart_next = True
+        else:
+            self._timeline.clear()
         return self._advance(index, t_ns, x, u)
 
     def run(self, t_ns, X, U, index=None) -> History:
@@ -391,9 +419,7 @@ class Identifier:
         ests = []
         for k in range(N):
             xk, uk = X[k].copy(), U[k].copy()
-            t_k = int(t_ns[k])
-            check_sample(int(idx[k]), t_k, xk, uk, self._last, self.config)
-            ests.append(self._advance(int(idx[k]), t_k, xk, uk))
+            ests.append(self._admit(int(idx[k]), int(t_ns[k]), xk, uk))
         return history_from_estimates(ests, X, U)
 
     # ------------------------------------------------------------------ joint integration

@@ -95,6 +95,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P('identifier.limits.max_gap', 'double', 10.0, 'Longest gap between samples integrated '
        'over, in multiples of simulation.dt; after a longer one y and x_linear restart at '
        'the sample (G, H kept)'),
+    _P('identifier.limits.max_jump', 'integer', 1000, 'Largest plausible step ahead between '
+       'two accepted samples, in samples (by index or by stamp); a longer one is rejected '
+       '(implausible_jump) unless 5 samples in a row confirm the new timeline'),
     _P('identifier.guard.bound', 'double', 1e6, 'Divergence bound on |y|, |G|, |H| elements; '
        'beyond it (or non-finite) the identifier goes back to a good state'),
     _P('identifier.guard.reset', 'string', 'last', "Where the divergence guard goes back to: "
