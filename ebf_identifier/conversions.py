@@ -13,6 +13,7 @@ The estimate conversions iterate the record's field metadata
 """
 
 import array
+import os
 
 from builtin_interfaces.msg import Time
 from ebf_identifier_msgs.msg import IdentifierEstimate
@@ -29,7 +30,8 @@ from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.errors import UserError
 
 __all__ = ['MessageError', 'description_msg', 'estimate_from_msg', 'estimate_msg',
-           'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns', 'status_msg']
+           'new_run_id', 'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
+           'status_msg']
 
 #: the stamp is the header's, not a field of its own
 _STAMP = 'header.stamp'
@@ -54,12 +56,20 @@ def _f64(values) -> array.array:
     return array.array('d', np.asarray(values, dtype=float).ravel().tolist())
 
 
-def sample_msg(sample, frame_id: str) -> PlantSample:
-    """A core :class:`~ebf_identifier.core.simulate.PlantSample` as a message."""
+def new_run_id() -> int:
+    """A new run id for ``PlantDescription.run_id`` and ``PlantSample.run_id``: 64 random
+    bits, never 0 (0 is "unspecified"). A publisher draws one at every start."""
+    return int.from_bytes(os.urandom(8), 'little') or 1
+
+
+def sample_msg(sample, frame_id: str, run_id: int = 0) -> PlantSample:
+    """A core :class:`~ebf_identifier.core.simulate.PlantSample` as a message of run
+    ``run_id`` (0: unspecified)."""
     msg = PlantSample()
     msg.header.stamp = stamp_from_ns(sample.t_ns)
     msg.header.frame_id = frame_id
     msg.index = int(sample.index)
+    msg.run_id = int(run_id)
     msg.x = _f64(sample.x)
     msg.u = _f64(sample.u)
     msg.x_abs = _f64(sample.x_abs)
@@ -133,12 +143,14 @@ def estimate_from_msg(msg: IdentifierEstimate) -> Estimate:
     return Estimate(**values)
 
 
-def description_msg(scenario, plant) -> PlantDescription:
-    """What the plant simulator simulates, for ``/ebf/plant/description``."""
+def description_msg(scenario, plant, run_id: int = 0) -> PlantDescription:
+    """What the plant simulator simulates, for ``/ebf/plant/description``, run ``run_id``
+    (:func:`new_run_id`; 0: unspecified)."""
     msg = PlantDescription()
     msg.header.stamp = stamp_from_ns(0)
     msg.header.frame_id = scenario.name
     msg.scenario = scenario.name
+    msg.run_id = int(run_id)
     msg.plant = plant.name
     msg.n, msg.m = plant.n, plant.m
     msg.state_names = list(plant.state_names)

@@ -183,6 +183,30 @@ def _collect(monitor, bag: pathlib.Path | None) -> dict:
     return run.results()
 
 
+#: The collected arrays whose values must all be finite.
+_FINITE_KEYS = ('G', 'H', 'y', 'e', 'x_linear', 'e_linear')
+
+
+def incomplete(data: dict, samples_total: int) -> str:
+    """Why the collected run data are not a whole run ('': they are): every sample index
+    ``0 .. samples_total - 1`` has exactly one estimate, and every estimate is finite."""
+    index = np.asarray(data['index'])
+    expected = np.arange(samples_total)
+    if index.shape != expected.shape or not np.array_equal(index, expected):
+        missing = np.setdiff1d(expected, index)
+        first = f' (first missing: sample {int(missing[0])})' if missing.size else ''
+        have = np.intersect1d(index, expected).size
+        return f'incomplete run: {have} of {samples_total} samples have an estimate{first}'
+    for key in _FINITE_KEYS:
+        if key in data:
+            bad = np.flatnonzero(~np.isfinite(np.asarray(data[key], dtype=float)).reshape(
+                len(index), -1).all(axis=1))
+            if bad.size:
+                return (f'non-finite estimates: {key} of sample {int(index[bad[0]])} '
+                        f'({bad.size} samples in all)')
+    return ''
+
+
 def summarise(data: dict, scenario, plant) -> tuple[list, list]:
     """Error and coefficient summaries of collected run data (arrays as in results.npz)."""
     errors = error_summary(data['e'], data['e_linear'], plant.state_names, plant.state_units)
@@ -302,10 +326,12 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
             monitor.close()
     elapsed = time.monotonic() - t_start
     results = save_results(run_dir / 'results.npz', data, scenario.to_yaml(), 'live')
+    if stop.signum is None:
+        # a run stopped by a signal is partial by design; any other must be whole and finite
+        problem = incomplete(data, scenario.samples_total)
+        if problem:
+            raise RunFailed(f'{problem}; results kept in {results}')
     errors, coeffs = summarise(data, scenario, plant)
-    if len(data['index']) != scenario.samples_total and stop.signum is None:
-        say(f'warning: {len(data["index"])} of {scenario.samples_total} samples have an '
-            f'estimate')
     return RunResult(run_dir=run_dir, bag=bag, results=results, samples=len(monitor.samples),
                      estimates=len(monitor.estimates), errors=errors, coefficients=coeffs,
                      elapsed=elapsed, sample_count=monitor.sample_count,

@@ -12,9 +12,21 @@ rejected samples by reason, gaps, largest error, status.
 
 Faults (docs/failure.md):
 
-- a bad sample (wrong length, non-finite, stamp or index not increasing, beyond
-  ``identifier.limits``) is rejected by the core and changes nothing; it is counted by reason
-  (``rejected_<reason>``) and the status is WARN;
+- a bad sample (wrong length, non-finite, stamp or index not increasing, an implausible
+  jump, beyond ``identifier.limits``, of another run) is rejected and changes nothing; it is
+  counted by reason (``rejected_<reason>``, every reason always listed) and the status is
+  WARN. The cheap checks come first, in the callback, before the sample is held or
+  converted: run id, then lengths, then finiteness (on the message's buffer, no copy); so a
+  flood of NaN or wrong-length samples costs little and never reaches the join buffer;
+- runs (``PlantDescription.run_id``, set in every ``PlantSample``): a sample whose run id is
+  not the current description's is rejected (``foreign_run``), e.g. a stale sample of an
+  earlier run; a run id of 0 (unspecified) is accepted only while the description has none.
+  A description with a new run id is a new run (a plant simulator started again): the core
+  starts afresh from G0, H0 (parameter ``new_run: restart``) or from the last G, H
+  (``new_run: continue``), and the run's length (duration / dt) bounds the indices;
+- every sample received lands in exactly one counter: ``estimates_out``, ``rejected_<reason>``,
+  ``dropped_join_evicted`` (evicted from the join buffer) or ``buffered``; they add up to
+  ``samples_in`` (``unaccounted`` in ``/diagnostics`` says by how much they do not: 0);
 - samples missing (lost, or the node was down) are counted (``samples_missed``, also in
   every estimate); a gap beyond ``identifier.limits.max_gap`` restarts the integration
   (``gap_restarts``);
@@ -47,6 +59,9 @@ The gains (``identifier.C``, ``identifier.P``, ``identifier.Gamma``, ``identifie
 the change is validated by the core's rules, rejected with the reason if invalid, and
 applied at the next sample boundary (visible in ``gamma_gains``, ``lambda_gains`` and
 ``gains_revision`` of the estimates).
+
+Over 400 lines: one node wiring the core and the protocols to its topics, with the
+joining, run and diagnostics bookkeeping that belongs to no protocol of its own.
 """
 
 import dataclasses
@@ -71,6 +86,7 @@ from ebf_identifier.conversions import estimate_msg
 from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import Identifier
+from ebf_identifier.core.identifier import REJECT_REASONS
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.core.schema import is_live
 from ebf_identifier.nodes import lifecycle
@@ -89,6 +105,8 @@ _BUFFER_MAX = 1000
 _BUFFER_MAX_BYTES = 1 << 20
 #: Least time between two immediate ERROR diagnostics (divergences).
 _ERROR_DIAG_PERIOD = 0.2
+#: What a description with a new run id does to the estimate.
+NEW_RUN = ('restart', 'continue')
 
 
 class IdentifierNode(Node):
@@ -111,14 +129,22 @@ class IdentifierNode(Node):
                         'so the subscribers of the estimates (recorder, plant simulator, tools) '
                         'have matched this new publisher and miss none', read_only=True),
             low=0.0)
+        self.new_run = declare_node_parameter(self, 'new_run', 'restart', d(
+            description="a description with a new run id (the plant started again): "
+                        "'restart' from G0, H0 or 'continue' from the last G, H",
+            read_only=True), choices=NEW_RUN)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
+        #: the current run (PlantDescription.run_id; 0: unspecified) and its length
+        self.run_id = 0
+        self.samples_total = None
+        self.runs = 0
         #: the plant's sample period from its description (None: not received)
         self.plant_dt = None
         self.dt_mismatch = ''
         self.core = self._make_core()
         self.samples_in = 0
         self.estimates_out = 0
-        self.rejected: dict[str, int] = {}
+        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
         self.max_abs_error = np.zeros(self.core.config.n)
         self.last_index = None
         self.last_problem = ''
@@ -159,9 +185,9 @@ class IdentifierNode(Node):
         """``config`` with the plant's dt, once it is known."""
         return config if self.plant_dt is None else dataclasses.replace(config, dt=self.plant_dt)
 
-    def _make_core(self) -> Identifier:
-        return Identifier(self._core_config(self.scenario.identifier), A=self.scenario.A,
-                          B=self.scenario.B)
+    def _make_core(self, config=None) -> Identifier:
+        return Identifier(self._core_config(config or self.scenario.identifier),
+                          A=self.scenario.A, B=self.scenario.B, samples_total=self.samples_total)
 
     def _on_sample_info(self, msg: PlantSample, info) -> None:
         # two arguments: rclpy then passes the message info (source/receive timestamps)
@@ -177,6 +203,11 @@ class IdentifierNode(Node):
                 self._lag_max_run = max(self._lag_max_run, lag)
                 self._lag_sum += lag
                 self._lag_n += 1
+        try:
+            self._early_check(msg)
+        except SampleRejected as exc:
+            self._count_rejected(exc)
+            return
         if not self.core.started and not self.join.closed and (
                 len(self.join) or self._joining(msg) or self._description_pending()):
             if self.join.since is None:
@@ -191,6 +222,27 @@ class IdentifierNode(Node):
             return
         self._process(msg)
 
+    def _early_check(self, msg: PlantSample) -> None:
+        """The cheap checks, before a sample is held or converted: run, lengths, finiteness.
+
+        :raises SampleRejected: ``'foreign_run'``, ``'shape'``, ``'non_finite'``.
+        """
+        if self.run_id and msg.run_id != self.run_id:
+            raise SampleRejected('foreign_run', f'sample {msg.index}: run id {msg.run_id}, not '
+                                 f'the current run\'s {self.run_id} ({topics.DESCRIPTION})')
+        n, m = self.core.config.n, self.core.config.m
+        if len(msg.x) != n or len(msg.u) != m:
+            raise SampleRejected('shape', f'sample {msg.index}: expected x of length {n} and '
+                                 f'u of length {m}, got {len(msg.x)} and {len(msg.u)}')
+        # rclpy gives float64[] as array('d'): a view, no copy
+        if not (np.isfinite(np.frombuffer(msg.x)).all()
+                and np.isfinite(np.frombuffer(msg.u)).all()):
+            raise SampleRejected('non_finite', f'sample {msg.index}: non-finite x or u')
+
+    def _count_rejected(self, exc: SampleRejected) -> None:
+        self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1
+        self.last_problem = str(exc)
+
     def _joining(self, first: PlantSample) -> bool:
         """Whether a first sample ``first`` means joining a run that is going on."""
         return self.resume_enabled and first.index > 0
@@ -201,11 +253,12 @@ class IdentifierNode(Node):
 
     def _process(self, msg: PlantSample):
         try:
+            if self.run_id and msg.run_id != self.run_id:   # held before the description
+                self._early_check(msg)
             sample = sample_from_msg(msg, self.core.config.n, self.core.config.m)
             est = self.core.update(sample.t_ns, sample.x, sample.u, index=sample.index)
         except SampleRejected as exc:
-            self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1
-            self.last_problem = str(exc)
+            self._count_rejected(exc)
             return
         self.last_index = sample.index
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
@@ -247,15 +300,42 @@ class IdentifierNode(Node):
             self.get_logger().error(self.dt_mismatch)
         else:
             self.dt_mismatch = ''
-        changed = dt != self.plant_dt
-        self.plant_dt = dt
-        if changed and not self.core.started:
+        duration = float(msg.duration)
+        total = int(round(duration / dt)) + 1 if 0.0 < duration < float('inf') else None
+        run_id = int(msg.run_id)
+        # a first run id after samples without one is the same run, taken on
+        new_run = self.core.started and self.run_id != 0 and run_id != self.run_id
+        changed = dt != self.plant_dt or total != self.samples_total
+        self.plant_dt, self.samples_total, self.run_id = dt, total, run_id
+        if new_run:
+            self._start_new_run()
+        elif changed and not self.core.started:
             self.core = self._make_core()
         elif changed:
             self.core.set_config(self._core_config(self.scenario.identifier))
+            self.core.samples_total = total
         if self.dt_mismatch:
             self.publish_diagnostics()
         self._check_join()
+
+    def _start_new_run(self) -> None:
+        """A description with a new run id: identify the new run afresh (``new_run``)."""
+        old = self.core
+        config = self.scenario.identifier
+        if self.new_run == 'continue' and old.started:
+            s = old.state_vector()
+            n, m = old.config.n, old.config.m
+            G = s[n:n + n * n].reshape(n, n)
+            H = s[n + n * n:n + n * n + n * m].reshape(n, m)
+            config = config.replace(G0=G, H0=H)
+        self.core = self._make_core(config)
+        self.runs += 1
+        self.last_index = None
+        self.resumed_from = None
+        self.get_logger().warn(
+            f'new run {self.run_id} ({topics.DESCRIPTION}): identifying it afresh from '
+            f'{"the last G, H" if self.new_run == "continue" else "G0, H0"}; samples of '
+            f'other runs are rejected')
 
     def _start_buffered(self):
         """Resume from the resume message (if usable), then take the buffered samples."""
@@ -327,6 +407,9 @@ class IdentifierNode(Node):
         """``/diagnostics``: counters and the state of the identifier."""
         core = self.core
         rejected = sum(self.rejected.values())
+        dropped = self.join.evicted
+        # every sample received in exactly one counter
+        unaccounted = self.samples_in - (self.estimates_out + rejected + dropped + len(self.join))
         if core.divergences > self._div_reported:
             index, why = core.last_divergence
             level = DiagnosticStatus.ERROR
@@ -358,6 +441,9 @@ class IdentifierNode(Node):
             ('lag_max_run_ms', f'{self._lag_max_run:.3f}'),
             ('lag_mean_ms', f'{self._lag_sum / self._lag_n:.3f}' if self._lag_n else '0'),
             ('buffered', len(self.join)), ('join_evicted', self.join.evicted),
+            ('dropped_join_evicted', dropped), ('unaccounted', unaccounted),
+            ('run_id', self.run_id), ('runs', self.runs),
+            ('timeline_restarts', core.timeline_restarts),
             ('dt', repr(self.scenario.dt if self.plant_dt is None else self.plant_dt)),
         ]
         self._lag_max, self._lag_sum, self._lag_n = 0.0, 0.0, 0

@@ -31,6 +31,9 @@ acknowledges them, and the window opens again. The samples that went to the dead
 identifier are missed; the restarted one counts them. Only after ``ack_timeout`` s without
 any estimate does the run fail.
 
+Every start draws a new run id (``PlantDescription.run_id``, set in every sample), so an
+identifier that outlives this node identifies a restarted plant as a new run.
+
 The plant leaving its validity envelope (or becoming non-finite) stops the run before
 that sample is published: status FAILED with the reason, exit code 1.
 
@@ -63,6 +66,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
 from ebf_identifier.conversions import description_msg
+from ebf_identifier.conversions import new_run_id
 from ebf_identifier.conversions import sample_msg
 from ebf_identifier.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
@@ -125,7 +129,9 @@ class PlantSimulator(Node):
         self.pub_desc = self.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
         self.pub_status = self.create_publisher(RunStatus, topics.STATUS, qos.LATCHED)
         self.pub_resume = self.create_publisher(IdentifierEstimate, RESUME_TOPIC, qos.LATCHED)
-        self.pub_desc.publish(description_msg(self.scenario, self.sim.plant))
+        #: this start's run id, in the description and every sample (a restart is a new run)
+        self.run_id = new_run_id()
+        self.pub_desc.publish(description_msg(self.scenario, self.sim.plant, self.run_id))
         fast = self.mode == 'fast'
         self.flow = AckWindow(self.window)
         self.gate = StartGate({f'on {topics.SAMPLE}': self.wait_samples,
@@ -177,7 +183,7 @@ class PlantSimulator(Node):
 
     def _publish_next(self) -> bool:
         """Publish the pending sample and compute the one after; False at the end."""
-        self.pub_sample.publish(sample_msg(self._next, self.scenario.name))
+        self.pub_sample.publish(sample_msg(self._next, self.scenario.name, self.run_id))
         self.flow.sent(self._next.index)
         self.published += 1
         if self.sim.finished:
