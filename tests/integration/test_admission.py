@@ -1,0 +1,182 @@
+"""Sample admission on the real graph (issue 11): a far-future sample, a stale start
+sample, a plant simulator restarted under a running identifier, and the counters of a small
+flood adding up. Nodes are separate processes; the test side is an in-process rclpy node."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ebf_identifier import topics
+from ebf_identifier.scenario_io import load_scenario
+from tests.integration.graph import REPO
+from tests.integration.graph import scenario_copy
+from tests.integration.test_faults import exe
+from tests.integration.test_faults import Listener
+from tests.integration.test_faults import sample_stream
+
+pytestmark = pytest.mark.integration
+
+RUN = 0x5eed_0001
+STALE_RUN = 0x5eed_0000
+
+
+class Plant:
+    """A hand-made plant on the test node: a latched description of run ``RUN`` and a
+    sample publisher, matched with the identifier before anything is sent."""
+
+    def __init__(self, procs, graph, path, run_id=RUN):
+        from ebf_identifier_msgs.msg import PlantDescription
+        from ebf_identifier_msgs.msg import PlantSample
+        from ebf_identifier.conversions import description_msg
+        from ebf_identifier.nodes import qos
+        self.scenario = load_scenario(path)
+        self.run_id = run_id
+        procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
+                                   str(path), '-p', 'diagnostics_period:=0.2'])
+        self.listen = Listener(graph)
+        desc = graph.node.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
+        desc.publish(description_msg(self.scenario, self.scenario.make_plant(), run_id))
+        self.pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+        assert graph.spin_until(
+            lambda: self.pub.get_subscription_count() > 0 and desc.get_subscription_count() > 0
+            and self.listen.diagnostics
+            and self.listen.estimate_subscription.get_publisher_count() > 0,
+            30.0), procs.log('identifier')
+        # the identifier has the description (its run id) once it reports it
+        assert graph.spin_until(lambda: self.listen.last_diag()[2].get('run_id') == str(run_id),
+                                10.0), self.listen.last_diag()
+        self.graph = graph
+        self.sent = 0
+
+    def msg(self, sample, run_id=None):
+        from ebf_identifier.conversions import sample_msg
+        return sample_msg(sample, self.scenario.name,
+                          self.run_id if run_id is None else run_id)
+
+    def publish(self, msg):
+        self.pub.publish(msg)
+        self.sent += 1
+        self.graph.spin(0.001)
+
+    def settled(self, timeout=20.0) -> dict:
+        """The diagnostics once every sample sent is counted in."""
+        assert self.graph.spin_until(
+            lambda: self.listen.last_diag()[2].get('samples_in') == str(self.sent), timeout), (
+            self.sent, self.listen.last_diag())
+        return self.listen.last_diag()[2]
+
+
+def clean_estimates(scenario, samples, samples_total):
+    from ebf_identifier.conversions import sample_from_msg
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.core.identifier import Identifier
+    core = Identifier(scenario.identifier, A=scenario.A, B=scenario.B,
+                      samples_total=samples_total)
+    out = []
+    for s in samples:
+        k = sample_from_msg(sample_msg(s, scenario.name))
+        out.append(core.update(k.t_ns, k.x, k.u, index=k.index))
+    return out
+
+
+def test_far_future_sample_is_rejected_and_identification_goes_on(procs, graph):
+    """index 1e9, stamp 2e7 s: rejected as implausible; every later good sample estimated."""
+    from ebf_identifier.conversions import stamp_from_ns
+    plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
+    good = sample_stream(plant.scenario, 60)
+    for k, s in enumerate(good):
+        if k == 20:
+            rogue = plant.msg(s)
+            rogue.index = 10**9
+            rogue.header.stamp = stamp_from_ns(2 * 10**16)
+            plant.publish(rogue)
+        plant.publish(plant.msg(s))
+    values = plant.settled()
+    assert values['rejected_implausible_jump'] == '1'
+    assert graph.spin_until(lambda: len(plant.listen.raw) >= 60, 10.0), values
+    ests = plant.listen.estimates
+    assert [e.index for e in ests] == list(range(60))
+    ref = clean_estimates(plant.scenario, good, plant.scenario.samples_total)
+    assert all(np.array_equal(e.g, r.G.ravel()) for e, r in zip(ests, ref))
+
+
+def test_stale_start_sample_of_another_run_is_not_the_start(procs, graph):
+    """A stale ``index 0, t 0`` sample (of an earlier run) before the real first sample is
+    rejected as foreign_run; the estimates are those of the real run."""
+    plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
+    good = sample_stream(plant.scenario, 40)
+    stale = plant.msg(good[0], run_id=STALE_RUN)
+    stale.x = [v + 0.5 for v in stale.x]
+    plant.publish(stale)
+    for s in good:
+        plant.publish(plant.msg(s))
+    values = plant.settled()
+    assert values['rejected_foreign_run'] == '1' and values['rejected'] == '1'
+    assert graph.spin_until(lambda: len(plant.listen.raw) >= 40, 10.0), values
+    ests = plant.listen.estimates
+    ref = clean_estimates(plant.scenario, good, plant.scenario.samples_total)
+    assert [e.index for e in ests] == list(range(40))
+    assert all(np.array_equal(e.y, r.y) for e, r in zip(ests, ref))
+
+
+def test_every_sample_of_a_small_flood_is_in_exactly_one_counter(procs, graph):
+    """Good samples among NaN, wrong-length (1e5 floats), foreign-run and far-future ones:
+    the counters in /diagnostics add up to the number sent, and no good sample is lost."""
+    plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
+    good = sample_stream(plant.scenario, 50)
+    big = [0.0] * 100_000
+    rogue = {'non_finite': 0, 'shape': 0, 'foreign_run': 0, 'implausible_jump': 0}
+    for k, s in enumerate(good):
+        for _ in range(5):
+            m = plant.msg(s)
+            m.x[0] = math.nan
+            plant.publish(m)
+            rogue['non_finite'] += 1
+        m = plant.msg(s)
+        m.x = big
+        plant.publish(m)
+        rogue['shape'] += 1
+        plant.publish(plant.msg(s, run_id=STALE_RUN))
+        rogue['foreign_run'] += 1
+        if k % 10 == 5:
+            m = plant.msg(s)
+            m.index = s.index + 10**6
+            plant.publish(m)
+            rogue['implausible_jump'] += 1
+        plant.publish(plant.msg(s))
+    values = plant.settled()
+    counted = (int(values['estimates_out']) + int(values['dropped_join_evicted'])
+               + int(values['buffered'])
+               + sum(int(v) for k, v in values.items() if k.startswith('rejected_')
+                     and k != 'rejected_' and v.isdigit()))
+    assert counted == plant.sent and values['unaccounted'] == '0', values
+    assert int(values['rejected']) == sum(rogue.values())
+    for reason, count in rogue.items():
+        assert values[f'rejected_{reason}'] == str(count), (reason, values)
+    assert values['estimates_out'] == '50'
+
+
+def test_plant_simulator_restarted_under_a_running_identifier_is_identified(
+        procs, graph, tmp_path):
+    """Two plant simulators one after the other, one identifier: the second run (a new run
+    id) is identified afresh from G0, H0 and ends 0, as the first did."""
+    path = scenario_copy(tmp_path, 'spring_stiffness_step', **{'simulation.duration': 4.0})
+    scenario = load_scenario(path)
+    total = scenario.samples_total
+    listen = Listener(graph)
+    procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(path)])
+    for run in (1, 2):
+        sim = procs.start(f'plant_simulator_{run}', [
+            exe('plant_simulator'), '--ros-args', '--params-file', str(path),
+            '-p', 'mode:=fast', '-p', 'wait_for_estimate_subscribers:=2'])
+        assert graph.spin_until(lambda: sim.poll() is not None, 120.0), 'run did not end'
+        assert sim.returncode == 0, procs.log(f'plant_simulator_{run}')
+        assert graph.spin_until(lambda: len(listen.raw) >= run * total, 10.0), (
+            len(listen.raw), procs.log('identifier'))
+    ests = listen.estimates
+    first, second = ests[:total], ests[total:]
+    assert [e.index for e in second] == list(range(total))
+    # afresh: the second run's estimates are those of the first (the same plant, G0, H0)
+    assert all(np.array_equal(a.g, b.g) for a, b in zip(first, second))
+    assert graph.spin_until(lambda: listen.last_diag()[2].get('runs') == '1', 5.0)
