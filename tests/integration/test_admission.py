@@ -180,3 +180,31 @@ def test_plant_simulator_restarted_under_a_running_identifier_is_identified(
     # afresh: the second run's estimates are those of the first (the same plant, G0, H0)
     assert all(np.array_equal(a.g, b.g) for a, b in zip(first, second))
     assert graph.spin_until(lambda: listen.last_diag()[2].get('runs') == '1', 5.0)
+
+
+def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
+    """An identifier envelope (identifier.limits.x_max) that the plant's largest excursion
+    exceeds: those samples are rejected, the run completes (the later estimates open the
+    flow-control window) and, with estimates missing, ``run`` fails naming the first one
+    and keeps the results."""
+    from ebf_identifier.core.simulate import PlantSimulation
+    from ebf_identifier.orchestrate import RunFailed
+    from ebf_identifier.orchestrate import run_scenario
+    short = {'simulation.duration': 4.0}
+    scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
+    X = np.array([s.x for s in PlantSimulation(scenario)])
+    # a state whose peak is mid-run: a limit between its peak and its last 50 samples' peak
+    A = np.abs(X)
+    j = int(np.argmax(A.max(axis=0) / A[-50:].max(axis=0)))
+    x_max = 10 * A.max(axis=0) + 1.0
+    x_max[j] = 0.5 * (A[:, j].max() + A[-50:, j].max())
+    assert A[:, j].max() > 1.05 * A[-50:, j].max(), 'no state peaks mid-run'
+    first_bad = int(np.flatnonzero(A[:, j] > x_max[j])[0])
+    x_max = [float(v) for v in x_max]
+    path = scenario_copy(tmp_path, 'spring_stiffness_step', **short,
+                         **{'identifier.limits.x_max': x_max})
+    with pytest.raises(RunFailed, match=rf'^incomplete run: \d+ of {len(X)} samples have an '
+                       rf'estimate \(first missing: sample {first_bad}\); results kept in '):
+        run_scenario(str(path), mode='fast', out_root=tmp_path / 'runs', domain_id=domain,
+                     record=False)
+    assert list((tmp_path / 'runs').glob('*/results.npz'))
