@@ -7,12 +7,6 @@ std_msgs/Header header
 # Scenario name, e.g. "ebf_sinusoid".
 string scenario
 
-# This run of the plant: non-zero, drawn anew at every start of the publisher (the plant
-# simulator: 64 random bits), and set in every PlantSample of the run (PlantSample.run_id).
-# A new run id is a new run for the identifier. 0: unspecified (samples are then not
-# checked for their run).
-uint64 run_id
-
 # Plant model: "spring" (eq. 36) or "ebf_stol" (appendix A).
 string plant
 
@@ -47,3 +41,10 @@ float64[] parameter_values
 
 # The complete scenario as a ROS 2 parameter file (YAML text), for provenance.
 string scenario_yaml
+
+# Last, so that a bag recorded before the field existed keeps its layout up to here.
+# This run of the plant: non-zero, drawn anew at every start of the publisher (the plant
+# simulator: 64 random bits), and set in every PlantSample of the run (PlantSample.run_id).
+# A new run id is a new run for the identifier. 0: unspecified (samples are then not
+# checked for their run).
+uint64 run_id

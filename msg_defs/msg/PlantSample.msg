@@ -12,14 +12,6 @@ std_msgs/Header header
 # Sample index k, 0 at the start of the control program.
 uint64 index
 
-# The run this sample belongs to: the run_id of the publisher's PlantDescription. A publisher
-# draws a new non-zero run id every time it starts (the plant simulator: 64 random bits),
-# publishes it in its latched PlantDescription and sets it in every sample. An identifier
-# rejects samples of another run than the current description's ("foreign_run"), and takes
-# a description with a new run id as a new run, identified afresh. 0 means "unspecified":
-# accepted only while no description with a run id has been received.
-uint64 run_id
-
 # State perturbation x - x_ref, length n (units per PlantDescription.state_units).
 float64[] x
 
@@ -31,3 +23,12 @@ float64[] x_abs
 
 # Absolute input, length m.
 float64[] u_abs
+
+# Last, so that a bag recorded before the field existed keeps its layout up to here.
+# The run this sample belongs to: the run_id of the publisher's PlantDescription. A publisher
+# draws a new non-zero run id every time it starts (the plant simulator: 64 random bits),
+# publishes it in its latched PlantDescription and sets it in every sample. An identifier
+# rejects samples of another run than the current description's ("foreign_run"), and takes
+# a description with a new run id as a new run, identified afresh. 0 means "unspecified":
+# accepted only while no description with a run id has been received.
+uint64 run_id
