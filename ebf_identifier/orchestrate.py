@@ -19,7 +19,8 @@ Everything a run writes goes to a new folder ``<out>/<scenario>-<date>-<time>/``
 ``<scenario>/`` (the bag), ``logs/<node>.log``, ``scenario.yaml`` (the file it ran),
 ``results.npz`` (read from the bag by :func:`~ebf_identifier.bag.history.history_from_bag`;
 without a bag, what the monitor saw) and, when the report issue's code is present, the
-report.
+report. (Over 400 lines: a run's one sequence -- start, watch, stop, collect -- with its
+failure paths reads best in one module.)
 """
 
 from dataclasses import dataclass
@@ -38,6 +39,8 @@ from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
+from ebf_identifier.live_view import LiveView
+from ebf_identifier.live_view import monitor_snapshot
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
 from ebf_identifier.paths import fresh_dir
@@ -127,6 +130,7 @@ class _Monitor:
         from ebf_identifier_msgs.msg import IdentifierEstimate
         from ebf_identifier_msgs.msg import PlantSample
         from ebf_identifier_msgs.msg import RunStatus
+        from diagnostic_msgs.msg import DiagnosticArray
         from ebf_identifier import topics
         from ebf_identifier.nodes import qos
         self._rclpy = rclpy
@@ -143,6 +147,9 @@ class _Monitor:
         self.estimate_times: list[float] = []     # steady-clock receive times, s
         self.status = None
         self.RunStatus = RunStatus
+        self.diagnostics: dict[str, object] = {}     # latest status by name, for the view
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+                                      qos.DIAGNOSTICS)
         self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample,
                                       qos.STREAM_DEEP)
         self.node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self._on_estimate,
@@ -157,6 +164,10 @@ class _Monitor:
         self.estimate_count += 1
         self.estimate_times.append(time.monotonic())
         self.estimates[msg.index] = msg
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            self.diagnostics[status.name] = status
 
     def _on_status(self, msg):
         self.status = msg
@@ -232,7 +243,7 @@ def _recorders_started_before(monitor, procs, own: int, deadline: float) -> int:
 
 def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                  domain_id: int | None = None, record: bool = True, localhost_only: bool = True,
-                 timeout: float | None = None, echo=print) -> RunResult:
+                 timeout: float | None = None, echo=print, live: bool = False) -> RunResult:
     """Run a scenario end to end on a real graph; see the module docstring.
 
     :param scenario_path: scenario name or file.
@@ -243,6 +254,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :param localhost_only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the loopback Fast DDS
         profile (unless FASTRTPS_DEFAULT_PROFILES_FILE is set); else SUBNET, without it.
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
+    :param live: in realtime mode, the live view (:mod:`ebf_identifier.live_view`) on a
+        terminal stdout; else a progress line through ``echo`` every 5 s.
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
@@ -282,7 +295,14 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                          t_start + timeout)
             say(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
                 f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
-            _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, say)
+            title = f'run {scenario.name} ({mode} mode, ROS domain {domain_id})'
+            view = LiveView(lambda: monitor_snapshot(
+                monitor, title, time.monotonic() - t_start, scenario.samples_total, plant,
+                scenario.identifier.varying()), live=live and mode == 'realtime', say=say)
+            try:
+                _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, view)
+            finally:
+                view.close()
             # in this order: no new sample, the last estimate, then the bag is closed
             procs.stop(['plant_simulator', 'identifier', 'recorder'])
             bad = procs.failed()
@@ -331,13 +351,12 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline) -
         '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
 
 
-def _watch(procs, monitor, total, timeout, t_start, stop, say) -> None:
+def _watch(procs, monitor, total, timeout, t_start, stop, view) -> None:
     """Spin the monitor until the plant has finished and every estimate is in, or a stop.
 
     :raises RunFailed: a node failed, or the run took longer than ``timeout`` s.
     """
     sim = procs.procs['plant_simulator']
-    last_report = time.monotonic()
     t_sim_end = None
     while stop.signum is None:
         monitor.spin(0.05)
@@ -354,9 +373,7 @@ def _watch(procs, monitor, total, timeout, t_start, stop, say) -> None:
         if time.monotonic() - t_start > timeout:
             raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
                             f'/{total} estimates)')
-        if time.monotonic() - last_report > 5.0:
-            last_report = time.monotonic()
-            say(f'  {len(monitor.estimates)}/{total} estimates')
+        view.update()
 
 
 def _quiet_on_closed_terminal(echo):

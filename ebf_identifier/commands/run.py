@@ -22,6 +22,9 @@ def add_arguments(parser):
                         help='discover nodes on the subnet too (default: this machine only)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
+    parser.add_argument('--no-live', action='store_true',
+                        help='realtime mode: no live view, a progress line every 5 s (the '
+                             'default when stdout is not a terminal)')
 
 
 def main(args) -> int:
@@ -33,7 +36,8 @@ def main(args) -> int:
     from ebf_identifier.scenario_io import load_scenario
     result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                           domain_id=args.domain_id, record=not args.no_record,
-                          localhost_only=not args.subnet, timeout=args.timeout)
+                          localhost_only=not args.subnet, timeout=args.timeout,
+                          live=not args.no_live)
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',
