@@ -190,9 +190,9 @@ def render_frame(snap: Snapshot, width: int = 80, height: int = 40) -> list[str]
 
 
 def plain_line(snap: Snapshot) -> str:
-    """The progress line printed where there is no terminal (a log, a pipe)."""
-    lag = '' if snap.lag_samples is None else f', {snap.lag_samples} samples behind'
-    return f'  {snap.done}/{snap.total} estimates, {snap.rate:.1f}/s{lag}'
+    """The progress line printed where there is no terminal (a log, a pipe), as before the
+    live view: ``'  N/M estimates'`` (scripts and tests read it)."""
+    return f'  {snap.done}/{snap.total} estimates'
 
 
 class LiveView:

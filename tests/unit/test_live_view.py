@@ -117,4 +117,4 @@ def test_view_falls_back_to_plain_lines(live, stream):
                     plain_period=0.0, say=said.append)
     view.update()
     view.close()
-    assert said == ['  4/10 estimates, 0.0/s'] and out.getvalue() == ''
+    assert said == ['  4/10 estimates'] and out.getvalue() == ''
