@@ -52,6 +52,12 @@ def _common() -> argparse.ArgumentParser:
     return common
 
 
+def _group(groups, name: str, help_text: str):
+    """The sub-parsers of the verbs of group ``name`` (``topic``, ``param``...)."""
+    return groups.add_parser(name, help=help_text).add_subparsers(
+        dest='ros_verb', metavar='VERB', required=True)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the nested verbs of ``ros`` (``topic list``, ``param set``, ...).
 
@@ -69,8 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                            help='s to wait for the node and its answer (default 5)')
     groups = parser.add_subparsers(dest='ros_group', metavar='GROUP', required=True)
 
-    topic = groups.add_parser('topic', help='topics of the graph').add_subparsers(
-        dest='ros_verb', metavar='VERB', required=True)
+    topic = _group(groups, 'topic', 'topics of the graph')
     p = topic.add_parser('list', parents=[common, spin], help='list the topics')
     p.add_argument('-t', '--show-types', action='store_true', help='show the types too')
     p.add_argument('-c', '--count-topics', action='store_true',
@@ -104,16 +109,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help='exit after S s')
     p.set_defaults(_ros_main=_topic_hz)
 
-    node = groups.add_parser('node', help='nodes of the graph').add_subparsers(
-        dest='ros_verb', metavar='VERB', required=True)
+    node = _group(groups, 'node', 'nodes of the graph')
     p = node.add_parser('list', parents=[common, spin], help='list the nodes')
     p.add_argument('-a', '--all', action='store_true', help='hidden nodes too')
     p.add_argument('-c', '--count-nodes', action='store_true',
                    help='only print the number of nodes')
     p.set_defaults(_ros_main=_node_list)
 
-    param = groups.add_parser('param', help='parameters of a node').add_subparsers(
-        dest='ros_verb', metavar='VERB', required=True)
+    param = _group(groups, 'param', 'parameters of a node')
     p = param.add_parser('list', parents=[common, spin, node_wait],
                          help='list the parameters of a node (of every node without NODE)')
     p.add_argument('node_name', nargs='?', help='node (e.g. /identifier)')
@@ -133,8 +136,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                  'true, text')
     p.set_defaults(_ros_main=_param_set)
 
-    bag = groups.add_parser('bag', help='bags').add_subparsers(
-        dest='ros_verb', metavar='VERB', required=True)
+    bag = _group(groups, 'bag', 'bags')
     p = bag.add_parser('info', help=info_command.HELP)
     info_command.add_arguments(p)
     p.set_defaults(_ros_main=info_command.main)
@@ -150,10 +152,15 @@ def _graph(args):
     return GraphNode(args.domain_id)
 
 
-def _topic_list(args) -> int:
+def _after_discovery(args, query):
+    """``query(graph)`` once ``--spin-time`` of discovery has passed."""
     with _graph(args) as graph:
         graph.discover(args.spin_time)
-        topics = graph.topics(include_hidden=args.include_hidden_topics)
+        return query(graph)
+
+
+def _topic_list(args) -> int:
+    topics = _after_discovery(args, lambda g: g.topics(args.include_hidden_topics))
     if args.count_topics:
         print(len(topics))
     for name, types in ([] if args.count_topics else topics):
@@ -162,9 +169,7 @@ def _topic_list(args) -> int:
 
 
 def _node_list(args) -> int:
-    with _graph(args) as graph:
-        graph.discover(args.spin_time)
-        names = graph.node_names(include_hidden=args.all)
+    names = _after_discovery(args, lambda g: g.node_names(args.all))
     if args.count_nodes:
         print(len(names))
     elif names:

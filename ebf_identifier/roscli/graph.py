@@ -157,23 +157,14 @@ def echo_qos(node, topic: str, stream=sys.stderr) -> QoSProfile:
     offers = [info.qos_profile for info in node.get_publishers_info_by_topic(topic)]
     if not offers:
         return profile
-    reliable = sum(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
-    latched = sum(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
-    if reliable == len(offers):
-        profile.reliability = ReliabilityPolicy.RELIABLE
-    else:
-        if reliable:
-            print('Some, but not all, publishers are offering QoSReliabilityPolicy.RELIABLE. '
-                  'Falling back to QoSReliabilityPolicy.BEST_EFFORT as it will connect to all '
+    for field, wanted, fallback in (
+            ('reliability', ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT),
+            ('durability', DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE)):
+        offering = sum(getattr(q, field) == wanted for q in offers)
+        if 0 < offering < len(offers):
+            policy = type(wanted).__name__.replace('Policy', '')
+            print(f'Some, but not all, publishers are offering QoS{policy}Policy.{wanted.name}. '
+                  f'Falling back to QoS{policy}Policy.{fallback.name} as it will connect to all '
                   'publishers', file=stream)
-        profile.reliability = ReliabilityPolicy.BEST_EFFORT
-    if latched == len(offers):
-        profile.durability = DurabilityPolicy.TRANSIENT_LOCAL
-    else:
-        if latched:
-            print('Some, but not all, publishers are offering '
-                  'QoSDurabilityPolicy.TRANSIENT_LOCAL. Falling back to '
-                  'QoSDurabilityPolicy.VOLATILE as it will connect to all publishers',
-                  file=stream)
-        profile.durability = DurabilityPolicy.VOLATILE
+        setattr(profile, field, wanted if offering == len(offers) else fallback)
     return profile
