@@ -239,6 +239,7 @@ def _topic_hz(args) -> int:
 
 
 def _param_list(args) -> int:
+    from ebf_identifier.errors import UserError
     from ebf_identifier.roscli.graph import absolute_node_name
     from ebf_identifier.roscli.params import describe_parameters
     from ebf_identifier.roscli.params import list_parameters
@@ -251,7 +252,14 @@ def _param_list(args) -> int:
             graph.discover(args.spin_time)
             nodes = graph.node_names()
         for node in nodes:
-            names = list_parameters(graph, node, args.param_prefixes, args.timeout)
+            try:
+                names = list_parameters(graph, node, args.param_prefixes, args.timeout)
+            except UserError as exc:
+                if args.node_name:
+                    raise
+                # every node listed: one without parameter services does not end the list
+                print(f'{node}: {exc}', file=sys.stderr)
+                continue
             if not args.node_name and names:
                 print(f'{node}:')
             types = {}

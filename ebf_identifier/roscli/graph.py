@@ -28,7 +28,7 @@ __all__ = ['GraphNode', 'absolute_node_name', 'echo_qos']
 
 #: ros2cli's ``--spin-time`` default, s
 DEFAULT_SPIN_TIME = 0.5
-#: s a listing waits on for a first other node once ``spin_time`` has passed without one
+#: s a listing waits on, after ``spin_time``, for the nodes it knows to be known whole
 DISCOVERY_PATIENCE = 4.0
 
 
@@ -79,18 +79,26 @@ class GraphNode:
     def discover(self, spin_time: float) -> None:
         """Spin ``spin_time`` s for discovery before a listing, as ros2cli's ``--spin-time``.
 
-        A participant's first announcements can all go unanswered (the next ones come 3 s
-        later in Fast DDS), so while no other node is known it waits on, at most
-        :data:`DISCOVERY_PATIENCE` s, and then ``spin_time`` s more for the rest.
+        On a busy machine that is not always enough: a participant's first announcements
+        can go unanswered (Fast DDS repeats them 3 s later), and a node's name can be known
+        before its endpoints. So it waits on, at most :data:`DISCOVERY_PATIENCE` s, until
+        another node is known and every node known has its publishers known too (every
+        rclpy or rclcpp node has at least ``/rosout``).
         """
         self.spin_for(spin_time)
+        self.spin_until(self._discovered, DISCOVERY_PATIENCE)
+
+    def _discovered(self) -> bool:
         own = self.node.get_fully_qualified_name()
-
-        def others() -> bool:
-            return any(n != own for n in self.node_names(include_hidden=True))
-
-        if not others() and self.spin_until(others, DISCOVERY_PATIENCE):
-            self.spin_for(spin_time)
+        others = [(name, ns) for name, ns in self.node.get_node_names_and_namespaces()
+                  if ns.rstrip('/') + '/' + name != own]
+        for name, ns in others:
+            try:
+                if not self.node.get_publisher_names_and_types_by_node(name, ns):
+                    return False
+            except RuntimeError:
+                pass          # gone meanwhile (rclpy's NodeNameNonExistentError)
+        return bool(others)
 
     def spin_until(self, predicate, timeout: float | None) -> bool:
         """Spin until ``predicate()`` is true or ``timeout`` s (None: forever) have passed."""

@@ -23,6 +23,8 @@ pytestmark = pytest.mark.integration
 
 SCENARIO = REPO / 'config' / 'spring_stiffness_step.yaml'
 DT_NS = 20_000_000                                   # simulation.dt = 0.02 s
+#: the nodes of the module's graph besides a command's own
+NODES = ['/identifier', '/ros_commands_test']
 
 
 @pytest.fixture(scope='module')
@@ -44,16 +46,33 @@ def live(module_domain, tmp_path_factory):
         procs.close()
 
 
-def ros(live, *args, timeout=60.0) -> subprocess.CompletedProcess:
-    """Run ``python -m ebf_identifier ros ARGS`` on the module's domain, spinning meanwhile."""
+def ros(live, *args, timeout=60.0, env_domain=None) -> subprocess.CompletedProcess:
+    """Run ``python -m ebf_identifier ros ARGS`` with ROS_DOMAIN_ID the module's domain (or
+    ``env_domain``), spinning this process's node meanwhile."""
     graph, _, domain = live
     p = subprocess.Popen([sys.executable, '-m', 'ebf_identifier', 'ros', *args],
-                         env=node_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         env=node_env(domain if env_domain is None else env_domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     # this process's node keeps answering discovery (and publishing) while it runs
     assert graph.spin_until(lambda: p.poll() is not None, timeout), f'ros {args} hangs'
     out, err = p.communicate()
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+def listing(live, *args, shows=(), **kw) -> subprocess.CompletedProcess:
+    """A listing command, run again (at most 5 times) until its output names ``shows``.
+
+    Without a daemon each command discovers the graph anew in its ``--spin-time``; on a
+    loaded machine a participant's first announcements can go unanswered for a few seconds
+    (the case ros2cli's daemon exists for). A test compares a listing only once the command
+    has discovered the nodes this module started.
+    """
+    for _ in range(5):
+        result = ros(live, *args, **kw)
+        assert result.returncode == 0, result.stderr
+        if all(name in result.stdout for name in shows):
+            break
+    return result
 
 
 def _visible(names_and_types):
@@ -63,27 +82,31 @@ def _visible(names_and_types):
 
 def test_topic_list_shows_what_the_graph_api_reports(live):
     graph = live[0]
-    result = ros(live, 'topic', 'list', '-t', '--spin-time', '2')
-    assert result.returncode == 0, result.stderr
+    result = listing(live, 'topic', 'list', '-t', '--spin-time', '2',
+                     shows=['/ebf/identifier/estimate'])
     listed = set()
     for line in result.stdout.splitlines():
         name, types = line.split(' [', 1)
         listed.add((name, tuple(types.rstrip(']').split(', '))))
     assert listed == _visible(graph.node.get_topic_names_and_types())
     assert ('/ebf/identifier/estimate', ('ebf_identifier_msgs/msg/IdentifierEstimate',)) in listed
-    plain = ros(live, 'topic', 'list', '--spin-time', '2').stdout.splitlines()
+    plain = listing(live, 'topic', 'list', '--spin-time', '2',
+                    shows=['/ebf/identifier/estimate']).stdout.splitlines()
     assert plain == sorted(name for name, _ in listed)
 
 
 def test_node_list_shows_what_the_graph_api_reports(live):
     graph = live[0]
-    result = ros(live, 'node', 'list', '--spin-time', '2')
-    assert result.returncode == 0, result.stderr
+    result = listing(live, 'node', 'list', '--spin-time', '2', shows=NODES)
     expected = sorted(ns.rstrip('/') + '/' + name
                       for name, ns in graph.node.get_node_names_and_namespaces()
                       if not name.startswith('_'))
     assert result.stdout.splitlines() == expected
     assert '/identifier' in expected and '/ros_commands_test' in expected
+    # --domain-id wins over ROS_DOMAIN_ID (domain 0 is no test's)
+    chosen = listing(live, 'node', 'list', '--spin-time', '2', '--domain-id', str(live[2]),
+                     env_domain=0, shows=NODES)
+    assert chosen.stdout.splitlines() == expected, chosen.stderr
 
 
 def _messages(text: str) -> list:
@@ -165,6 +188,10 @@ def test_param_list_and_get_show_what_the_services_answer(live):
         assert got.stdout == f'{label} {value}\n'
     typed = ros(live, 'param', 'list', 'identifier', '--param-type').stdout
     assert '  identifier.Gamma (type: double array)\n' in typed
+    # without a node: every node's, under its name
+    everything = listing(live, 'param', 'list', '--spin-time', '2',
+                         shows=[f'{n}:\n' for n in NODES]).stdout
+    assert '/identifier:\n' + listed.stdout in everything and '/ros_commands_test:\n' in everything
 
 
 def test_param_get_of_a_missing_node_is_one_line(live):
