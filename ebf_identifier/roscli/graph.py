@@ -26,8 +26,6 @@ from ebf_identifier.errors import UserError
 
 __all__ = ['GraphNode', 'absolute_node_name', 'echo_qos']
 
-#: ros2cli's ``--spin-time`` default, s
-DEFAULT_SPIN_TIME = 0.5
 #: s a listing waits on, after ``spin_time``, for the nodes it knows to be known whole
 DISCOVERY_PATIENCE = 4.0
 
