@@ -44,6 +44,9 @@ def add_arguments(parser):
                         help='also serve the live view to the Foxglove app (foxglove_bridge '
                              f'node) on HOST:PORT, default {FOXGLOVE_ADDRESS}: this machine '
                              'only; 0.0.0.0:PORT serves every network, without authentication')
+    parser.add_argument('--no-live', action='store_true',
+                        help='realtime mode: no live view, a progress line every 5 s (the '
+                             'default when stdout is not a terminal)')
 
 
 def main(args) -> int:
@@ -60,7 +63,7 @@ def main(args) -> int:
         result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                               domain_id=args.domain_id, record=not args.no_record,
                               localhost_only=not args.subnet, timeout=args.timeout,
-                              foxglove=_host_port(args.foxglove))
+                              foxglove=_host_port(args.foxglove), live=not args.no_live)
     except RunFailed as exc:
         raise RunFailed(one_line_failure(str(exc))) from None
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
