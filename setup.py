@@ -31,6 +31,7 @@ setup(
             'identifier = ebf_identifier.nodes.identifier:main',
             'recorder = ebf_identifier.nodes.recorder:main',
             'replayer = ebf_identifier.nodes.replayer:main',
+            'topic_adapter = ebf_identifier.nodes.topic_adapter:main',
             'ebf_identifier = ebf_identifier.cli:main',
         ],
     },

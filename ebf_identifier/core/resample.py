@@ -212,3 +212,70 @@ class Reference:
     def _split(self, point: GridPoint) -> tuple:
         x_abs, u_abs = point.values[:self.n], point.values[self.n:]
         return point, x_abs, u_abs, x_abs - self.x_ref, u_abs - self.u_ref
+
+
+class Adapter:
+    """A mapping applied to a stream of messages: values -> grid -> reference -> samples.
+
+    The one path of the ``topic_adapter`` node and of ``identify`` on a bag. Messages may be
+    any objects with the mapped fields (rclpy messages, decoded bag messages).
+
+    :param mapping: a :class:`~ebf_identifier.core.mapping.Mapping`.
+    :param header_topics: the topics whose signals take their time from ``header.stamp``
+        (the others from the receive time passed to :meth:`message`).
+    """
+
+    def __init__(self, mapping, header_topics=()):
+        self.mapping = mapping
+        self.header_topics = frozenset(header_topics)
+        self.resampler = Resampler([s.name for s in mapping.signals],
+                                   [s.rule for s in mapping.signals], mapping.dt,
+                                   mapping.staleness)
+        self.reference = Reference(mapping.n, mapping.x_ref, mapping.u_ref,
+                                   mapping.reference_seconds)
+        self._by_topic = {}
+        for s in mapping.signals:
+            self._by_topic.setdefault(s.topic, []).append(s)
+        #: messages whose mapped field could not be read, by signal; and the last reason
+        self.bad_field = Counter()
+        self.last_bad_field = ''
+        #: grid times that made no sample, by reason (``'stale: theta'``)
+        self.missed = Counter()
+
+    def message(self, topic: str, msg, receive_ns: int) -> list[tuple]:
+        """Take one message of ``topic``; return the samples that are ready.
+
+        :param receive_ns: its receive time, ns (a node's clock, a bag's log time).
+        :returns: ``[(point, x_abs, u_abs, x, u), ...]`` (:class:`Reference.push`).
+        """
+        if topic in self.header_topics:
+            stamp = msg.header.stamp
+            t_ns = int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+        else:
+            t_ns = int(receive_ns)
+        for s in self._by_topic.get(topic, ()):
+            try:
+                value = s.value(msg)
+            except (LookupError, TypeError, ValueError) as exc:
+                self.bad_field[s.name] += 1
+                self.last_bad_field = f'{s.topic} {s.field} ({s.name}): {exc}'
+                continue
+            self.resampler.add(s.name, t_ns, value)
+        return self._release(self.resampler.ready())
+
+    def tick(self, now_ns: int) -> list[tuple]:
+        """Decide the grid times older than ``now - staleness`` (signals that went silent)."""
+        return self._release(self.resampler.ready(now_ns))
+
+    def finish(self) -> list[tuple]:
+        """End of data: the samples still held for the reference estimate."""
+        return self.reference.finish()
+
+    def _release(self, points) -> list[tuple]:
+        out = []
+        for p in points:
+            if p.values is None:
+                self.missed[p.reason] += 1
+            else:
+                out += self.reference.push(p)
+        return out

@@ -41,3 +41,8 @@ float64[] parameter_values
 
 # The complete scenario as a ROS 2 parameter file (YAML text), for provenance.
 string scenario_yaml
+
+# Where each state's and input's time comes from (length n + m, states then inputs), e.g.
+# "header.stamp of /joint_states" or "receive time of /cmd" (the topic_adapter); empty for
+# the plant simulator, whose samples are stamped with simulation time.
+string[] time_sources

@@ -81,6 +81,9 @@ RUNS = {
                         r'no subscribers after 0.5 s', 1),
     'recorder': (['-p', 'output:={tmp}/bag'], r'[Rr]ecording', 0),
     'replayer': (['-p', 'bag:={tmp}/no_such_bag'], r'no_such_bag', None),
+    # a mapping file beside the scenario (whose parameters it does not declare)
+    'topic_adapter': (['--params-file', str(REPO / 'examples' / 'cart_pendulum_mapping.yaml')],
+                      r'mapping cart_pendulum: n = 4, m = 1 from 2 topic\(s\)', 0),
 }
 
 
