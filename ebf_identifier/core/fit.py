@@ -1,0 +1,110 @@
+"""A linear model fitted from data, for systems whose A and B nobody knows.
+
+The identifier's errors are compared against a linear model (``x_linear``). For the thesis's
+plants it is the linearisation at the reference; for a mapped system (topics, a foreign bag)
+it is fitted here by least squares on a training window of samples:
+
+    x[k+1] = Phi x[k] + Gamma_d u[k]                    (discrete, zero-order hold)
+    [Phi Gamma_d] = argmin sum_k |x[k+1] - Phi x[k] - Gamma_d u[k]|^2
+
+and converted to continuous time by the zero-order-hold relation
+
+    Phi = exp(A dt),   Gamma_d = A^-1 (Phi - I) B   =>   A = log(Phi) / dt,
+    B = (Phi - I)^-1 A Gamma_d
+
+The matrix logarithm is the principal one, from the eigendecomposition
+``Phi = V diag(lambda) V^-1`` (``log Phi = V diag(log lambda) V^-1``), so the core needs numpy
+only. It does not exist as a real matrix when Phi has a real eigenvalue <= 0 (no continuous
+system sampled at dt gives that), nor reliably when Phi is defective; either is a
+:class:`FitError` saying so, and the caller leaves the comparison out.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ['FitError', 'LinearFit', 'fit_linear', 'logm_eig']
+
+
+class FitError(ValueError):
+    """No linear model can be fitted (too few samples, rank, Phi without a real logarithm)."""
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """A fitted linear model: continuous ``A`` (n, n) 1/s and ``B`` (n, m), and its source.
+
+    :ivar Phi: (n, n) the discrete state matrix.
+    :ivar Gamma_d: (n, m) the discrete input matrix.
+    :ivar samples: number of (x[k], u[k], x[k+1]) triples fitted.
+    :ivar residual_rms: (n,) rms one-step residual per state, units of the states.
+    :ivar description: one line for the report, e.g. ``'least squares on samples 0..999'``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    Phi: np.ndarray
+    Gamma_d: np.ndarray
+    samples: int
+    residual_rms: np.ndarray
+    description: str
+
+
+def logm_eig(M: np.ndarray) -> np.ndarray:
+    """The principal real logarithm of a diagonalisable matrix with no real eigenvalue <= 0.
+
+    :raises FitError: a real eigenvalue <= 0, or eigenvectors too close to dependent.
+    """
+    lam, V = np.linalg.eig(M)
+    bad = lam[(np.abs(lam.imag) <= 1e-12 * max(1.0, np.abs(lam).max())) & (lam.real <= 0)]
+    if bad.size:
+        raise FitError(f'Phi has the real eigenvalue {bad.real[0]:.4g} <= 0: no continuous '
+                       'linear model sampled at dt gives that (no real matrix logarithm)')
+    if np.linalg.cond(V) > 1e10:
+        raise FitError('Phi is defective (its eigenvectors are nearly dependent): no '
+                       'matrix logarithm from its eigendecomposition')
+    # log Phi = V diag(log lambda) V^-1
+    L = (V * np.log(lam.astype(complex))) @ np.linalg.inv(V)
+    return L.real
+
+
+def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None) -> LinearFit:
+    """Fit ``x[k+1] = Phi x[k] + Gamma_d u[k]`` by least squares; convert to A, B.
+
+    :param X: (N, n) state perturbations on the grid of ``dt``.
+    :param U: (N, m) input perturbations.
+    :param dt: the step, s.
+    :param train: ``slice`` of samples to fit on (default: all); pairs (k, k+1) inside it.
+    :raises FitError: fewer samples than unknowns, a rank-deficient window (an input or
+        state that does not move), or a Phi without a real logarithm.
+    """
+    X = np.asarray(X, dtype=float)
+    U = np.asarray(U, dtype=float)
+    train = train or slice(0, len(X))
+    Xw, Uw = X[train], U[train]
+    n, m = X.shape[1], U.shape[1]
+    N = len(Xw) - 1
+    start = train.start or 0
+    if N < n + m:
+        raise FitError(f'{N} sample pairs in the training window, fewer than the n + m = '
+                       f'{n + m} unknowns per state')
+    Z = np.hstack([Xw[:-1], Uw[:-1]])                  # (N, n + m)
+    rank = np.linalg.matrix_rank(Z)
+    if rank < n + m:
+        raise FitError(f'the training window (samples {start}..{start + N}) has rank {rank} '
+                       f'< n + m = {n + m}: a state or input that does not move')
+    # [Phi Gamma_d]^T = argmin |Z theta - X[k+1]|^2
+    theta, *_ = np.linalg.lstsq(Z, Xw[1:], rcond=None)
+    Phi, Gd = theta[:n].T, theta[n:].T
+    residual = Xw[1:] - Z @ theta
+    A = logm_eig(Phi) / dt
+    I = np.eye(n)
+    if np.linalg.cond(Phi - I) > 1e12:
+        raise FitError('Phi has an eigenvalue at 1 (an integrator): B is not determined by '
+                       'the zero-order-hold relation')
+    # ZOH: Gamma_d = A^-1 (Phi - I) B  =>  B = (Phi - I)^-1 A Gamma_d
+    B = np.linalg.solve(Phi - I, A @ Gd)
+    return LinearFit(A=A, B=B, Phi=Phi, Gamma_d=Gd, samples=N,
+                     residual_rms=np.sqrt(np.mean(residual ** 2, axis=0)),
+                     description=f'least squares on samples {start}..{start + N} '
+                                 f'(x[k+1] = Phi x[k] + Gamma_d u[k], ZOH to continuous)')
