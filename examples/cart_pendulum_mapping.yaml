@@ -11,7 +11,8 @@
       time: auto          # JointState has a header: its stamp; Float64MultiArray: receive time
       states: [p, theta, v, omega]
       inputs: [F]
-      reference: {mode: estimate, seconds: 1.0}
+      # the vehicle starts at rest, hanging: that equilibrium is the reference
+      reference: {mode: given, x_ref: [0.0, 0.0, 0.0, 0.0], u_ref: [0.0]}
       signal:
         p: {topic: /cart/joint_states, type: sensor_msgs/msg/JointState, field: 'position[0]',
             unit: m, rule: linear}

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['FitError', 'LinearFit', 'fit_linear', 'logm_eig']
+__all__ = ['FitError', 'LinearFit', 'fit_linear', 'free_run_error', 'logm_eig']
 
 
 class FitError(ValueError):
@@ -108,3 +108,36 @@ def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None) -> LinearFit
                      residual_rms=np.sqrt(np.mean(residual ** 2, axis=0)),
                      description=f'least squares on samples {start}..{start + N} '
                                  f'(x[k+1] = Phi x[k] + Gamma_d u[k], ZOH to continuous)')
+
+
+def free_run_error(A, B, X, U, dt: float, horizon: int, start: int = 0) -> np.ndarray:
+    """Rms error per state of ``xdot = A x + B u`` run free over windows of ``horizon`` steps.
+
+    From each window's first sample ``X[k0]`` (k0 = start, start + horizon, ...) the model
+    runs with the recorded inputs held over each step (RK4, 4 substeps) and no correction
+    from the data; the error is against ``X`` over the window.
+
+    :returns: (n,) rms error, units of the states (NaN if no whole window fits).
+    """
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    X, U = np.asarray(X, dtype=float), np.asarray(U, dtype=float)
+    h = dt / 4
+
+    def rhs(x, u):
+        return A @ x + B @ u
+
+    sq, count = np.zeros(X.shape[1]), 0
+    for k0 in range(start, len(X) - horizon, horizon):
+        x = X[k0].copy()
+        for k in range(k0, k0 + horizon):
+            for _ in range(4):
+                k1 = rhs(x, U[k])
+                k2 = rhs(x + 0.5 * h * k1, U[k])
+                k3 = rhs(x + 0.5 * h * k2, U[k])
+                k4 = rhs(x + h * k3, U[k])
+                x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if not np.isfinite(x).all():
+                return np.full(X.shape[1], np.inf)
+            sq += (x - X[k + 1]) ** 2
+            count += 1
+    return np.sqrt(sq / count) if count else np.full(X.shape[1], np.nan)

@@ -62,3 +62,11 @@ def test_an_input_that_does_not_move_is_a_rank_error():
 def test_too_few_samples():
     with pytest.raises(FitError, match='2 sample pairs in the training window, fewer than'):
         fit_linear(np.zeros((3, 2)), np.zeros((3, 1)), DT)
+
+
+def test_free_run_of_the_true_model_is_exact_and_of_a_wrong_one_is_not():
+    from ebf_identifier.core.fit import free_run_error
+    X, U = sampled(A, B, DT, 600)
+    assert free_run_error(A, B, X, U, DT, horizon=100).max() < 1e-8
+    wrong = free_run_error(A * 1.2, B, X, U, DT, horizon=100)
+    assert wrong.min() > 1e-4

@@ -1,0 +1,197 @@
+"""A mapping applied to a bag recorded elsewhere: samples, a fitted linear model, estimates.
+
+``ebf_identifier identify BAG --map mapping.yaml --config identifier.yaml`` runs this. The
+steps are the live graph's, in one process:
+
+1. :func:`samples_from_bag`: the bag's mapped topics, decoded with the bag's own schemas
+   (:class:`~ebf_identifier.bag.foreign.ForeignBag`), through the same core
+   :class:`~ebf_identifier.core.resample.Adapter` as the ``topic_adapter`` node: the same
+   samples from the same messages. The receive time is the bag's log time.
+2. :func:`fit_model`: no A, B are known, so the linear model is fitted by least squares on
+   the training window (:func:`~ebf_identifier.core.fit.fit_linear`); when that fails the
+   comparison is left out and the reason kept.
+3. :func:`identifier_config` + :func:`run_identifier`: the core identifier over the samples,
+   with the ``identifier.*`` parameters of a scenario file (without plant or program).
+4. :func:`summary_lines`: the report's text (which linear model, errors, free-run errors).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ebf_identifier.bag.errors import BagError
+from ebf_identifier.core.build import build_identifier
+from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.estimate import history_from_estimates
+from ebf_identifier.core.fit import FitError
+from ebf_identifier.core.fit import fit_linear
+from ebf_identifier.core.fit import free_run_error
+from ebf_identifier.core.identifier import Identifier
+from ebf_identifier.core.identifier import SampleRejected
+from ebf_identifier.core.resample import Adapter
+from ebf_identifier.core.schema import PARAMETERS
+from ebf_identifier.core.schema import check_type
+from ebf_identifier.core.schema import schedule_parameters
+from ebf_identifier.errors import ConfigError
+
+__all__ = ['Model', 'fit_model', 'identifier_config', 'run_identifier', 'samples_from_bag',
+           'summary_lines']
+
+
+def samples_from_bag(bag, mapping) -> tuple[list, Adapter]:
+    """The mapped samples of a :class:`~ebf_identifier.bag.foreign.ForeignBag`.
+
+    :returns: ``([(point, x_abs, u_abs, x, u), ...], adapter)`` (the adapter has the counts).
+    :raises BagError: a mapped topic missing from the bag or of another type (one line).
+    :raises ConfigError: a field path the bag's schema of the type does not have.
+    """
+    for s in mapping.signals:
+        topic = bag.topics.get(s.topic)
+        if topic is None:
+            raise BagError(f'{bag.path}: no topic {s.topic} (mapping.signal.{s.name}.topic); '
+                           f'its topics: {", ".join(sorted(bag.topics)) or "none"}')
+        if topic.type != s.type:
+            raise BagError(f'{bag.path}: topic {s.topic} is {topic.type or "untyped"}, the '
+                           f'mapping says {s.type} (mapping.signal.{s.name}.type)')
+    try:
+        mapping.check_fields(bag.fields_of)
+    except ConfigError as exc:
+        raise exc.at(f'{bag.path} schemas') from None
+    header = {s.topic for s in mapping.signals if mapping.time == 'auto' and
+              bag.fields_of(s.type).get('header') in ('std_msgs/Header', 'std_msgs/msg/Header')}
+    adapter = Adapter(mapping, header)
+    out = []
+    for topic, msg, log_ns in bag.messages(mapping.topics):
+        out += adapter.message(topic, msg, log_ns)
+    out += adapter.finish()
+    if not out:
+        raise BagError(f'{bag.path}: the mapping made no sample (missed: '
+                       f'{dict(adapter.missed) or "none"}; unreadable fields: '
+                       f'{adapter.last_bad_field or "none"})')
+    return out, adapter
+
+
+@dataclass(frozen=True)
+class Model:
+    """The linear model the errors are compared against: A, B and what it is, or why none."""
+
+    A: np.ndarray
+    B: np.ndarray
+    fitted: bool
+    description: str
+
+
+def fit_model(X, U, dt: float, train_fraction: float) -> Model:
+    """Fit A, B on the first ``train_fraction`` of the samples; zeros and the reason if not."""
+    n, m = X.shape[1], U.shape[1]
+    train = slice(0, max(2, int(round(train_fraction * len(X)))))
+    try:
+        fit = fit_linear(X, U, dt, train)
+    except FitError as exc:
+        return Model(np.zeros((n, n)), np.zeros((n, m)), False,
+                     f'none: no linear model could be fitted ({exc}); the comparison with '
+                     'a linear model is left out')
+    return Model(fit.A, fit.B, True, fit.description)
+
+
+def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
+    """The identifier's configuration from the ``identifier.*`` parameters of a file.
+
+    ``identifier.G0`` / ``H0`` empty start from the fitted model (an error if none was fitted).
+
+    :raises ConfigError: naming the parameter.
+    """
+    params = [p for p in PARAMETERS if p.name.startswith('identifier.')]
+    for name in flat.get('identifier.schedules') or []:
+        params += schedule_parameters(name)
+    schema = {p.name: p for p in params}
+    unknown = sorted(k for k in flat if k.startswith('identifier.') and k not in schema)
+    if unknown:
+        raise ConfigError(f'unknown parameter(s) {unknown}')
+    values = {'simulation.dt': dt}
+    for name, p in schema.items():
+        if name in flat:
+            values[name] = check_type(p, flat[name])
+        elif p.default is None:
+            raise ConfigError(f'missing (expected {p.type}: {p.description})', parameter=name)
+        else:
+            values[name] = p.default
+    if not model.fitted:
+        for key in ('identifier.G0', 'identifier.H0'):
+            if not values[key]:
+                raise ConfigError(f'empty, and there is no fitted model to start from '
+                                  f'({model.description})', parameter=key)
+    return build_identifier(values, np.zeros((n, n)) + model.A, np.zeros((n, m)) + model.B)
+
+
+def run_identifier(samples, config, model: Model):
+    """The core identifier over the samples; returns ``(history, accepted, rejected)``."""
+    core = Identifier(config, A=model.A, B=model.B)
+    estimates, accepted, rejected = [], [], {}
+    for point, x_abs, u_abs, x, u in samples:
+        try:
+            estimates.append(core.update(point.t_ns, x, u, index=point.index))
+        except SampleRejected as exc:
+            rejected[exc.reason] = rejected.get(exc.reason, 0) + 1
+            continue
+        accepted.append((point, x_abs, u_abs, x, u))
+    history = history_from_estimates(estimates, [a[3] for a in accepted],
+                                     [a[4] for a in accepted])
+    return history, accepted, rejected
+
+
+def _free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
+    """Rms free-run error of xdot = G x + H u with G, H of each window's first sample."""
+    X, U = history.x, history.u
+    sq, count = np.zeros(X.shape[1]), 0
+    for k0 in range(start, len(X) - steps, steps):
+        e = free_run_error(history.G[k0], history.H[k0], X[k0:k0 + steps + 1],
+                           U[k0:k0 + steps + 1], dt, steps)
+        sq += e ** 2 * steps
+        count += steps
+    return np.sqrt(sq / count) if count else np.full(X.shape[1], np.nan)
+
+
+def summary_lines(mapping, history, model: Model, horizon_s: float, train_fraction: float,
+                  missed: dict) -> list[str]:
+    """The report's markdown: the linear model used, rms errors, free-run errors."""
+    X, U, N = history.x, history.u, len(history.x)
+    test0 = int(round(train_fraction * N))
+    steps = max(1, int(round(horizon_s / mapping.dt)))
+    lines = [f'# {mapping.name}: identified from a bag', '',
+             f'{N} samples at dt = {mapping.dt} s ({seconds(int(history.t_ns[-1])):.2f} s); '
+             f'grid times missed: {sum(missed.values())} {dict(missed) or ""}', '',
+             f'Linear model: {model.description}.', '']
+    names = [s.name for s in mapping.states]
+    units = [s.unit for s in mapping.states]
+    rms = np.sqrt(np.mean(history.e[test0:] ** 2, axis=0))
+    G, H = history.G[-1], history.H[-1]
+    free_id = _free_run_tracked(history, mapping.dt, steps, test0)
+    lines += [f'Errors over the test window (samples {test0}..{N - 1}, after the training '
+              f'window). Free run: the model alone from each {horizon_s:g} s window\'s first '
+              'sample, with the recorded inputs and no correction from the states; the '
+              'identified model is G, H as estimated at the start of each window.', '']
+    if model.fitted:
+        rms_lin = np.sqrt(np.mean(history.e_linear[test0:] ** 2, axis=0))
+        free_lin = free_run_error(model.A, model.B, X, U, mapping.dt, steps, start=test0)
+        lines += ['| state | unit | rms e | rms e_linear | free run identified | '
+                  'free run linear |', '|---|---|---|---|---|---|']
+        lines += [f'| {n} | {u} | {a:.3e} | {b:.3e} | {c:.3e} | {d:.3e} |'
+                  for n, u, a, b, c, d in zip(names, units, rms, rms_lin, free_id, free_lin)]
+        worse = [n for n, c, d in zip(names, free_id, free_lin) if not c < d]
+        if worse:
+            lines += ['', f'The identified model\'s free run is not below the fitted linear '
+                      f'model\'s for {", ".join(worse)}: G, H follow the recent motion (the '
+                      'identifier corrects y towards x at every sample, through C), so as a '
+                      'model frozen for a whole window they are a local estimate, while the '
+                      'least-squares fit is the best linear one-step predictor over its '
+                      'window; a system that is nearly linear over its excursions leaves '
+                      'the identifier little to gain.']
+    else:
+        lines += ['| state | unit | rms e | free run identified |', '|---|---|---|---|']
+        lines += [f'| {n} | {u} | {a:.3e} | {c:.3e} |'
+                  for n, u, a, c in zip(names, units, rms, free_id)]
+    lines += ['', 'G (last):', '', '    ' + np.array2string(G, precision=4).replace(
+        '\n', '\n    '), '', 'H (last):', '', '    ' + np.array2string(
+        H, precision=4).replace('\n', '\n    '), '']
+    return lines
