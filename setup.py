@@ -18,6 +18,7 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + package_name + '/config/fastdds', sorted(glob('config/fastdds/*.xml'))),
         ('share/' + package_name + '/config/claims', sorted(glob('config/claims/*.yaml'))),
+        ('share/' + package_name + '/config/noisy', sorted(glob('config/noisy/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -54,6 +54,7 @@ from ebf_identifier.core.linearize import jacobians
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.programs import make_program
 from ebf_identifier.core.schema import typed_values
+from ebf_identifier.core.sensors import sensors_of
 
 __all__ = ['Scenario', 'from_parameters']
 
@@ -96,6 +97,11 @@ class Scenario:
         plant = plant or self.make_plant()
         return make_program(self.program_kind, u_ref=plant.u_ref, **self.program_params)
 
+    def make_sensors(self):
+        """The sensor model of the published samples (:mod:`.sensors`; off by default)."""
+        plant = self.make_plant()
+        return sensors_of(self.parameters, plant.n, plant.m, self.dt)
+
     def make_identifier(self):
         """A new sampled identifier with this scenario's configuration and linear model."""
         return Identifier(self.identifier, A=self.A, B=self.B)
@@ -127,6 +133,7 @@ def from_parameters(flat: dict) -> Scenario:
     A, B = jacobians(plant, plant.x_ref, plant.u_ref)
     program_params = build_program(values, plant)
     config = build_identifier(values, A, B)
+    sensors_of(values, plant.n, plant.m, simulation['dt'])      # validates sensors.*
     return Scenario(
         **simulation, description=values['scenario.description'],
         thesis=values['scenario.thesis'], plant_model=values['plant.model'],

@@ -101,6 +101,20 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
     _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
        'of G, H for identifier.guard.reset = last'),
+    # realistic sensors of the plant simulator (core.sensors); all off: the true samples
+    _P('sensors.x_sigma', 'double_array', [], 'White measurement noise of each published '
+       'state, standard deviation (n values, one for all, or none), units of the states'),
+    _P('sensors.u_sigma', 'double_array', [], 'White noise of each published input (m values)'),
+    _P('sensors.x_bias', 'double_array', [], 'Constant bias of each published state'),
+    _P('sensors.u_bias', 'double_array', [], 'Constant bias of each published input'),
+    _P('sensors.x_quantum', 'double_array', [], 'Quantisation step of each published state '
+       '(0: none)'),
+    _P('sensors.u_quantum', 'double_array', [], 'Quantisation step of each published input'),
+    _P('sensors.drop_rate', 'double', 0.0, 'Probability that a sample is not published '
+       '(never the first or the last)'),
+    _P('sensors.jitter', 'double', 0.0, 'Half-width of the uniform stamp jitter, s '
+       '(< dt / 2)'),
+    _P('sensors.seed', 'integer', 0, 'Seed of the sensor noise'),
 )
 
 #: Parameters that depend on the plant model.

@@ -110,9 +110,19 @@ class PlantSimulation:
 
 
 def simulate_plant(scenario, *, check_envelope: bool = True) -> dict:
-    """All samples of the plant: arrays ``index``, ``t_ns`` (int64), ``t`` (s) (N,),
-    ``x``, ``x_abs`` (N, n), ``u``, ``u_abs`` (N, m)."""
-    samples = list(PlantSimulation(scenario, check_envelope=check_envelope))
+    """All published samples of the plant: arrays ``index``, ``t_ns`` (int64), ``t`` (s)
+    (N,), ``x``, ``x_abs`` (N, n), ``u``, ``u_abs`` (N, m); measured by the scenario's
+    sensors (``sensors.*``: noise, bias, quantisation, drops, jitter; off by default)."""
+    sim = PlantSimulation(scenario, check_envelope=check_envelope)
+    sensors = scenario.make_sensors()
+    rng = sensors.generator()
+    samples = []
+    for sample in sim:
+        # the published copy: measured (core.sensors), or None when dropped
+        measured = sensors.measure(sample, sim.plant.x_ref, sim.plant.u_ref, rng,
+                                   keep=sample.index == 0 or sim.finished)
+        if measured is not None:
+            samples.append(measured)
     t_ns = np.array([s.t_ns for s in samples], dtype=np.int64)
     return {
         'index': np.array([s.index for s in samples]),

@@ -121,6 +121,10 @@ class PlantSimulator(Node):
                         'the window', read_only=True), low=0.01)
 
         self.sim = PlantSimulation(self.scenario)
+        # realistic sensors (scenario sensors.*): the published copy only, seeded
+        self.sensors = self.scenario.make_sensors()
+        self._sensor_rng = self.sensors.generator()
+        self.dropped = 0
         self.pub_sample = self.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
         self.pub_desc = self.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
         self.pub_status = self.create_publisher(RunStatus, topics.STATUS, qos.LATCHED)
@@ -177,9 +181,15 @@ class PlantSimulator(Node):
 
     def _publish_next(self) -> bool:
         """Publish the pending sample and compute the one after; False at the end."""
-        self.pub_sample.publish(sample_msg(self._next, self.scenario.name))
-        self.flow.sent(self._next.index)
-        self.published += 1
+        measured = self.sensors.measure(self._next, self.sim.plant.x_ref, self.sim.plant.u_ref,
+                                        self._sensor_rng,
+                                        keep=self._next.index == 0 or self.sim.finished)
+        if measured is None:
+            self.dropped += 1                  # a dropped sample (sensors.drop_rate)
+        else:
+            self.pub_sample.publish(sample_msg(measured, self.scenario.name))
+            self.flow.sent(self._next.index)
+            self.published += 1
         if self.sim.finished:
             self._next = None
             return False

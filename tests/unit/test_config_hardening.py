@@ -167,7 +167,7 @@ def test_mutated_scenarios_raise_only_config_errors_naming_a_key(data, base):
             assert text and '\n' not in text
             # the message names a parameter (a dotted scenario key)
             assert any(section in text for section in (
-                'scenario.', 'plant', 'program', 'simulation.', 'identifier.')), text
+                'scenario.', 'plant', 'program', 'simulation.', 'identifier.', 'sensors.')), text
             return
     # accepted: the result is valid and usable
     assert sc.samples_total >= 1
