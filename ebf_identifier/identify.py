@@ -30,7 +30,7 @@ from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.core.resample import Adapter
 from ebf_identifier.core.schema import PARAMETERS
-from ebf_identifier.core.schema import check_type
+from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import schedule_parameters
 from ebf_identifier.errors import ConfigError
 
@@ -108,14 +108,7 @@ def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
     unknown = sorted(k for k in flat if k.startswith('identifier.') and k not in schema)
     if unknown:
         raise ConfigError(f'unknown parameter(s) {unknown}')
-    values = {'simulation.dt': dt}
-    for name, p in schema.items():
-        if name in flat:
-            values[name] = check_type(p, flat[name])
-        elif p.default is None:
-            raise ConfigError(f'missing (expected {p.type}: {p.description})', parameter=name)
-        else:
-            values[name] = p.default
+    values = {'simulation.dt': dt, **checked_values(flat, schema.values())}
     if not model.fitted:
         for key in ('identifier.G0', 'identifier.H0'):
             if not values[key]:

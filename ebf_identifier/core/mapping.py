@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 
 from ebf_identifier.core.schema import check_choice
-from ebf_identifier.core.schema import check_type
+from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import Parameter
 from ebf_identifier.errors import ConfigError
 
@@ -332,15 +332,7 @@ def mapping_from_parameters(flat: dict) -> Mapping:
     if unknown:
         raise ConfigError(f'unknown parameter(s) {unknown} (a signal needs its name in '
                           'mapping.states or mapping.inputs)')
-    values = {}
-    for name, param in schema.items():
-        if name in flat:
-            values[name] = check_type(param, flat[name])
-        elif param.default is None:
-            raise ConfigError(f'missing (expected {param.type}: {param.description})',
-                              parameter=name)
-        else:
-            values[name] = param.default
+    values = checked_values(flat, schema.values())
     _positive('mapping.dt', values['mapping.dt'])
     _positive('mapping.staleness', values['mapping.staleness'])
     check_choice('mapping.time', values['mapping.time'], TIME_SOURCES)

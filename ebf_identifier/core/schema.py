@@ -23,7 +23,8 @@ import numpy as np
 from ebf_identifier.errors import ConfigError
 
 __all__ = ['PARAMETERS', 'PLANT_PARAMETERS', 'PROGRAM_PARAMETERS', 'Parameter', 'check_choice',
-           'check_type', 'is_live', 'parameters_for', 'schedule_parameters', 'typed_values']
+           'check_type', 'checked_values', 'is_live', 'parameters_for', 'schedule_parameters',
+           'typed_values']
 
 
 @dataclass(frozen=True)
@@ -273,13 +274,22 @@ def typed_values(flat: dict) -> dict:
         raise ConfigError(f'unknown parameter(s) {unknown} for plant.model '
                           f'{flat["plant.model"]!r}, program.kind {flat["program.kind"]!r}'
                           f'{"; " + hints if hints else ""}')
+    return checked_values(flat, schema.values())
+
+
+def checked_values(flat: dict, params) -> dict:
+    """``{name: value}`` of each of ``params``: the value of ``flat`` type-checked
+    (:func:`check_type`), else the default.
+
+    :raises ConfigError: a required parameter missing, or a wrong type, naming it.
+    """
     values = {}
-    for name, param in schema.items():
-        if name in flat:
-            values[name] = check_type(param, flat[name])
+    for param in params:
+        if param.name in flat:
+            values[param.name] = check_type(param, flat[param.name])
         elif param.default is None:
             raise ConfigError(f'missing (expected {param.type}: {param.description})',
-                              parameter=name)
+                              parameter=param.name)
         else:
-            values[name] = param.default
+            values[param.name] = param.default
     return values

@@ -1,4 +1,4 @@
-"""The least-squares linear model (core.fit): exact on a sampled linear system, and its refusals."""
+"""The least-squares linear model (core.fit): exact on a sampled linear system; its refusals."""
 
 import numpy as np
 import pytest

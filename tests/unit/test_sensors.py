@@ -1,4 +1,5 @@
-"""Realistic sensors (core.sensors): off for the thesis scenarios, seeded, on the published copy."""
+"""Realistic sensors (core.sensors): off for the thesis scenarios; seeded; on the published
+copy only."""
 
 import numpy as np
 import pytest
