@@ -23,7 +23,8 @@ import numpy as np
 from ebf_identifier.errors import ConfigError
 
 __all__ = ['PARAMETERS', 'PLANT_PARAMETERS', 'PROGRAM_PARAMETERS', 'Parameter', 'check_choice',
-           'check_type', 'is_live', 'parameters_for', 'schedule_parameters', 'typed_values']
+           'check_type', 'checked_values', 'is_live', 'parameters_for', 'schedule_parameters',
+           'typed_values']
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,20 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
     _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
        'of G, H for identifier.guard.reset = last'),
+    # realistic sensors of the plant simulator (core.sensors); all off: the true samples
+    _P('sensors.x_sigma', 'double_array', [], 'White measurement noise of each published '
+       'state, standard deviation (n values, one for all, or none), units of the states'),
+    _P('sensors.u_sigma', 'double_array', [], 'White noise of each published input (m values)'),
+    _P('sensors.x_bias', 'double_array', [], 'Constant bias of each published state'),
+    _P('sensors.u_bias', 'double_array', [], 'Constant bias of each published input'),
+    _P('sensors.x_quantum', 'double_array', [], 'Quantisation step of each published state '
+       '(0: none)'),
+    _P('sensors.u_quantum', 'double_array', [], 'Quantisation step of each published input'),
+    _P('sensors.drop_rate', 'double', 0.0, 'Probability that a sample is not published '
+       '(never the first or the last)'),
+    _P('sensors.jitter', 'double', 0.0, 'Half-width of the uniform stamp jitter, s '
+       '(< dt / 2)'),
+    _P('sensors.seed', 'integer', 0, 'Seed of the sensor noise'),
 )
 
 #: Parameters that depend on the plant model.
@@ -266,13 +281,22 @@ def typed_values(flat: dict) -> dict:
         raise ConfigError(f'unknown parameter(s) {unknown} for plant.model '
                           f'{flat["plant.model"]!r}, program.kind {flat["program.kind"]!r}'
                           f'{"; " + hints if hints else ""}')
+    return checked_values(flat, schema.values())
+
+
+def checked_values(flat: dict, params) -> dict:
+    """``{name: value}`` of each of ``params``: the value of ``flat`` type-checked
+    (:func:`check_type`), else the default.
+
+    :raises ConfigError: a required parameter missing, or a wrong type, naming it.
+    """
     values = {}
-    for name, param in schema.items():
-        if name in flat:
-            values[name] = check_type(param, flat[name])
+    for param in params:
+        if param.name in flat:
+            values[param.name] = check_type(param, flat[param.name])
         elif param.default is None:
             raise ConfigError(f'missing (expected {param.type}: {param.description})',
-                              parameter=name)
+                              parameter=param.name)
         else:
-            values[name] = param.default
+            values[param.name] = param.default
     return values

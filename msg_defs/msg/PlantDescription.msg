@@ -48,3 +48,8 @@ string scenario_yaml
 # A new run id is a new run for the identifier. 0: unspecified (samples are then not
 # checked for their run).
 uint64 run_id
+
+# Where each state's and input's time comes from (length n + m, states then inputs), e.g.
+# "header.stamp of /joint_states" or "receive time of /cmd" (the topic_adapter); empty for
+# the plant simulator, whose samples are stamped with simulation time.
+string[] time_sources

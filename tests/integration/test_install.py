@@ -86,6 +86,9 @@ RUNS = {
     'replayer': (['-p', 'bag:={tmp}/no_such_bag'], r'no_such_bag', None),
     'foxglove_bridge': (['-p', 'port:=0'], r'Foxglove WebSocket server on ws://127\.0\.0\.1:'
                         r'\d+, this machine only', 0),
+    # a mapping file beside the scenario (whose parameters it does not declare)
+    'topic_adapter': (['--params-file', str(REPO / 'examples' / 'cart_pendulum_mapping.yaml')],
+                      r'mapping cart_pendulum: n = 4, m = 1 from 2 topic\(s\)', 0),
 }
 
 
