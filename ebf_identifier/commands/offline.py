@@ -11,10 +11,10 @@ HELP = 'run a scenario with the numpy core only (no ROS) and write its trajector
 def add_arguments(parser):
     """Options of ``offline``."""
     parser.add_argument('scenario', help='scenario name (see config/) or path')
+    parser.add_argument('--out', default='runs/offline', help='output folder')
     parser.add_argument('--integration', choices=('sampled', 'joint'), default='sampled',
                         help='sampled: the identifier sees only samples, as the node does '
                              '(default); joint: plant and identifier in one ODE (the thesis)')
-    parser.add_argument('--out', default='runs/offline', help='output folder')
 
 
 def main(args) -> int:

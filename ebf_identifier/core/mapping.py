@@ -274,15 +274,9 @@ class Mapping:
     u_ref: np.ndarray | None
     parameters: dict
 
-    @property
-    def n(self) -> int:
-        """Number of states."""
-        return len(self.states)
-
-    @property
-    def m(self) -> int:
-        """Number of inputs."""
-        return len(self.inputs)
+    #: numbers of states and of inputs
+    n = property(lambda self: len(self.states), doc='Number of states.')
+    m = property(lambda self: len(self.inputs), doc='Number of inputs.')
 
     @property
     def signals(self) -> tuple[Signal, ...]:

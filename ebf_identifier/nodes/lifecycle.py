@@ -157,3 +157,20 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
                 node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def entry_points(node_class, prog: str):
+    """``run(args=None, parameter_overrides=None)`` and ``main(args=None)`` of a node module.
+
+    ``run`` is :func:`main` for ``node_class`` (the commands call it with parameter
+    overrides); ``main`` is the console script's entry point (Jazzy demo shape).
+    """
+    def run(args=None, parameter_overrides=None) -> int:
+        return main(node_class, args, prog=prog, parameter_overrides=parameter_overrides)
+
+    def entry(args=None) -> int:
+        return run(args)
+    run.__doc__ = (f'Init rclpy, run the {prog} until it ends or SIGINT/SIGTERM/SIGHUP, shut '
+                   'down; return the exit code.')
+    entry.__doc__ = f'Entry point of the ``{prog}`` executable.'
+    return run, entry

@@ -45,7 +45,6 @@ from pathlib import Path
 import re
 import sys
 from typing import Any
-from typing import Optional
 
 import rclpy
 import rclpy.logging
@@ -295,21 +294,8 @@ class Recorder(Node):
             + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
 
 
-
-def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
-    """Init rclpy, record until SIGINT/SIGTERM/SIGHUP/shutdown, close the bag; exit code.
-
-    :param args: rclpy arguments (None: ``sys.argv``).
-    :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
-    """
-    return lifecycle.main(Recorder, args, prog='recorder',
-                          parameter_overrides=parameter_overrides)
-
-
-def main(args: Optional[list] = None) -> int:
-    """Entry point of the ``recorder`` executable (Jazzy demo shape)."""
-    return lifecycle.main(Recorder, args, prog='recorder')
-
+#: ``run`` for the commands (with parameter overrides), ``main`` for the executable
+run, main = lifecycle.entry_points(Recorder, 'recorder')
 
 __all__ = ['Recorder', 'main', 'resolve_output', 'run']
 

@@ -339,21 +339,8 @@ class Replayer(Node):
             pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
-
-def run(args: Optional[list] = None, parameter_overrides: Optional[list] = None) -> int:
-    """Init rclpy, replay, shut down; return the exit code (``ebf_identifier replay``).
-
-    :param args: rclpy arguments (None: ``sys.argv``).
-    :param parameter_overrides: :class:`rclpy.parameter.Parameter` values for the node.
-    """
-    return lifecycle.main(Replayer, args, prog='replayer',
-                          parameter_overrides=parameter_overrides)
-
-
-def main(args: Optional[list] = None) -> int:
-    """Entry point of the ``replayer`` executable (Jazzy demo shape)."""
-    return lifecycle.main(Replayer, args, prog='replayer')
-
+#: ``run`` for the commands (with parameter overrides), ``main`` for the executable
+run, main = lifecycle.entry_points(Replayer, 'replayer')
 
 __all__ = ['Replayer', 'main', 'playback_qos', 'run']
 

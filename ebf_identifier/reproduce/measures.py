@@ -214,12 +214,11 @@ def ratio_at_least(run: Run, state: str, limit: float) -> Outcome:
     ratio = _ratio_after(run, state)
     i = run.state_index(state)
     ok = bool(ratio >= limit)
-    out = Outcome(f'{state}: rms ratio linear / identifier (t >= {AFTER_STARTUP:g} s) = '
-                  f'{_g(ratio)}; typical |xi| linear '
-                  f'{_g(typical_percent(run, i, "percent_error_linear"))} %, '
-                  f'identifier {_g(typical_percent(run, i))} %', ok,
-                  '' if ok else f'{state} ratio {_g(ratio)} < {limit:g}')
-    return _with_divergence(run, out)
+    text = (f'{state}: rms ratio linear / identifier (t >= {AFTER_STARTUP:g} s) = {_g(ratio)}; '
+            f'typical |xi| linear {_g(typical_percent(run, i, "percent_error_linear"))} %, '
+            f'identifier {_g(typical_percent(run, i))} %')
+    return _with_divergence(run, Outcome(text, ok, '' if ok else
+                                         f'{state} ratio {_g(ratio)} < {limit:g}'))
 
 
 def ratios_at_least(run: Run, states: list, limit: float) -> Outcome:
