@@ -45,6 +45,9 @@ from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
+from ebf_identifier.scenario_io import config_dir
+from ebf_identifier.scenario_io import find_scenario
+from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.ros2run import ros2_run_command
 
 __all__ = ['DEFAULT_DOMAIN_ID', 'RunFailed', 'RunResult', 'RunStopped',
@@ -287,8 +290,6 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
     """
-    from ebf_identifier.scenario_io import find_scenario
-    from ebf_identifier.scenario_io import load_scenario
     if mode not in ('fast', 'realtime'):
         raise UserError(f"mode: expected 'fast' or 'realtime', got {mode!r}")
     path = find_scenario(scenario_path).resolve()
@@ -457,6 +458,5 @@ def fastdds_profile() -> pathlib.Path | None:
     ``config/fastdds/localhost_only.xml`` (installed to ``share/ebf_identifier/config``);
     see docs/failure.md, "The network".
     """
-    from ebf_identifier.scenario_io import config_dir
     path = config_dir() / 'fastdds' / 'localhost_only.xml'
     return path if path.is_file() else None

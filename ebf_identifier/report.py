@@ -39,9 +39,15 @@ import zipfile
 
 import numpy as np
 
+from ebf_identifier.bag import BagReader
+from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.core.metrics import coefficient_summary
+from ebf_identifier.core.metrics import error_summary
+from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
 from ebf_identifier.paths import OutputGroup
 from ebf_identifier.paths import atomic_write
+from ebf_identifier.results import load_results
 from ebf_identifier.scenario_io import scenario_from_text
 
 __all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'load_run', 'reference_kind',
@@ -60,8 +66,6 @@ def _scenario_from_yaml(text: str, where: str):
 
 def _from_bag(path: pathlib.Path) -> tuple[dict, str]:
     """Arrays as in a results file from a bag's sample and estimate messages."""
-    from ebf_identifier.bag import BagReader
-    from ebf_identifier.bag.history import history_from_bag
     reader = BagReader(path)
     if not reader.custom_data().get('scenario_yaml'):
         raise UserError(f'{path}: the bag has no scenario (custom data scenario_yaml); was it '
@@ -92,7 +96,6 @@ def load_run(source) -> tuple[dict, object, str]:
     if not path.exists():
         raise UserError(f'{path}: no such file or directory')
     if path.is_file() and path.suffix == '.npz':
-        from ebf_identifier.results import load_results
         try:
             data, text, kind = load_results(path)
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
@@ -143,9 +146,6 @@ def summarise(data: dict, scenario, plant) -> dict:
         :func:`reference_subsample` samples); ``lyapunov`` (max, final); ``samples``,
         ``t_start``, ``t_end``; ``reference``: arrays ``sub`` and ``values`` for the figures.
     """
-    from ebf_identifier.core.metrics import coefficient_summary
-    from ebf_identifier.core.metrics import error_summary
-    from ebf_identifier.core.metrics import reference_coefficients
     errors = error_summary(data['e'], data['e_linear'], plant.state_names, plant.state_units)
     for i, row in enumerate(errors):
         for key, arr in (('max_abs_percent_id', data['percent_error']),
@@ -257,7 +257,7 @@ def _markdown(summary: dict, scenario, plant, kind: str, source, figures: list,
           f'deviation over every {REFERENCE_STRIDE}th sample and the last.', '',
           '| element | unit | initial | final | reference final | mean | reference mean '
           '| max abs deviation |', '|---|---|---|---|---|---|---|---|']
-    from ebf_identifier.figures import element_unit
+    from ebf_identifier.figures import element_unit   # figures imports matplotlib: lazily
     for c in summary['coefficients']:
         L.append(f'| {c["element"]} | {element_unit(c["element"], plant)} '
                  f'| {_fmt(c["initial"], ".6g")} | {_fmt(c["final"], ".6g")} '
@@ -284,7 +284,7 @@ def write_report(source, out_dir) -> pathlib.Path:
     :param out_dir: the output folder (made if missing); no file in it is overwritten.
     :raises UserError: unreadable source, existing report files, a path escaping ``out_dir``.
     """
-    from ebf_identifier import figures as F
+    from ebf_identifier import figures as F   # matplotlib only when a report is drawn
     data, scenario, kind = load_run(source)
     plant = scenario.make_plant()
     names = figure_names(plant)
