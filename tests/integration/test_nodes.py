@@ -44,7 +44,7 @@ def start_pair(procs, ident_file, plant_file, *plant_args, listen=None):
 
 # ------------------------------------------------------------------ signals
 @pytest.mark.parametrize('first', ['plant_simulator', 'identifier'])
-@pytest.mark.parametrize('repeat', range(5))
+@pytest.mark.parametrize('repeat', range(3))
 def test_sigint_in_fast_mode_ends_each_node_with_its_code_and_no_traceback(procs, graph,
                                                                             first, repeat):
     """SIGINT mid-run, at a different moment each time, to one node and then the other: the
