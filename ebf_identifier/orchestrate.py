@@ -201,16 +201,25 @@ def _collect(monitor, bag: pathlib.Path | None) -> dict:
 _FINITE_KEYS = ('G', 'H', 'y', 'e', 'x_linear', 'e_linear')
 
 
-def incomplete(data: dict, samples_total: int) -> str:
-    """Why the collected run data are not a whole run ('': they are): every sample index
-    ``0 .. samples_total - 1`` has exactly one estimate, and every estimate is finite."""
+def incomplete(data: dict, samples_total: int, published: int | None = None) -> str:
+    """Why the collected run data are not a whole run ('': they are): every sample the plant
+    published has exactly one estimate, and every estimate is finite.
+
+    :param samples_total: samples of the program (indices ``0 .. samples_total - 1``).
+    :param published: how many of them the plant published (its FINISHED status); fewer
+        than ``samples_total`` when its sensor model drops samples (``sensors.drop_rate``).
+        None: all of them.
+    """
     index = np.asarray(data['index'])
     expected = np.arange(samples_total)
-    if index.shape != expected.shape or not np.array_equal(index, expected):
-        missing = np.setdiff1d(expected, index)
+    want = samples_total if published is None else int(published)
+    inside = np.intersect1d(index, expected)
+    if inside.size != want or index.size != inside.size:
+        # which ones are missing is known only when the plant published every sample
+        missing = np.setdiff1d(expected, index) if want == samples_total else np.array([])
         first = f' (first missing: sample {int(missing[0])})' if missing.size else ''
-        have = np.intersect1d(index, expected).size
-        return f'incomplete run: {have} of {samples_total} samples have an estimate{first}'
+        return f'incomplete run: {inside.size} of {want} samples have an estimate{first}'
+
     for key in _FINITE_KEYS:
         if key in data:
             bad = np.flatnonzero(~np.isfinite(np.asarray(data[key], dtype=float)).reshape(
@@ -355,7 +364,10 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     results = save_results(run_dir / 'results.npz', data, scenario.to_yaml(), 'live')
     if stop.signum is None:
         # a run stopped by a signal is partial by design; any other must be whole and finite
-        problem = incomplete(data, scenario.samples_total)
+        status = monitor.status
+        published = (int(status.samples) if status is not None
+                     and status.state == status.FINISHED else None)
+        problem = incomplete(data, scenario.samples_total, published)
         if problem:
             raise RunFailed(f'{problem}; results kept in {results}')
     errors, coeffs = summarise(data, scenario, plant)

@@ -33,3 +33,15 @@ def test_non_finite_estimates_are_named(key):
     data = run_data()
     data[key][7].flat[0] = np.nan
     assert incomplete(data, 10) == f'non-finite estimates: {key} of sample 7 (1 samples in all)'
+
+
+def test_samples_the_plant_dropped_are_not_missing():
+    """A sensor model that drops samples (sensors.drop_rate): the plant's FINISHED status
+    says how many it published; those, not the program's, must all have an estimate."""
+    data = run_data(9)
+    data['index'] = np.r_[0:4, 5:10]
+    assert incomplete(data, 10, published=9) == ''
+    assert incomplete(data, 10, published=10).startswith('incomplete run: 9 of 10 samples')
+    data = run_data(8)
+    data['index'] = np.r_[0:4, 5:9]
+    assert incomplete(data, 10, published=9) == 'incomplete run: 8 of 9 samples have an estimate'
