@@ -166,6 +166,11 @@ def test_plant_simulator_restarted_under_a_running_identifier_is_identified(
     total = scenario.samples_total
     listen = Listener(graph)
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(path)])
+    # the plant counts subscriptions to the estimates; that the identifier's publisher has
+    # matched the test's is another thing, and a short fast run could end before it has
+    assert graph.spin_until(
+        lambda: listen.estimate_subscription.get_publisher_count() >= 1, 120.0), \
+        procs.log('identifier')
     for run in (1, 2):
         sim = procs.start(f'plant_simulator_{run}', [
             exe('plant_simulator'), '--ros-args', '--params-file', str(path),
