@@ -309,7 +309,9 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         raise UserError(f'domain id: expected 0..232 (0..101 are safe), got {domain_id}')
     if timeout is None:
         timeout = 3 * scenario.duration + 60 if mode == 'realtime' else 600.0
-    run_dir = _new_run_dir(pathlib.Path(out_root), scenario.name)
+    # absolute: the recorder resolves its output against output_root, and the nodes run
+    # with their own working directory
+    run_dir = _new_run_dir(pathlib.Path(out_root).absolute(), scenario.name)
     shutil.copyfile(path, run_dir / 'scenario.yaml')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST' if localhost_only else 'SUBNET')

@@ -6,6 +6,9 @@ recorder run as separate processes (the orchestrator, fast mode); the bag is rea
 by sample, with :func:`~ebf_identifier.core.simulate.run_sampled` of the same scenario.
 """
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -15,7 +18,9 @@ from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.results import load_results
+from tests.integration.graph import node_env
 from tests.integration.graph import recorded_run
+from tests.integration.graph import scenario_copy
 
 pytestmark = pytest.mark.integration
 
@@ -50,3 +55,21 @@ def test_recorded_estimates_equal_the_offline_sampled_core(recorded):
     for spec in FIELDS:
         assert np.array_equal(data[spec.name], getattr(offline, spec.name),
                               equal_nan=spec.dtype is float), spec.name
+
+
+def test_run_with_a_relative_output_folder_records_its_bag_there(tmp_path, domain):
+    """``make run`` passes ``--out runs``: a path relative to the working directory. The
+    recorder must write the bag into that run folder (it resolves its output against
+    output_root), and the run must read it back."""
+    path = scenario_copy(tmp_path, 'spring_stiffness_step', **{'simulation.duration': 2.0})
+    work = tmp_path / 'work'
+    work.mkdir()
+    proc = subprocess.run([sys.executable, '-m', 'ebf_identifier', 'run', str(path), '--out',
+                           'runs', '--domain-id', str(domain), '--no-report'],
+                          cwd=work, env=node_env(domain), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    bags = list((work / 'runs').glob('*/spring_stiffness_step/metadata.yaml'))
+    assert len(bags) == 1, sorted(str(p) for p in (work / 'runs').rglob('*'))
+    total = load_scenario(path).samples_total
+    assert history_from_bag(bags[0].parent).history.index.size == total
