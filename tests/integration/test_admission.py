@@ -94,7 +94,7 @@ def test_far_future_sample_is_rejected_and_identification_goes_on(procs, graph):
         plant.publish(plant.msg(s))
     values = plant.settled()
     assert values['rejected_implausible_jump'] == '1'
-    assert graph.spin_until(lambda: len(plant.listen.raw) >= 60, 10.0), values
+    assert graph.spin_until(lambda: len(plant.listen.raw) >= 60, 120.0), values
     ests = plant.listen.estimates
     assert [e.index for e in ests] == list(range(60))
     ref = clean_estimates(plant.scenario, good, plant.scenario.samples_total)
@@ -113,7 +113,7 @@ def test_stale_start_sample_of_another_run_is_not_the_start(procs, graph):
         plant.publish(plant.msg(s))
     values = plant.settled()
     assert values['rejected_foreign_run'] == '1' and values['rejected'] == '1'
-    assert graph.spin_until(lambda: len(plant.listen.raw) >= 40, 10.0), values
+    assert graph.spin_until(lambda: len(plant.listen.raw) >= 40, 120.0), values
     ests = plant.listen.estimates
     ref = clean_estimates(plant.scenario, good, plant.scenario.samples_total)
     assert [e.index for e in ests] == list(range(40))
@@ -177,14 +177,14 @@ def test_plant_simulator_restarted_under_a_running_identifier_is_identified(
             '-p', 'mode:=fast', '-p', 'wait_for_estimate_subscribers:=2'])
         assert graph.spin_until(lambda: sim.poll() is not None, 120.0), 'run did not end'
         assert sim.returncode == 0, procs.log(f'plant_simulator_{run}')
-        assert graph.spin_until(lambda: len(listen.raw) >= run * total, 10.0), (
+        assert graph.spin_until(lambda: len(listen.raw) >= run * total, 120.0), (
             len(listen.raw), procs.log('identifier'))
     ests = listen.estimates
     first, second = ests[:total], ests[total:]
     assert [e.index for e in second] == list(range(total))
     # afresh: the second run's estimates are those of the first (the same plant, G0, H0)
     assert all(np.array_equal(a.g, b.g) for a, b in zip(first, second))
-    assert graph.spin_until(lambda: listen.last_diag()[2].get('runs') == '1', 5.0)
+    assert graph.spin_until(lambda: listen.last_diag()[2].get('runs') == '1', 120.0)
 
 
 def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):

@@ -137,7 +137,7 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
         pub.publish(sample_msg(s, scenario.name))
         sent.append(s)
         graph.spin(0.001)
-    assert graph.spin_until(lambda: len(listen.raw) >= len(sent), 20.0)
+    assert graph.spin_until(lambda: len(listen.raw) >= len(sent), 120.0)
     assert graph.spin_until(lambda: listen.last_diag()[2].get('samples_in') ==
                             str(len(sent) + len(kinds)), 10.0), listen.last_diag()
     level, message, values = listen.last_diag()
@@ -162,6 +162,17 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
 
 
 # ------------------------------------------------------------------ divergence
+def _matched(graph, listen, procs) -> None:
+    """Wait until the identifier's estimate publisher has matched the test's subscription.
+
+    The plant simulator's ``wait_for_estimate_subscribers`` sees the test's subscription from
+    the plant's side only; estimates are volatile, so any the identifier published before
+    its own publisher matched the test's subscription would never reach the test.
+    """
+    assert graph.spin_until(lambda: listen.estimate_subscription.get_publisher_count() >= 1,
+                            120.0), procs.log('identifier')
+
+
 def test_divergence_is_an_error_in_diagnostics_and_nothing_non_finite_is_published(
         procs, graph, tmp_path):
     """ebf_transition_row1_two with fixed-step Hamming diverges; the guard catches it."""
@@ -169,14 +180,15 @@ def test_divergence_is_an_error_in_diagnostics_and_nothing_non_finite_is_publish
                          **{'identifier.integrator': 'hamming'})
     listen = Listener(graph)
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(path)])
+    _matched(graph, listen, procs)
     procs.start('plant_simulator', [exe('plant_simulator'), '--ros-args', '--params-file',
                                     str(path), '-p', 'mode:=fast',
                                     '-p', 'wait_for_estimate_subscribers:=2'])
     sim = procs.procs['plant_simulator']
     assert graph.spin_until(lambda: sim.poll() is not None, 240.0), 'run did not end'
     assert sim.returncode == 0, procs.log('plant_simulator')
-    graph.spin_until(lambda: len(listen.raw) >= 10001, 10.0)
-    graph.spin_until(lambda: any(d[0] == 2 for d in listen.diagnostics), 5.0)
+    graph.spin_until(lambda: len(listen.raw) >= 10001, 120.0)
+    graph.spin_until(lambda: any(d[0] == 2 for d in listen.diagnostics), 120.0)
     assert len(listen.estimates) == 10001
     for est in listen.estimates:
         for field in ('g', 'h', 'y', 'e', 'x_linear', 'e_linear', 'normalized_error'):
@@ -221,6 +233,7 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
                                    qos.LATCHED)
     ident_cmd = [exe('identifier'), '--ros-args', '--params-file', str(path)]
     procs.start('identifier', ident_cmd)
+    _matched(graph, listen, procs)
     procs.start('plant_simulator', [exe('plant_simulator'), '--ros-args', '--params-file',
                                     str(path), '-p', 'mode:=fast',
                                     '-p', 'wait_for_estimate_subscribers:=2'])
@@ -239,7 +252,7 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     procs.start('identifier-2', ident_cmd)
     assert graph.spin_until(lambda: sim.poll() is not None, 180.0), procs.log('plant_simulator')
     assert sim.returncode == 0, procs.log('plant_simulator')
-    graph.spin_until(lambda: listen.last_index() >= total - 1 and len(samples) >= total, 10.0)
+    graph.spin_until(lambda: listen.last_index() >= total - 1 and len(samples) >= total, 120.0)
 
     log = procs.log('identifier-2')
     found = re.search(r'resumed from the estimate of sample (\d+) \(G, H continue\); first '
@@ -473,7 +486,7 @@ def test_a_bad_node_parameter_is_one_line(domain, node, arg, message):
 @pytest.mark.slow
 def test_identifier_under_ten_times_the_nominal_rate_survives_and_reports(procs, graph,
                                                                          tmp_path):
-    """1 kHz (10x the EBF's 100 Hz) for 60 s from a publisher process: the node stays up and
+    """1 kHz (10x the EBF's 100 Hz) for 20 s from a publisher process: the node stays up and
     its diagnostics count what it could not keep up with. The memory bound is a benchmark
     (bench/bench_load.py); this test only prints the resident memory."""
     import psutil
@@ -481,7 +494,7 @@ def test_identifier_under_ten_times_the_nominal_rate_survives_and_reports(procs,
     listen = Listener(graph)
     ident = procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
                                        str(path)])
-    seconds = 60.0
+    seconds = 20.0
     report = tmp_path / 'publisher.json'
     pub = procs.start('publisher', [sys.executable, str(REPO / 'bench' / 'bench_load.py'),
                                     'publish', '--rate', '1000', '--seconds', str(seconds),

@@ -127,13 +127,13 @@ def test_run_time_gain_change(procs, graph):
         for _ in range(k):
             pub.publish(sample_msg(next(samples), 'test'))
         n = len(estimates) + k
-        assert graph.spin_until(lambda: len(estimates) >= n, 10.0)
+        assert graph.spin_until(lambda: len(estimates) >= n, 120.0)
 
     def set_gamma(values):
         req = SetParameters.Request(parameters=[
             Parameter('identifier.Gamma', value=values).to_parameter_msg()])
         future = client.call_async(req)
-        assert graph.spin_until(future.done, 10.0)
+        assert graph.spin_until(future.done, 120.0)
         return future.result().results[0]
 
     send(10)

@@ -60,7 +60,7 @@ def test_vary_changes_live_and_structure_is_read_only(procs, graph):
 
     def call(client, request):
         future = client.call_async(request)
-        assert graph.spin_until(future.done, 10.0), procs.log('identifier')
+        assert graph.spin_until(future.done, 120.0), procs.log('identifier')
         return future.result()
 
     def set_parameter(name, value):
@@ -75,7 +75,7 @@ def test_vary_changes_live_and_structure_is_read_only(procs, graph):
         for _ in range(k):
             pub.publish(_sample(sent))
             sent += 1
-        assert graph.spin_until(lambda: len(estimates) >= sent, 10.0), procs.log('identifier')
+        assert graph.spin_until(lambda: len(estimates) >= sent, 120.0), procs.log('identifier')
         return estimates[-k:]
 
     # the descriptors follow the schema

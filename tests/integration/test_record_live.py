@@ -24,18 +24,25 @@ from tests.integration.graph import scenario_copy
 
 pytestmark = pytest.mark.integration
 
-RUN_DOMAIN = 84
-SCENARIO = 'ebf_sinusoid'
+#: one period of eq. 48's sinusoid (20 s) is enough for the claim, which holds sample by sample
+#: at any length; ``make run`` (tests/integration/test_make_run.py) runs the full 100 s
+DURATION = 20.0
 
 
 @pytest.fixture(scope='module')
-def recorded(tmp_path_factory):
+def scenario_path(tmp_path_factory):
+    return scenario_copy(tmp_path_factory.mktemp('scenario'), 'ebf_sinusoid',
+                         **{'simulation.duration': DURATION})
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory, module_domain, scenario_path):
     """A real recorded fast-mode run of the EBF/STOL sinusoid (RunResult)."""
-    return recorded_run(tmp_path_factory.mktemp('runs'), RUN_DOMAIN, SCENARIO)
+    return recorded_run(tmp_path_factory.mktemp('runs'), module_domain, scenario_path)
 
 
-def test_recorded_estimates_equal_the_offline_sampled_core(recorded):
-    scenario = load_scenario(SCENARIO)
+def test_recorded_estimates_equal_the_offline_sampled_core(recorded, scenario_path):
+    scenario = load_scenario(scenario_path)
     samples = simulate_plant(scenario)
     offline = run_sampled(scenario, samples)
     run = history_from_bag(recorded.bag)

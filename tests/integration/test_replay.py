@@ -35,13 +35,19 @@ def _recorded(bag, topic):
     return [m.data for m in BagReader(bag).messages(topics=[topic])]
 
 
+class _Received(list):
+    """``(bytes, source timestamp in ns)`` per message, and the subscription collecting them."""
+
+    subscription = None
+
+
 def _raw_subscriber(graph, topic, type_name, latched=False):
     """A raw subscription collecting ``(bytes, source timestamp in ns)``: the publish time."""
     from ebf_identifier.nodes.typesupport import message_class
     from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
     from ebf_identifier.nodes.typesupport import qos_profile
-    got = []
-    graph.node.create_subscription(
+    got = _Received()
+    got.subscription = graph.node.create_subscription(
         message_class(type_name), topic,
         lambda data, info: got.append((data, int(info['source_timestamp']))),
         qos_profile('reliable', 'transient_local' if latched else 'volatile',
@@ -66,6 +72,10 @@ def test_fast_replay_drives_a_fresh_identifier_to_the_live_estimates(recorded, p
     samples = _raw_subscriber(graph, topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample')
     procs.start('identifier', python('-m', 'ebf_identifier.nodes.identifier', '--ros-args',
                                      '--params-file', str(recorded.run_dir / 'scenario.yaml')))
+    # the estimates are volatile: none published before this test's subscription has matched
+    # the identifier's publisher would reach it (on a loaded machine that takes seconds)
+    assert graph.spin_until(lambda: estimates.subscription.get_publisher_count() >= 1, 120), \
+        procs.log('identifier')
     # subscribers of the samples: the identifier and this test
     rep = _replayer(procs, f'bag:={recorded.bag}', 'mode:=fast', 'wait_for_subscribers:=2',
                     'settle_time:=1.0')

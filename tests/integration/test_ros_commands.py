@@ -158,9 +158,9 @@ def test_hz_prints_consistent_rate_lines_and_stops_after_count(live):
 def _parameters_call(graph, service, request):
     from rcl_interfaces import srv
     client = graph.node.create_client(getattr(srv, service), f'/identifier/{_snake(service)}')
-    assert graph.spin_until(client.service_is_ready, 20.0)
+    assert graph.spin_until(client.service_is_ready, 120.0)
     future = client.call_async(request)
-    assert graph.spin_until(future.done, 20.0)
+    assert graph.spin_until(future.done, 120.0)
     graph.node.destroy_client(client)
     return future.result()
 
@@ -236,13 +236,13 @@ def test_param_set_is_accepted_and_the_estimates_carry_the_new_revision(live):
     assert graph.spin_until(lambda: pub.get_subscription_count() and sub.get_publisher_count(),
                             30.0)
     pub.publish(_sample(0))
-    assert graph.spin_until(lambda: len(estimates) == 1, 10.0)
+    assert graph.spin_until(lambda: len(estimates) == 1, 120.0)
     result = ros(live, 'param', 'set', '/identifier', 'identifier.Gamma',
                  '[0.0, 0.0, 50.0, 100.0]')
     assert (result.returncode, result.stdout) == (0, 'Set parameter successful\n'), \
         result.stderr
     pub.publish(_sample(1))
-    assert graph.spin_until(lambda: len(estimates) == 2, 10.0)
+    assert graph.spin_until(lambda: len(estimates) == 2, 120.0)
     assert [e.gains_revision for e in estimates] == [0, 1]
     # vary: [g21], so only g21's gain is in force
     assert list(estimates[1].gamma_gains) == [0.0, 0.0, 50.0, 0.0]

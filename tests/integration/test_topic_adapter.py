@@ -92,7 +92,7 @@ def test_samples_are_the_mapped_values_at_header_stamps(graph, procs, tmp_path):
         assert s.x[0] == pytest.approx(0.1 * (k - 0.5))        # between k-1 and k, linear
         assert s.u[0] == pytest.approx(2.0 * 0.01 * k - 0.5)   # latest at the grid time
         assert s.x_abs[0] == s.x[0] and s.header.frame_id == 'rig'
-    assert graph.spin_until(lambda: got['description'], 10.0)
+    assert graph.spin_until(lambda: got['description'], 120.0)
     d = got['description'][-1]
     assert (d.plant, d.n, d.m, list(d.state_names), list(d.state_units)) == (
         'topics', 1, 1, ['v'], ['m/s'])
