@@ -17,10 +17,13 @@ def add_arguments(parser):
     parser.add_argument('--duration-scale', type=float, default=1.0,
                         help='factor on every scenario duration, 0 < F <= 1 (default 1.0; '
                              'short runs for tests)')
+    parser.add_argument('--jobs', type=int, default=None,
+                        help='worker processes drawing the reports (default: one per CPU this '
+                             'process may use; 1: none)')
 
 
 def main(args) -> int:
     """Run, judge, write; print one verdict per experiment."""
-    doc = reproduce(args.out, args.doc, duration_scale=args.duration_scale)
+    doc = reproduce(args.out, args.doc, duration_scale=args.duration_scale, jobs=args.jobs)
     print(f'document: {doc}')
     return 0

@@ -7,10 +7,17 @@ the offline *sampled* core (:func:`~ebf_identifier.core.simulate.run_sampled`, t
 the node graph computes: the second column). It judges both by the claims of
 ``config/claims/thesis.yaml`` (:func:`judge`; the table's extras carry no claim) and writes
 the Markdown document (:func:`~.document.write_doc`).
+
+The reports' figures are most of the time (matplotlib draws about a hundred): they are drawn
+in ``jobs`` worker processes while the next scenarios run, from the ``results.npz`` files
+just written (the same :func:`~ebf_identifier.report.write_report` as ``ebf_identifier
+report``), so the document and every figure are the same whatever ``jobs`` is.
 """
 
+import concurrent.futures
 import datetime
 import math
+import multiprocessing
 import os
 import pathlib
 import subprocess
@@ -65,15 +72,19 @@ def scaled(scenario, duration_scale: float):
 
 
 def run_scenario_offline(name: str, out_dir: pathlib.Path | None, duration_scale: float = 1.0,
-                         mode: str = 'joint') -> Run:
+                         mode: str = 'joint', write_report=report.write_report) -> Run:
     """Run one scenario (``mode``: a key of :data:`MODES`); with ``out_dir``, write
-    results.npz and the report there."""
-    return run_offline(scaled(load_scenario(name), duration_scale), out_dir, mode)
+    results.npz and the report there (through ``write_report(results, report_dir)``)."""
+    return run_offline(scaled(load_scenario(name), duration_scale), out_dir, mode,
+                       write_report)
 
 
-def run_offline(scenario, out_dir: pathlib.Path | None = None, mode: str = 'joint') -> Run:
+def run_offline(scenario, out_dir: pathlib.Path | None = None, mode: str = 'joint',
+                write_report=report.write_report) -> Run:
     """Run ``scenario`` (``mode``: a key of :data:`MODES`) into a :class:`Run` the measures
-    judge; with ``out_dir``, write results.npz and the report there."""
+    judge; with ``out_dir``, write results.npz and the report there (through
+    ``write_report(results, report_dir)``: :func:`~ebf_identifier.report.write_report`, or
+    one that hands it to a worker process)."""
     t0 = time.monotonic()
     plant = scenario.make_plant()
     with np.errstate(all='ignore'):
@@ -82,7 +93,7 @@ def run_offline(scenario, out_dir: pathlib.Path | None = None, mode: str = 'join
         out_dir.mkdir(parents=True)
         results = save_results(out_dir / 'results.npz', data, scenario.to_yaml(),
                                f'offline-{mode}')
-        report.write_report(results, out_dir / 'report')
+        write_report(results, out_dir / 'report')
     with np.errstate(all='ignore'):
         summary = report.summarise(data, scenario, plant)
     return Run(scenario=scenario, plant=plant, data=data, summary=summary,
@@ -133,7 +144,40 @@ def _git(*args) -> str | None:
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> pathlib.Path:
+class _ReportWriter:
+    """``write_report(results, report_dir)`` for :func:`run_offline`, in ``jobs`` worker
+    processes; leaving the ``with`` block waits for every report and raises the first
+    error one of them raised (after the others have finished)."""
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+        self.pool = None
+        self.futures: list = []
+
+    def __enter__(self):
+        if self.jobs > 1:
+            self.pool = concurrent.futures.ProcessPoolExecutor(
+                self.jobs, mp_context=multiprocessing.get_context('spawn'))
+        return self
+
+    def __call__(self, results, report_dir) -> None:
+        if self.pool is None:
+            report.write_report(results, report_dir)
+        else:
+            self.futures.append(self.pool.submit(report.write_report, results, report_dir))
+
+    def __exit__(self, *exc) -> None:
+        if self.pool is None:
+            return
+        # an error in the runs: the queued reports are not wanted any more
+        self.pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+        if exc[0] is None:
+            for f in self.futures:
+                f.result()
+
+
+def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print,
+              jobs: int | None = None) -> pathlib.Path:
     """Run every scenario (or ``names``), judge, write ``doc``; return its path.
 
     :param out: folder under which a new ``<date>-<time>`` folder holds the runs.
@@ -141,9 +185,15 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
     :param duration_scale: factor on every scenario's duration (tests use 0.1).
     :param names: scenario names to run (default: every shipped one).
     :param echo: where progress lines go.
+    :param jobs: worker processes drawing the reports (default: the CPUs this process may
+        use); 1 draws them in this process.
     """
     if not (math.isfinite(duration_scale) and 0.0 < duration_scale <= 1.0):
         raise UserError(f'--duration-scale: expected 0 < F <= 1, got {duration_scale}')
+    if jobs is None:
+        jobs = len(os.sched_getaffinity(0))
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise UserError(f'--jobs: expected a whole number >= 1, got {jobs!r}')
     doc = pathlib.Path(doc)
     if doc.suffix != '.md':
         raise UserError(f'{doc}: the document must be a .md file')
@@ -155,12 +205,14 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print) -> 
     base = fresh_dir(pathlib.Path(out) / stamp)
     t0 = time.monotonic()
     runs, sampled = {}, {}
-    for name in names or list_scenarios():
-        run = run_scenario_offline(name, base / name, duration_scale, 'joint')
-        runs[name] = run
-        sampled[name] = run_scenario_offline(name, None, duration_scale, 'sampled')
-        echo(f'  {name}: {len(run.data["t"])} samples, joint {run.elapsed:.1f} s, sampled '
-             f'{sampled[name].elapsed:.1f} s')
+    with _ReportWriter(jobs) as write_report:
+        for name in names or list_scenarios():
+            run = run_scenario_offline(name, base / name, duration_scale, 'joint',
+                                       write_report)
+            runs[name] = run
+            sampled[name] = run_scenario_offline(name, None, duration_scale, 'sampled')
+            echo(f'  {name}: {len(run.data["t"])} samples, joint {run.elapsed:.1f} s, '
+                 f'sampled {sampled[name].elapsed:.1f} s')
     rows = judge(runs, claims, extras)
     for row, other in zip(rows, judge(sampled, claims, extras)):
         row['sampled'] = other

@@ -109,7 +109,9 @@ def test_sampled_core_and_sources_are_stated():
 @pytest.mark.parametrize('args,match', [
     (['--duration-scale', '0'], '--duration-scale: expected 0 < F <= 1'),
     (['--duration-scale', '2'], '--duration-scale: expected 0 < F <= 1'),
-    (['--doc', 'x.txt'], 'must be a .md file')], ids=['zero', 'above-one', 'not-md'])
+    (['--doc', 'x.txt'], 'must be a .md file'),
+    (['--jobs', '0'], '--jobs: expected a whole number >= 1, got 0')],
+    ids=['zero', 'above-one', 'not-md', 'no-jobs'])
 def test_cli_errors_are_one_line(tmp_path, args, match):
     proc = subprocess.run([sys.executable, '-m', 'ebf_identifier', 'reproduce', '--out',
                            str(tmp_path / 'runs'), *args], capture_output=True, text=True,
@@ -117,3 +119,18 @@ def test_cli_errors_are_one_line(tmp_path, args, match):
     assert proc.returncode != 0 and 'Traceback' not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and match in lines[0], proc.stderr
+
+
+def test_reports_drawn_in_workers_are_the_same_bytes(tmp_path):
+    """The reports' figures drawn in worker processes (``jobs`` 2) are the bytes drawn in
+    this process (``jobs`` 1): the document and its figures do not depend on ``jobs``."""
+    from ebf_identifier.reproduce import reproduce
+    docs = {}
+    for jobs in (1, 2):
+        docs[jobs] = reproduce(tmp_path / f'runs{jobs}', tmp_path / f'doc{jobs}' / 'r.md',
+                               duration_scale=0.02, names=['spring_stiffness_input_step'],
+                               echo=lambda *a: None, jobs=jobs)
+    figures = {jobs: sorted((doc.parent / 'figures').iterdir()) for jobs, doc in docs.items()}
+    assert figures[1] and [f.name for f in figures[1]] == [f.name for f in figures[2]]
+    for a, b in zip(figures[1], figures[2]):
+        assert a.read_bytes() == b.read_bytes(), a.name
