@@ -40,7 +40,7 @@ import numpy as np
 from ebf_identifier.core.clock import dt_ns
 
 __all__ = ['CONFIRM_SAMPLES', 'REJECT_REASONS', 'SampleRejected', 'Timeline', 'beyond_run',
-           'check_sample', 'check_stamp', 'step_problem']
+           'check_early', 'check_sample', 'check_stamp', 'step_problem']
 
 #: Every reason a sample can be rejected for.
 REJECT_REASONS = ('shape', 'non_finite', 'stamp_not_increasing', 'index_not_increasing',
@@ -122,6 +122,36 @@ def step_problem(last, index: int, t_ns: int, dt_ns: int | None,
     return None
 
 
+def check_early(index: int, x: np.ndarray, u: np.ndarray, n: int, m: int, run_id: int = 0,
+                current_run: int = 0, x_abs_len: int | None = None,
+                u_abs_len: int | None = None, what: str = '') -> None:
+    """The cheap checks, before a sample is held or converted: run, lengths, finiteness.
+
+    What the node runs on a message, and :mod:`~ebf_identifier.core.cdr_check` on its bytes
+    (``x``, ``u`` may be views of either, shapes ``(len,)``); :func:`check_sample` repeats the
+    length and finiteness checks on the converted arrays.
+
+    :param run_id: the sample's run id; ``current_run``: the current description's (0: none,
+        any run id passes).
+    :param x_abs_len, u_abs_len: lengths of x_abs, u_abs, which must be those of x, u (None:
+        not checked here).
+    :param what: said before a wrong length (e.g. that it is a dimension change mid-run).
+    :raises SampleRejected: ``'foreign_run'``, ``'shape'``, ``'non_finite'``, in this order.
+    """
+    if current_run and run_id != current_run:
+        raise SampleRejected('foreign_run', f'sample {index}: run id {run_id}, not the current '
+                             f'run\'s {current_run} (PlantDescription.run_id)')
+    if x.shape != (n,) or u.shape != (m,):
+        raise SampleRejected('shape', f'sample {index}: {what}expected x of length {n} and u '
+                             f'of length {m}, got {x.size} and {u.size}')
+    if not (np.isfinite(x).all() and np.isfinite(u).all()):
+        raise SampleRejected('non_finite', f'sample {index}: non-finite x or u')
+    for name, got, want in (('x_abs', x_abs_len, n), ('u_abs', u_abs_len, m)):
+        if got is not None and got != want:
+            raise SampleRejected('shape', f'sample {index}: expected {name} of length {want}, '
+                                 f'got {got}')
+
+
 def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, config,
                  samples_total: int | None = None) -> None:
     """Admit sample ``(index, t_ns, x, u)`` after ``last = (index, t_ns, ...)`` (or None).
@@ -130,14 +160,8 @@ def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, conf
     :param samples_total: samples in the run, from the plant's description (None: unknown).
     :raises SampleRejected: with the reason and the sample named.
     """
-    n, m = config.n, config.m
-    if x.shape != (n,) or u.shape != (m,):
-        what = 'a dimension change mid-run: ' if last is not None else ''
-        raise SampleRejected(
-            'shape', f'sample {index}: {what}expected x of length {n} and u of length {m}, '
-            f'got {x.size} and {u.size}')
-    if not (np.isfinite(x).all() and np.isfinite(u).all()):
-        raise SampleRejected('non_finite', f'sample {index}: non-finite x or u')
+    check_early(index, x, u, config.n, config.m,
+                what='a dimension change mid-run: ' if last is not None else '')
     if not ((np.abs(x) <= config.x_max).all() and (np.abs(u) <= config.u_max).all()):
         bad_x = np.flatnonzero(np.abs(x) > config.x_max)
         if bad_x.size:

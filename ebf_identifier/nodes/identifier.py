@@ -84,6 +84,7 @@ from ebf_identifier import topics
 from ebf_identifier.conversions import estimate_from_msg
 from ebf_identifier.conversions import estimate_msg
 from ebf_identifier.conversions import sample_from_msg
+from ebf_identifier.core.admission import check_early
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
@@ -93,6 +94,7 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
+from ebf_identifier.nodes.sample_reader import SampleReader
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import JoinBuffer
 from ebf_identifier.protocols import TIMEOUT
@@ -168,7 +170,8 @@ class IdentifierNode(Node):
                                      qos.LATCHED)
         self.create_subscription(PlantDescription, topics.DESCRIPTION, self.on_description,
                                  qos.LATCHED)
-        self.create_subscription(PlantSample, topics.SAMPLE, self._on_sample_info, qos.STREAM)
+        self.sample_reader = SampleReader(self, self._on_sample_info, self._on_sample_rejected,
+                                          self._expected)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(self.diag_period, self.publish_diagnostics, clock=self._steady)
         self.create_timer(0.1, self._check_join, clock=self._steady)
@@ -193,8 +196,17 @@ class IdentifierNode(Node):
         # two arguments: rclpy then passes the message info (source/receive timestamps)
         self.on_sample(msg, info)
 
-    def on_sample(self, msg: PlantSample, info=None):
-        """One sample in, one estimate out (or a counted rejection)."""
+    def _expected(self) -> tuple[int, int, int]:
+        """What a sample must match now: ``(n, m, run id)`` (for the byte pre-check)."""
+        return self.core.config.n, self.core.config.m, self.run_id
+
+    def _on_sample_rejected(self, exc: SampleRejected, info) -> None:
+        """A sample the byte pre-check refused (:mod:`~ebf_identifier.nodes.sample_reader`)."""
+        self._received(info)
+        self._count_rejected(exc)
+
+    def _received(self, info) -> None:
+        """Count one sample in, and its lag."""
         self.samples_in += 1
         if info is not None:
             lag = (info.get('received_timestamp', 0) - info.get('source_timestamp', 0)) * 1e-6
@@ -203,6 +215,10 @@ class IdentifierNode(Node):
                 self._lag_max_run = max(self._lag_max_run, lag)
                 self._lag_sum += lag
                 self._lag_n += 1
+
+    def on_sample(self, msg: PlantSample, info=None):
+        """One sample in, one estimate out (or a counted rejection)."""
+        self._received(info)
         try:
             self._early_check(msg)
         except SampleRejected as exc:
@@ -227,17 +243,9 @@ class IdentifierNode(Node):
 
         :raises SampleRejected: ``'foreign_run'``, ``'shape'``, ``'non_finite'``.
         """
-        if self.run_id and msg.run_id != self.run_id:
-            raise SampleRejected('foreign_run', f'sample {msg.index}: run id {msg.run_id}, not '
-                                 f'the current run\'s {self.run_id} ({topics.DESCRIPTION})')
-        n, m = self.core.config.n, self.core.config.m
-        if len(msg.x) != n or len(msg.u) != m:
-            raise SampleRejected('shape', f'sample {msg.index}: expected x of length {n} and '
-                                 f'u of length {m}, got {len(msg.x)} and {len(msg.u)}')
         # rclpy gives float64[] as array('d'): a view, no copy
-        if not (np.isfinite(np.frombuffer(msg.x)).all()
-                and np.isfinite(np.frombuffer(msg.u)).all()):
-            raise SampleRejected('non_finite', f'sample {msg.index}: non-finite x or u')
+        check_early(msg.index, np.frombuffer(msg.x), np.frombuffer(msg.u),
+                    self.core.config.n, self.core.config.m, msg.run_id, self.run_id)
 
     def _count_rejected(self, exc: SampleRejected) -> None:
         self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1

@@ -1,0 +1,141 @@
+"""The cheap checks of sample admission, on a ``PlantSample``'s serialized bytes.
+
+A flood of rogue samples must cost microseconds each (issue 11, "Bounded resources under
+floods"). Deserializing a sample into a Python message costs tens of microseconds, and a
+megabyte array copied into Python costs milliseconds, before any check can refuse it. So the
+identifier takes samples raw and runs :func:`precheck` on the bytes: it reads the run id,
+the lengths and the values of x and u in place (``numpy.frombuffer`` at their offsets, no
+copy) and calls the admission's own cheap checks on them
+(:func:`~ebf_identifier.core.admission.check_early`). A sample it refuses is refused with
+the reason, and the message, that the full path (deserialize, then the same checks) gives;
+a sample it passes is deserialized and goes through the full path unchanged. It is an
+earlier place for the same rule, never a second rule.
+
+The layout (``msg_defs/msg/PlantSample.msg``, serialized as classic CDR by rmw_fastrtps):
+a 4-byte encapsulation header (``00 01``: little endian, ``00 00``: big endian, two option
+bytes), then the body, whose alignment is counted from its own start: a primitive of size
+``s`` starts at a multiple of ``s`` (OMG DDS-XTypes 1.3, 7.4.1.1, XCDR version 1)::
+
+    int32 header.stamp.sec, uint32 header.stamp.nanosec
+    uint32 length L (with the NUL) + L bytes of header.frame_id
+    uint64 index                                   (aligned to 8)
+    4 x: uint32 count (aligned to 4) + count float64 (aligned to 8; no padding when 0)
+         for x, u, x_abs, u_abs
+    uint64 run_id                                  (aligned to 8)
+
+Bytes after ``run_id`` are allowed (the serializer may pad). Another encapsulation (e.g.
+XCDR2) is left to the full path (:func:`precheck` returns without a verdict).
+"""
+
+import struct
+
+import numpy as np
+
+from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.admission import check_early
+
+__all__ = ['SampleBytes', 'parse', 'precheck']
+
+#: Encapsulation identifiers (the first two bytes) of classic CDR, by byte order.
+_ENCAPSULATION = {b'\x00\x01': '<', b'\x00\x00': '>'}
+_HEADER = 4
+_ARRAYS = ('x', 'u', 'x_abs', 'u_abs')
+_STAMP = {o: struct.Struct(o + 'iII') for o in _ENCAPSULATION.values()}
+_U32 = {o: struct.Struct(o + 'I') for o in _ENCAPSULATION.values()}
+_U64 = {o: struct.Struct(o + 'Q') for o in _ENCAPSULATION.values()}
+
+
+class SampleBytes:
+    """Where the fields of one serialized ``PlantSample`` are (views, no copies).
+
+    :ivar index: the sample index.
+    :ivar t_ns: the stamp, ns.
+    :ivar run_id: the run id (0: unspecified).
+    :ivar x, u, x_abs, u_abs: float64 arrays, shapes ``(len,)``, read-only views of the bytes.
+    """
+
+    __slots__ = ('index', 't_ns', 'run_id', 'x', 'u', 'x_abs', 'u_abs')
+
+    def __init__(self, index, t_ns, run_id, x, u, x_abs, u_abs):
+        self.index, self.t_ns, self.run_id = index, t_ns, run_id
+        self.x, self.u, self.x_abs, self.u_abs = x, u, x_abs, u_abs
+
+
+def _undecodable(size: int, what: str) -> SampleRejected:
+    return SampleRejected('shape', f'sample of {size} bytes does not decode as PlantSample '
+                          f'({what})')
+
+
+def _layout(data):
+    """``(buf, order, index, t_ns, run_id, [(offset, count)] * 4)`` of serialized sample
+    ``data``, offsets into ``buf``; None for another encapsulation (see :func:`parse`)."""
+    buf = memoryview(data).cast('B')
+    size = len(buf)
+    if size < _HEADER:
+        raise _undecodable(size, 'no encapsulation header')
+    order = _ENCAPSULATION.get(bytes(buf[:2]))
+    if order is None:
+        return None
+    end = size - _HEADER
+    u32 = _U32[order]
+    if end < 12:
+        raise _undecodable(size, 'header past the end')
+    sec, nanosec, length = _STAMP[order].unpack_from(buf, _HEADER)
+    pos = (12 + length + 7) & ~7
+    if pos + 8 > end:
+        raise _undecodable(size, 'index past the end')
+    index = _U64[order].unpack_from(buf, _HEADER + pos)[0]
+    pos += 8
+    fields = []
+    for name in _ARRAYS:
+        pos = (pos + 3) & ~3
+        if pos + 4 > end:
+            raise _undecodable(size, f'length of {name} past the end')
+        count = u32.unpack_from(buf, _HEADER + pos)[0]
+        pos += 4
+        if count:
+            pos = (pos + 7) & ~7
+        if pos + 8 * count > end:
+            raise _undecodable(size, f'{name} past the end')
+        fields.append((_HEADER + pos, count))
+        pos += 8 * count
+    pos = (pos + 7) & ~7
+    if pos + 8 > end:
+        raise _undecodable(size, 'run_id past the end')
+    run_id = _U64[order].unpack_from(buf, _HEADER + pos)[0]
+    return buf, order, index, sec * 1_000_000_000 + nanosec, run_id, fields
+
+
+def _view(buf, order: str, field) -> np.ndarray:
+    offset, count = field
+    return np.frombuffer(buf, dtype=order + 'f8', count=count, offset=offset)
+
+
+def parse(data) -> SampleBytes | None:
+    """The fields of serialized sample ``data`` (bytes-like), or None for an encapsulation
+    other than classic CDR (left to the full path).
+
+    :raises SampleRejected: ``'shape'`` for bytes that cannot be a ``PlantSample`` (a length
+        that runs past the end): the full path cannot decode them either.
+    """
+    layout = _layout(data)
+    if layout is None:
+        return None
+    buf, order, index, t_ns, run_id, fields = layout
+    return SampleBytes(index, t_ns, run_id, *(_view(buf, order, f) for f in fields))
+
+
+def precheck(data, n: int, m: int, current_run: int = 0) -> None:
+    """Refuse serialized sample ``data`` if the admission's cheap checks refuse it.
+
+    :param n, m: the identifier's state and input dimensions.
+    :param current_run: the current run id (0: none known, any run id passes).
+    :raises SampleRejected: ``'foreign_run'``, ``'shape'`` or ``'non_finite'``, with the
+        message of :func:`~ebf_identifier.core.admission.check_early`; nothing when the sample
+        passes (or is left to the full path).
+    """
+    layout = _layout(data)
+    if layout is not None:
+        buf, order, index, _, run_id, (x, u, x_abs, u_abs) = layout
+        check_early(index, _view(buf, order, x), _view(buf, order, u), n, m, run_id=run_id,
+                    current_run=current_run, x_abs_len=x_abs[1], u_abs_len=u_abs[1])

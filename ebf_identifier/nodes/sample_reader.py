@@ -1,0 +1,75 @@
+"""The identifier's subscription to ``/ebf/plant/sample``: raw, pre-checked, drained.
+
+Under a flood of rogue samples (issue 11: NaN or wrong-length samples at 5 to 10 kHz beside a
+100 Hz plant) the identifier lost most good samples: its reader's history (depth
+:data:`~ebf_identifier.nodes.qos.STREAM_DEPTH`) overflowed because each sample cost about a
+millisecond, almost all of it the executor's wait-set rebuild for one callback and the
+conversion of the bytes into a Python message (measured with cProfile in the node). So:
+
+- the subscription is raw (``create_subscription(..., raw=True)``): a sample arrives as its
+  CDR bytes, and :func:`~ebf_identifier.core.cdr_check.precheck` runs the admission's cheap
+  checks (run id, lengths, finiteness) on them in place; a refused sample costs microseconds
+  and never becomes a message;
+- a sample that passes is deserialized (``rclpy.serialization.deserialize_message``, the
+  conversion rclpy does for a typed subscription) and handed to the node's usual callback, so
+  good samples take exactly the path they took before (bit-identical estimates);
+- each wakeup drains the reader: after the sample the executor took, it takes up to
+  :data:`DRAIN_MAX` more (``take_message`` on the subscription's handle, as the executor
+  does), so one wait-set rebuild serves a burst; then the executor runs timers and the other
+  subscriptions again.
+
+Bytes that do not decode as a ``PlantSample`` are refused as ``'shape'`` (a typed
+subscription would raise out of the executor).
+"""
+
+from ebf_identifier_msgs.msg import PlantSample
+from rclpy.serialization import deserialize_message
+
+from ebf_identifier import topics
+from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.cdr_check import precheck
+from ebf_identifier.nodes import qos
+
+__all__ = ['DRAIN_MAX', 'SampleReader']
+
+#: Samples taken in one wakeup of the executor at most (then timers and other callbacks run;
+#: 500 samples take a few ms even when they are all good ones).
+DRAIN_MAX = 500
+
+
+class SampleReader:
+    """A raw subscription to ``/ebf/plant/sample`` on ``node``.
+
+    :param on_sample: ``(msg: PlantSample, info: dict)``, for each sample the pre-check passes.
+    :param on_rejected: ``(exc: SampleRejected, info: dict)``, for each sample it refuses.
+    :param expect: ``() -> (n, m, current_run)``: what samples must match now.
+    """
+
+    def __init__(self, node, on_sample, on_rejected, expect):
+        self._on_sample, self._on_rejected, self._expect = on_sample, on_rejected, expect
+        self.subscription = node.create_subscription(PlantSample, topics.SAMPLE, self._on_raw,
+                                                     qos.STREAM, raw=True)
+
+    def _on_raw(self, data: bytes, info: dict) -> None:
+        self._one(data, info)
+        handle = self.subscription.handle
+        for _ in range(DRAIN_MAX - 1):
+            with handle:
+                taken = handle.take_message(PlantSample, True)
+            if taken is None:
+                return
+            self._one(*taken)
+
+    def _one(self, data: bytes, info: dict) -> None:
+        n, m, current_run = self._expect()
+        try:
+            precheck(data, n, m, current_run)
+            try:
+                msg = deserialize_message(data, PlantSample)
+            except RuntimeError:  # rclpy's RMWError: Fast CDR could not decode it
+                raise SampleRejected('shape', f'sample of {len(data)} bytes does not decode '
+                                     'as PlantSample (Fast CDR)') from None
+        except SampleRejected as exc:
+            self._on_rejected(exc, info)
+            return
+        self._on_sample(msg, info)

@@ -1,0 +1,165 @@
+"""The byte pre-check of samples (core/cdr_check.py) gives the full path's verdict (issue 11).
+
+The bytes are real CDR, serialized by the rmw (``rclpy.serialization``); the full path is
+what the identifier does with a typed message: deserialize, the node's cheap checks
+(:func:`~ebf_identifier.core.admission.check_early` on the message's arrays), the
+conversion to a core sample (``sample_from_msg``) and the core's admission (``update``).
+"""
+
+import struct
+
+import numpy as np
+import pytest
+from ebf_identifier_msgs.msg import PlantSample
+from rclpy.serialization import deserialize_message
+from rclpy.serialization import serialize_message
+
+from ebf_identifier.conversions import sample_from_msg
+from ebf_identifier.conversions import stamp_from_ns
+from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.admission import check_early
+from ebf_identifier.core.cdr_check import parse
+from ebf_identifier.core.cdr_check import precheck
+from ebf_identifier.scenario_io import load_scenario
+from tests.unit.test_hostile_inputs import SAMPLES
+from tests.unit.test_hostile_inputs import _stamp
+from tests.unit.test_hostile_inputs import _vector
+
+RUN = 0x1234_5678_9ABC_DEF0
+#: Cases beyond the corpus: what only a message carries (run id, x_abs / u_abs).
+EXTRA = [
+    {'id': 'foreign-run', 'before': 2, 'run_id': RUN + 1,
+     'sample': {'index': 2, 't_ns': 'dt*2', 'x': [0.0, 0.0], 'u': [0.4]}},
+    {'id': 'no-run-id', 'before': 2, 'run_id': 0,
+     'sample': {'index': 2, 't_ns': 'dt*2', 'x': [0.0, 0.0], 'u': [0.4]}},
+    {'id': 'x_abs-too-long', 'before': 2, 'x_abs': [0.0] * 1000,
+     'sample': {'index': 2, 't_ns': 'dt*2', 'x': [0.0, 0.0], 'u': [0.4]}},
+    {'id': 'u_abs-empty', 'before': 2, 'u_abs': [],
+     'sample': {'index': 2, 't_ns': 'dt*2', 'x': [0.0, 0.0], 'u': [0.4]}},
+    {'id': 'nan-and-bad-x_abs', 'before': 2, 'x_abs': [1.0],
+     'sample': {'index': 2, 't_ns': 'dt*2', 'x': [float('nan'), 0.0], 'u': [0.4]}},
+    {'id': 'good', 'before': 2, 'sample': SAMPLES['good'][2]},
+    {'id': 'first-good', 'before': 0, 'sample': SAMPLES['good'][0]},
+]
+CASES = SAMPLES['cases'] + EXTRA
+
+
+def _message(spec: dict, dt_ns: int, case: dict) -> PlantSample:
+    msg = PlantSample()
+    msg.header.frame_id = 'spring_stiffness_step'
+    msg.header.stamp = stamp_from_ns(_stamp(spec, dt_ns))
+    msg.index = spec['index']
+    msg.x, msg.u = _vector(spec, 'x'), _vector(spec, 'u')
+    msg.x_abs = case.get('x_abs', list(msg.x))
+    msg.u_abs = case.get('u_abs', list(msg.u))
+    msg.run_id = case.get('run_id', RUN)
+    return msg
+
+
+def _verdict(call) -> tuple | None:
+    try:
+        call()
+    except SampleRejected as exc:
+        return exc.reason, str(exc)
+    return None
+
+
+def _full_path(data: bytes, core, n: int, m: int, current_run: int) -> None:
+    """What the identifier does with a typed sample (nodes/identifier.py)."""
+    msg = deserialize_message(data, PlantSample)
+    check_early(msg.index, np.frombuffer(msg.x), np.frombuffer(msg.u), n, m, msg.run_id,
+                current_run)
+    s = sample_from_msg(msg, n, m)
+    core.update(s.t_ns, s.x, s.u, index=s.index)
+
+
+@pytest.mark.parametrize('case', CASES, ids=[c['id'] for c in CASES])
+def test_byte_check_gives_the_full_paths_verdict(case):
+    scenario = load_scenario('spring_stiffness_step')
+    core = scenario.make_identifier()
+    n, m, dt_ns = core.config.n, core.config.m, round(scenario.dt * 1e9)
+    for spec in SAMPLES['good'][:case['before']]:
+        core.update(_stamp(spec, dt_ns), spec['x'], spec['u'], index=spec['index'])
+    data = serialize_message(_message(case['sample'], dt_ns, case))
+    early = _verdict(lambda: precheck(data, n, m, RUN))
+    full = _verdict(lambda: _full_path(data, core, n, m, RUN))
+    if full is not None and full[0] in ('shape', 'non_finite', 'foreign_run'):
+        assert early == full          # refused in the bytes, with the same reason and words
+    else:
+        assert early is None          # left to the full path, which decides
+    if 'reason' in case:
+        assert full[0] == case['reason']
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_parse_reads_every_field_of_a_serialized_sample(seed):
+    """Any lengths and any frame_id: the layout (alignment) is the serializer's."""
+    rng = np.random.default_rng(seed)
+    msg = PlantSample()
+    msg.header.frame_id = 'f' * int(rng.integers(0, 18))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(rng.integers(0, 2**31)), 999_999_999
+    msg.index, msg.run_id = int(rng.integers(0, 2**63)), int(rng.integers(0, 2**63))
+    arrays = [rng.normal(size=int(rng.integers(0, 6))) for _ in range(4)]
+    msg.x, msg.u, msg.x_abs, msg.u_abs = arrays
+    s = parse(serialize_message(msg))
+    assert (s.index, s.run_id) == (msg.index, msg.run_id)
+    assert s.t_ns == msg.header.stamp.sec * 10**9 + 999_999_999
+    for got, want in zip((s.x, s.u, s.x_abs, s.u_abs), arrays):
+        np.testing.assert_array_equal(got, want)
+
+
+def _by_hand(order: str) -> bytes:
+    """stamp (1 s, 2 ns), frame_id 'ab', index 7, x = x_abs = [1.5, -2], u = u_abs = [0.25],
+    run id 9, laid out as the module's docstring says, in byte order ``order``."""
+    enc = b'\x00\x01\x00\x00' if order == '<' else b'\x00\x00\x00\x00'
+    body = struct.pack(order + 'iII3sxQ', 1, 2, 3, b'ab', 7)     # index at 16
+    for values in ([1.5, -2.0], [0.25], [1.5, -2.0], [0.25]):
+        body += struct.pack(order + 'I', len(values))
+        body += b'\x00' * (-len(body) % 8) + struct.pack(order + f'{len(values)}d', *values)
+    return enc + body + struct.pack(order + 'Q', 9)
+
+
+def test_the_layout_is_the_serializers_and_big_endian_reads_the_same():
+    msg = PlantSample()
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 1, 2, 'ab'
+    msg.index, msg.run_id = 7, 9
+    msg.x, msg.u, msg.x_abs, msg.u_abs = [1.5, -2.0], [0.25], [1.5, -2.0], [0.25]
+    little = _by_hand('<')
+    for data in (little, _by_hand('>')):
+        assert deserialize_message(data, PlantSample) == msg     # the rmw reads it as we do
+        s = parse(data)
+        assert (s.index, s.t_ns, s.run_id) == (7, 10**9 + 2, 9)
+        np.testing.assert_array_equal(s.x, [1.5, -2.0])
+        np.testing.assert_array_equal(s.u_abs, [0.25])
+
+
+@pytest.mark.parametrize('data, what', [
+    (b'', 'no encapsulation header'),
+    (b'\x00\x01\x00\x00' + b'\x00' * 8, 'header past the end'),
+    (b'\x00\x01\x00\x00' + b'\x00' * 8 + struct.pack('<I', 2**32 - 1), 'index past the end'),
+    (b'\x00\x01\x00\x00' + b'\x00' * 8 + struct.pack('<I', 1) + b'\x00' * 12
+     + struct.pack('<I', 10**6), 'x past the end'),
+], ids=['empty', 'short', 'huge-frame_id', 'x-beyond'])
+def test_bytes_that_cannot_be_a_sample_are_refused_as_shape(data, what):
+    with pytest.raises(SampleRejected, match=what) as info:
+        precheck(data, 2, 1)
+    assert info.value.reason == 'shape'
+    with pytest.raises(RuntimeError):
+        deserialize_message(data, PlantSample)
+
+
+def test_other_encapsulations_are_left_to_the_full_path():
+    data = bytearray(serialize_message(PlantSample()))
+    data[:2] = b'\x00\x07'                      # XCDR2, little endian
+    assert parse(data) is None and precheck(bytes(data), 2, 1) is None
+
+
+def test_a_megabyte_x_is_refused_without_a_copy():
+    msg = PlantSample()
+    msg.x = np.zeros(1 << 17)
+    data = serialize_message(msg)
+    s = parse(data)
+    assert s.x.size == 1 << 17 and not s.x.flags.owndata and not s.x.flags.writeable
+    with pytest.raises(SampleRejected, match='got 131072 and 0') as info:
+        precheck(data, 2, 1)
+    assert info.value.reason == 'shape'
