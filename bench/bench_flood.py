@@ -1,17 +1,22 @@
 """Flood benchmark: good samples lost, and identifier memory, under a flood of rogue samples.
 
-    tools/env.sh python bench/bench_flood.py                  # ~1.5 min
-    tools/env.sh python bench/bench_flood.py --seconds 6 --rates 1000 5000
+    tools/env.sh python bench/bench_flood.py                  # ~2.5 min
+    tools/env.sh python bench/bench_flood.py --seconds 6 --rates 1000 5000 --huge-rate 0
 
 A real plant simulator (realtime, 100 Hz: ebf_sinusoid shortened to ``--seconds``) feeds the
 identifier node; beside it a flood process publishes rogue samples on the same topic at
 1, 5 and 10 kHz: ``nan`` (x of NaN) or ``shape`` (x of 1000 values). The rogue samples
 carry the plant's run id (read from its latched description), so they reach the checks an
-attacker on the graph would reach. Baseline, measured in the same run: the same without a
-flood. Printed per case: the flood rate achieved, good samples lost (samples of the run
-without an estimate, per cent), the identifier's RSS idle (before the run) and peak (during
-it) and their difference. Goals (issue 11): no good sample lost at 5 kHz, RSS within 16 MiB
-of idle under any flood. A benchmark, not a test: it prints, and exits 0.
+attacker on the graph would reach. A last case, ``huge``: x of 1e6 values (8 MB a sample)
+at ``--huge-rate``, from ``--lead`` s *before* the plant starts (so before the first good
+sample and before any description; run id 0) until 2 s after it ends. Baseline, measured in
+the same run: the same without a flood. Printed per case: the flood rate achieved, good
+samples lost (samples of the run without an estimate, per cent; ``missed``: of those, the
+ones the identifier never received, its ``samples_missed``), the identifier's RSS idle
+(before any flood), its peak before the plant starts (``pre``), its peak while it runs, its
+RSS 2 s after the flood has ended (``after``: does the memory return?), and the peak's
+growth over idle. Goals (issue 11): no good sample lost at 5 kHz, RSS within 16 MiB of idle
+under any flood. A benchmark, not a test: it prints, and exits 0.
 """
 
 import argparse
@@ -26,12 +31,15 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 DOMAIN = 59
-KINDS = ('nan', 'shape')
+KINDS = ('nan', 'shape', 'huge')
+#: values in x of a ``huge`` rogue sample (8 MB)
+HUGE = 10**6
 
 
 def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     """Publish rogue samples of ``kind`` at ``rate`` Hz for ``seconds`` (the flood process)."""
     import math
+    import numpy as np
     import rclpy
     from ebf_identifier_msgs.msg import PlantDescription
     from ebf_identifier_msgs.msg import PlantSample
@@ -45,16 +53,19 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     desc = []
     node.create_subscription(PlantDescription, topics.DESCRIPTION, desc.append, qos.LATCHED)
     pub = node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
-    deadline = time.monotonic() + wait
-    while not desc and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    d = desc[-1]
     msg = PlantSample()
-    msg.run_id = d.run_id
-    msg.header.frame_id = d.scenario
-    msg.x = [math.nan] * d.n if kind == 'nan' else [0.0] * 1000
-    msg.u = [0.0] * d.m
-    msg.x_abs, msg.u_abs = list(msg.x), list(msg.u)
+    if kind == 'huge':     # before the plant: no description, no run id; x_abs of length 2
+        msg.x, msg.u, msg.x_abs, msg.u_abs = np.zeros(HUGE), [0.0], [0.0, 0.0], [0.0]
+    else:
+        deadline = time.monotonic() + wait
+        while not desc and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        d = desc[-1]
+        msg.run_id = d.run_id
+        msg.header.frame_id = d.scenario
+        msg.x = [math.nan] * d.n if kind == 'nan' else [0.0] * 1000
+        msg.u = [0.0] * d.m
+        msg.x_abs, msg.u_abs = list(msg.x), list(msg.u)
     sent, t0 = 0, time.monotonic()
     while (now := time.monotonic()) - t0 < seconds:
         while sent < (now - t0) * rate:
@@ -68,12 +79,17 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     rclpy.try_shutdown()
 
 
-def measure(kind, rate, scenario_path, total, seconds, log_dir) -> dict:
-    """One case: identifier, (flood,) plant simulator; estimates counted here."""
+def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dict:
+    """One case: identifier, (flood,) plant simulator; estimates counted here.
+
+    :param lead: s the flood runs before the plant simulator starts (0: it starts with the
+        plant, once its description is there).
+    """
     import psutil
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
+    from diagnostic_msgs.msg import DiagnosticArray
     from ebf_identifier_msgs.msg import IdentifierEstimate
 
     from ebf_identifier import topics
@@ -87,11 +103,17 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir) -> dict:
     node = rclpy.create_node('bench_flood_monitor', context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    seen = set()
+    seen, diag = set(), {}
     node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
                              lambda m: seen.add(int(m.index)), qos.STREAM_DEEP)
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name.endswith(': identifier'):
+                diag.update({kv.key: kv.value for kv in st.values})
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, qos.DIAGNOSTICS)
     name = f'{kind}-{int(rate)}'
-    procs, rss, flood_proc = [], [], None
+    procs, rss, pre, flood_proc = [], [], [], None
 
     def start(what, argv):
         with open(log_dir / f'{what}-{name}.log', 'wb') as log:
@@ -99,30 +121,40 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir) -> dict:
         procs.append(p)
         return p
 
-    def spin(t):
+    def spin(t, into=None):
         end = time.monotonic() + t
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
+            if into is not None:
+                into.append(mem.memory_info().rss)
 
     try:
         ident = start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
                                      '--ros-args', '--params-file', scenario_path])
-        spin(3.0)
         mem = psutil.Process(ident.pid)
+        deadline = time.monotonic() + 60.0
+        while not diag and time.monotonic() < deadline:   # up: its first /diagnostics
+            spin(0.25)
+        spin(1.0)
         idle = mem.memory_info().rss
         if rate:
             flood_proc = start('flood', [sys.executable, __file__, 'flood', '--kind', kind,
-                                         '--rate', str(rate), '--seconds', str(seconds + 3)])
+                                         '--rate', str(rate), '--seconds',
+                                         str(lead + seconds + 3)])
+        spin(lead, pre)
         sim = start('plant', [str(get_executable_path('ebf_identifier', 'plant_simulator')),
                               '--ros-args', '--params-file', scenario_path,
                               '-p', 'mode:=realtime', '-p', 'wait_for_estimate_subscribers:=1'])
         while sim.poll() is None:
             spin(0.25)
             rss.append(mem.memory_info().rss)
-        spin(2.0)
-        rss.append(mem.memory_info().rss)
         if flood_proc is not None:
-            flood_proc.wait(30)
+            while flood_proc.poll() is None:
+                spin(0.25)
+                rss.append(mem.memory_info().rss)
+        spin(2.0)
+        after = mem.memory_info().rss
+        rss.append(after)
     finally:
         for p in procs:
             if p.poll() is None:
@@ -140,7 +172,9 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir) -> dict:
         achieved = int(text[1]) / float(text[5]) if len(text) > 5 else 0.0
     got = len(seen & set(range(total)))
     return {'kind': kind, 'rate': rate, 'achieved': achieved, 'lost': total - got,
-            'total': total, 'idle': idle, 'peak': max(rss)}
+            'missed': int(diag.get('samples_missed', -1)),
+            'unaccounted': int(diag.get('unaccounted', -1)), 'total': total, 'idle': idle,
+            'pre': max(pre, default=idle), 'peak': max(rss + pre), 'after': after}
 
 
 def main(argv=None) -> int:
@@ -152,6 +186,12 @@ def main(argv=None) -> int:
     f.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--seconds', type=float, default=6.0, help='s of plant run per case')
     parser.add_argument('--rates', type=float, nargs='+', default=[1000.0, 5000.0, 10000.0])
+    parser.add_argument('--kinds', nargs='+', choices=KINDS, default=list(KINDS),
+                        help='floods to run (the baseline always runs)')
+    parser.add_argument('--huge-rate', type=float, default=50.0,
+                        help='Hz of the huge (8 MB) rogue samples (0: no such case)')
+    parser.add_argument('--lead', type=float, default=3.0,
+                        help='s the huge flood runs before the plant starts')
     args = parser.parse_args(argv)
     if args.command == 'flood':
         flood(args.kind, args.rate, args.seconds)
@@ -160,20 +200,27 @@ def main(argv=None) -> int:
     doc = yaml.safe_load((REPO / 'config' / 'ebf_sinusoid.yaml').read_text())
     params = doc['/**']['ros__parameters']
     params['simulation']['duration'] = float(args.seconds)
+    mib = 2.0 ** 20
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         path = tmp / 'ebf_sinusoid_short.yaml'
         path.write_text(yaml.safe_dump(doc))
         total = int(round(args.seconds / params['simulation']['dt'])) + 1
-        cases = [('none', 0.0)] + [(k, r) for k in KINDS for r in args.rates]
-        print(f'{"flood":>6} {"rate":>7} {"achieved":>9} {"lost":>11} {"RSS idle":>9} '
-              f'{"RSS peak":>9} {"growth":>8}')
-        for kind, rate in cases:
-            r = measure(kind, rate, str(path), total, args.seconds, tmp)
+        cases = [('none', 0.0, 0.0)] + [(k, r, 0.0) for k in KINDS[:2] for r in args.rates
+                                        if k in args.kinds]
+        if args.huge_rate and 'huge' in args.kinds:
+            cases.append(('huge', args.huge_rate, args.lead))
+        print(f'{"flood":>6} {"rate":>7} {"achieved":>9} {"lost":>11} {"missed":>6} '
+              f'{"RSS idle":>9} {"pre":>8} {"peak":>8} {"after":>8} {"growth":>8}')
+        for kind, rate, lead in cases:
+            r = measure(kind, rate, str(path), total, args.seconds, tmp, lead)
             print(f'{kind:>6} {rate:7.0f} {r["achieved"]:9.0f} '
-                  f'{r["lost"]:5d} {100 * r["lost"] / r["total"]:4.1f}% '
-                  f'{r["idle"] / 2**20:8.1f}M {r["peak"] / 2**20:8.1f}M '
-                  f'{(r["peak"] - r["idle"]) / 2**20:7.1f}M', flush=True)
+                  f'{r["lost"]:5d} {100 * r["lost"] / r["total"]:4.1f}% {r["missed"]:6d} '
+                  f'{r["idle"] / mib:8.1f}M {r["pre"] / mib:7.1f}M {r["peak"] / mib:7.1f}M '
+                  f'{r["after"] / mib:7.1f}M {(r["peak"] - r["idle"]) / mib:7.1f}M', flush=True)
+            if r['unaccounted'] not in (0, -1):
+                print(f'       the identifier\'s counters do not add up: {r["unaccounted"]} '
+                      'samples unaccounted', flush=True)
     return 0
 
 

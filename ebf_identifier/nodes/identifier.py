@@ -15,9 +15,11 @@ Faults (docs/failure.md):
 - a bad sample (wrong length, non-finite, stamp or index not increasing, an implausible
   jump, beyond ``identifier.limits``, of another run) is rejected and changes nothing; it is
   counted by reason (``rejected_<reason>``, every reason always listed) and the status is
-  WARN. The cheap checks come first, in the callback, before the sample is held or
-  converted: run id, then lengths, then finiteness (on the message's buffer, no copy); so a
-  flood of NaN or wrong-length samples costs little and never reaches the join buffer;
+  WARN. The cheap checks come first, before the sample is held or converted: run id, then
+  lengths, then finiteness, on its serialized bytes
+  (:mod:`~ebf_identifier.nodes.sample_reader`, which also drains the reader each wakeup); so
+  a flood of NaN or wrong-length samples costs microseconds a sample and never reaches the
+  join buffer;
 - runs (``PlantDescription.run_id``, set in every ``PlantSample``): a sample whose run id is
   not the current description's is rejected (``foreign_run``), e.g. a stale sample of an
   earlier run; a run id of 0 (unspecified) is accepted only while the description has none.
