@@ -24,6 +24,7 @@ failure paths reads best in one module.)
 """
 
 from dataclasses import dataclass
+from dataclasses import field
 import datetime
 import os
 import pathlib
@@ -33,11 +34,13 @@ import time
 
 import numpy as np
 
+from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.history import history_from_bag
 from ebf_identifier.bag.history import history_from_messages
 from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
+from ebf_identifier.discovery import Discovery
 from ebf_identifier.errors import UserError
 from ebf_identifier.live_view import LiveView
 from ebf_identifier.live_view import monitor_snapshot
@@ -45,6 +48,7 @@ from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
+from ebf_identifier import roles
 from ebf_identifier.scenario_io import config_dir
 from ebf_identifier.scenario_io import find_scenario
 from ebf_identifier.scenario_io import load_scenario
@@ -95,6 +99,9 @@ class RunResult:
     #: samples the scenario has, and samples with their estimate in the results
     samples_total: int = 0
     collected: int = 0
+    #: the role this host ran (:mod:`ebf_identifier.roles`), and what it saw (summary lines)
+    role: str = 'all'
+    role_summary: list = field(default_factory=list)
 
     @property
     def partial(self) -> bool:
@@ -258,29 +265,32 @@ def format_summary(scenario, errors, coeffs) -> str:
     return '\n'.join(lines)
 
 
-def _recorders_started_before(monitor, procs, own: int, deadline: float) -> int:
+def _recorders_started_before(monitor, procs, expected: dict, deadline: float) -> int:
     """How many recorder nodes besides the run's own are on the graph.
 
     A recorder subscribes to a topic only once it has discovered a publisher of it, so a
     plant simulator that waits for its subscriptions loses none of its first messages to it.
-    They are counted once the monitor sees the run's identifier (and own recorder): by then
-    it has exchanged discovery with the participants already running.
+    They are counted once the monitor sees the run's nodes (``expected``: name -> how many,
+    :func:`ebf_identifier.roles.expected_nodes`): by then it has exchanged discovery with
+    the participants already running.
     """
     def names():
         return [name for name, _ in monitor.node.get_node_names_and_namespaces()]
 
-    while 'identifier' not in names() or names().count('recorder') < own:
+    while any(names().count(name) < k for name, k in expected.items()):
         monitor.spin(0.05)
         bad = procs.failed()
         if bad or time.monotonic() > deadline:
             return 0   # the main loop reports the failure or the timeout
-    return names().count('recorder') - own
+    return names().count('recorder') - expected.get('recorder', 0)
 
 
 def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                  domain_id: int | None = None, record: bool = True, localhost_only: bool = True,
                  timeout: float | None = None, echo=print,
-                 foxglove: tuple[str, int] | None = None, live: bool = False) -> RunResult:
+                 foxglove: tuple[str, int] | None = None, live: bool = False,
+                 role: str = 'all', discovery: Discovery | None = None,
+                 wait_for: tuple[str, ...] | None = None) -> RunResult:
     """Run a scenario end to end on a real graph; see the module docstring.
 
     :param scenario_path: scenario name or file.
@@ -295,12 +305,23 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         view in the Foxglove app); None: not.
     :param live: in realtime mode, the live view (:mod:`ebf_identifier.live_view`) on a
         terminal stdout; else a progress line through ``echo`` every 5 s.
+    :param role: the part of the graph this host runs (:mod:`ebf_identifier.roles`).
+    :param discovery: discovery range and static peers; None: ``localhost_only`` decides
+        (LOCALHOST or SUBNET, no peers).
+    :param wait_for: plant role: the roles on other hosts it waits for (default identifier,
+        recorder; :func:`ebf_identifier.roles.parse_wait_for`).
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
     """
     if mode not in ('fast', 'realtime'):
         raise UserError(f"mode: expected 'fast' or 'realtime', got {mode!r}")
+    roles.check_role(role)
+    if discovery is None:
+        discovery = Discovery('localhost' if localhost_only else 'subnet')
+    localhost_only = discovery.loopback_only
+    remote = roles.parse_wait_for(None if wait_for is None else ','.join(wait_for), role, mode)
+    record = record and role in ('all', 'recorder')
     path = find_scenario(scenario_path).resolve()
     scenario = load_scenario(path)
     plant = scenario.make_plant()
@@ -311,11 +332,12 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         timeout = 3 * scenario.duration + 60 if mode == 'realtime' else 600.0
     # absolute: the recorder resolves its output against output_root, and the nodes run
     # with their own working directory
-    run_dir = _new_run_dir(pathlib.Path(out_root).absolute(), scenario.name)
+    run_dir = _new_run_dir(pathlib.Path(out_root).absolute(),
+                           scenario.name if role == 'all' else f'{scenario.name}-{role}')
     shutil.copyfile(path, run_dir / 'scenario.yaml')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1',
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST' if localhost_only else 'SUBNET')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
+    discovery.apply(env)
+    discovery.apply(os.environ)
     _choose_fastdds_profile(env, localhost_only)
     # the monitor (this process) reads it too, when its participant is created
     if 'FASTRTPS_DEFAULT_PROFILES_FILE' in env:
@@ -330,10 +352,13 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         monitor = _Monitor(domain_id)
         t_start = time.monotonic()
         try:
+            if remote:
+                say(f'role plant: waiting for {", ".join(remote)} on ROS domain {domain_id}')
             _start_nodes(procs, monitor, params, mode, record, bag, run_dir,
-                         t_start + timeout, foxglove)
+                         t_start + timeout, foxglove, role, remote)
             say(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
-                f'{"localhost" if localhost_only else "subnet"} discovery): {run_dir}')
+                f'{discovery.describe()} discovery'
+                f'{"" if role == "all" else ", role " + role}): {run_dir}')
             if foxglove is not None:
                 say(f'live view: Foxglove app -> Open connection -> ws://{foxglove[0]}:'
                     f'{foxglove[1]} (log: {procs.logs["foxglove_bridge"]})')
@@ -342,7 +367,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                 monitor, title, time.monotonic() - t_start, scenario.samples_total, plant,
                 scenario.identifier.varying()), live=live and mode == 'realtime', say=say)
             try:
-                _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, view)
+                _watch(procs, monitor, scenario.samples_total, timeout, t_start, stop, view,
+                       _ended(procs, monitor, scenario.samples_total, role))
             finally:
                 view.close()
             # in this order: no new sample, the last estimate, then the bag is closed
@@ -364,55 +390,91 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
             monitor.close()
     elapsed = time.monotonic() - t_start
     results = save_results(run_dir / 'results.npz', data, scenario.to_yaml(), 'live')
+    status = monitor.status
+    published = (int(status.samples) if status is not None
+                 and status.state == status.FINISHED else None)
     if stop.signum is None:
         # a run stopped by a signal is partial by design; any other must be whole and finite
-        status = monitor.status
-        published = (int(status.samples) if status is not None
-                     and status.state == status.FINISHED else None)
         problem = incomplete(data, scenario.samples_total, published)
         if problem:
             raise RunFailed(f'{problem}; results kept in {results}')
     errors, coeffs = summarise(data, scenario, plant)
+    last = monitor.estimates.get(max(monitor.estimates)) if monitor.estimates else None
+    summary = roles.role_lines(
+        role, published=published, total=scenario.samples_total,
+        samples=len(monitor.samples), estimates=len(monitor.estimates),
+        samples_missed=None if last is None else int(last.samples_missed),
+        bag_counts=_bag_counts(bag) if role == 'recorder' else None, bag=bag)
     return RunResult(run_dir=run_dir, bag=bag, results=results, samples=len(monitor.samples),
                      estimates=len(monitor.estimates), errors=errors, coefficients=coeffs,
                      elapsed=elapsed, sample_count=monitor.sample_count,
                      estimate_count=monitor.estimate_count,
                      estimate_times=np.array(monitor.estimate_times), stopped_by=stop.signum,
-                     samples_total=scenario.samples_total, collected=len(data['index']))
+                     samples_total=scenario.samples_total, collected=len(data['index']),
+                     role=role, role_summary=summary)
 
 
 def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
-                 foxglove=None) -> None:
-    """Recorder, identifier (, Foxglove bridge), then the plant simulator.
+                 foxglove=None, role='all', remote=()) -> None:
+    """Recorder, identifier (, Foxglove bridge), then the plant simulator: those of ``role``.
 
-    The plant simulator waits for its listeners; the bridge is not one of them (a viewer
-    may join at any time), so it does not hold the run back.
+    The plant simulator waits for its listeners (those of ``remote`` roles on other hosts
+    too, :func:`ebf_identifier.roles.plant_subscriptions`); the bridge is not one of them (a
+    viewer may join at any time), so it does not hold the run back.
     """
+    nodes = roles.local_nodes(role, record)
     if foxglove is not None:
         host, port = foxglove
         procs.start('foxglove_bridge', ros2_run_command('ebf_identifier', 'foxglove_bridge', [
             *params, '-p', f'host:={host}', '-p', f'port:={int(port)}']))
-    if record:
+    if 'recorder' in nodes:
         procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
             '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
-    procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
+    if 'identifier' in nodes:
+        procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
+    if 'plant_simulator' not in nodes:
+        return
     # who must be listening before the first sample: identifier, monitor (, recorder), and
     # every recorder started before the run (e.g. `ebf_identifier record`)
-    others = _recorders_started_before(monitor, procs, int(record), deadline)
-    subs_sample = 2 + int(record) + others
-    subs_estimate = 1 + int(record) + int(mode == 'fast') + others
+    others = _recorders_started_before(monitor, procs,
+                                       roles.expected_nodes(role, record, remote), deadline)
+    subs_sample, subs_estimate = roles.plant_subscriptions(role, mode, record, remote, others)
     procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
         *params, '-p', f'mode:={mode}',
         '-p', f'wait_for_sample_subscribers:={subs_sample}',
         '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
 
 
-def _watch(procs, monitor, total, timeout, t_start, stop, view) -> None:
+def _ended(procs, monitor, total, role):
+    """``ended()`` of :func:`_watch`: None while the plant runs, then the estimates to wait for.
+
+    With the plant simulator here: its exit 0, then all ``total``. Without (identifier and
+    recorder roles): its latched status FINISHED, then as many as it published.
+
+    :raises RunFailed: (from ``ended()``) the plant's status says FAILED.
+    """
+    sim = procs.procs.get('plant_simulator')
+    if sim is not None:
+        return lambda: total if sim.poll() == 0 else None
+
+    def ended():
+        status = monitor.status
+        if status is None or status.state not in (status.FINISHED, status.FAILED):
+            return None
+        if status.state == status.FAILED:
+            raise RunFailed(f'the plant failed ({status.node}): {status.message}')
+        return int(status.samples)
+    return ended
+
+
+def _watch(procs, monitor, total, timeout, t_start, stop, view, ended=None) -> None:
     """Spin the monitor until the plant has finished and every estimate is in, or a stop.
 
+    :param ended: None while the plant runs, then how many estimates to wait for (at most
+        5 s more); default: the plant simulator process's exit 0, then ``total``.
     :raises RunFailed: a node failed, or the run took longer than ``timeout`` s.
     """
-    sim = procs.procs['plant_simulator']
+    ended = ended or _ended(procs, monitor, total, 'all')
     t_sim_end = None
     while stop.signum is None:
         monitor.spin(0.05)
@@ -421,15 +483,21 @@ def _watch(procs, monitor, total, timeout, t_start, stop, view) -> None:
             name, code = bad
             raise RunFailed(f'node {name} failed (exit code {code}); its last log lines '
                             f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
-        if sim.poll() == 0:
+        want = ended()
+        if want is not None:
             # finished: wait until every estimate has arrived (at most 5 s more)
             t_sim_end = t_sim_end or time.monotonic()
-            if len(monitor.estimates) >= total or time.monotonic() - t_sim_end > 5.0:
+            if len(monitor.estimates) >= want or time.monotonic() - t_sim_end > 5.0:
                 return
         if time.monotonic() - t_start > timeout:
             raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
                             f'/{total} estimates)')
         view.update()
+
+
+def _bag_counts(bag) -> dict:
+    """Messages per topic of a finished bag (the recorder role's summary)."""
+    return {topic.name: int(topic.count) for topic in BagReader(bag).topics()}
 
 
 def _quiet_on_closed_terminal(echo):

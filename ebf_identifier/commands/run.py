@@ -5,11 +5,18 @@ parent (make) dies, with the same parent-death signal its nodes get: GNU make pa
 SIGTERM or SIGHUP on to its recipe, so without it ``kill <make>`` would leave the run going.
 The signal then stops the run as any SIGTERM does (nodes in order, bag finished, partial
 results, exit 143).
+
+Across hosts (docs/distributed.md): ``--role`` starts one part of the graph
+(:mod:`ebf_identifier.roles`), ``--discovery`` and ``--peers`` say where the nodes look for
+each other (:mod:`ebf_identifier.discovery`), ``--wait-for`` what the plant role waits for.
 """
 
 import os
 import re
 
+from ebf_identifier.discovery import DISCOVERY_RANGES
+from ebf_identifier.discovery import Discovery
+from ebf_identifier.discovery import parse_peers
 from ebf_identifier.errors import UserError
 from ebf_identifier.node_processes import die_with_parent
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
@@ -17,6 +24,7 @@ from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import format_summary
 from ebf_identifier.orchestrate import run_scenario
 from ebf_identifier.paths import atomic_write
+from ebf_identifier.roles import ROLES
 
 #: where ``--foxglove`` serves without a value
 FOXGLOVE_ADDRESS = '127.0.0.1:8765'
@@ -36,7 +44,19 @@ def add_arguments(parser):
                         help=f'ROS domain of the run (default {DEFAULT_DOMAIN_ID})')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--subnet', action='store_true',
-                        help='discover nodes on the subnet too (default: this machine only)')
+                        help='the same as --discovery subnet')
+    parser.add_argument('--role', default='all', metavar='|'.join(ROLES),
+                        help='start only this part of the graph, for a run across hosts '
+                             '(default all: every node here; docs/distributed.md)')
+    parser.add_argument('--discovery', default=None, metavar='|'.join(DISCOVERY_RANGES),
+                        help='ROS_AUTOMATIC_DISCOVERY_RANGE of the nodes: localhost (default, '
+                             'with the loopback Fast DDS profile), subnet, off')
+    parser.add_argument('--peers', default=None, metavar='HOST1,HOST2',
+                        help='ROS_STATIC_PEERS of the nodes: hosts to announce to by unicast '
+                             '(the loopback profile is then not applied)')
+    parser.add_argument('--wait-for', default=None, metavar='ROLE,ROLE',
+                        help='--role plant: the roles run on other hosts, which the plant '
+                             'waits for before its first sample (default identifier,recorder)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
     parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_ADDRESS, default=None,
@@ -59,16 +79,23 @@ def main(args) -> int:
     if os.environ.get('MAKELEVEL'):
         # make's death stops the run (see the module docstring); set before any node starts
         die_with_parent(os.getppid())()
+    discovery = _discovery(args)
+    if args.no_record and args.role != 'all':
+        raise UserError(f'--no-record: only with --role all (the recorder role is what '
+                        f'records), got --role {args.role}')
+    wait_for = None if args.wait_for is None else tuple(args.wait_for.split(','))
     try:
         result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                               domain_id=args.domain_id, record=not args.no_record,
-                              localhost_only=not args.subnet, timeout=args.timeout,
-                              foxglove=_host_port(args.foxglove), live=not args.no_live)
+                              timeout=args.timeout, foxglove=_host_port(args.foxglove),
+                              live=not args.no_live, role=args.role, discovery=discovery,
+                              wait_for=wait_for)
     except RunFailed as exc:
         raise RunFailed(one_line_failure(str(exc))) from None
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
     lines = ([result.partial_note(), ''] if result.partial else []) + [
         format_summary(scenario, result.errors, result.coefficients), '',
+        *result.role_summary,
         f'{result.estimates} estimates for {result.samples} samples in {result.elapsed:.1f} s',
         f'run folder: {result.run_dir}']
     if result.bag is not None:
@@ -89,6 +116,18 @@ def main(args) -> int:
             out = report.write_report(result.results, result.run_dir / 'report')
             _print(f'report:     {out}')
     return 0
+
+
+def _discovery(args) -> Discovery:
+    """``--discovery``, ``--subnet`` and ``--peers`` as one :class:`Discovery`.
+
+    :raises UserError: naming the value: an unknown range, ``--subnet`` beside another range,
+        a bad peer.
+    """
+    if args.subnet and args.discovery not in (None, 'subnet'):
+        raise UserError(f'--subnet: contradicts --discovery {args.discovery}')
+    return Discovery('subnet' if args.subnet else args.discovery or 'localhost',
+                     parse_peers(args.peers))
 
 
 def _host_port(address: str | None) -> tuple[str, int] | None:
