@@ -43,10 +43,10 @@ def parse_peers(text: str | None) -> tuple[str, ...]:
     if not text:
         return ()
     peers = tuple(p.strip() for p in text.split(','))
+    if not all(peer and len(peer) <= _PEER_MAX and _PEER.fullmatch(peer) for peer in peers):
+        raise UserError(f'--peers: expected host names or IPv4 addresses separated by '
+                        f'commas (host1,host2), got {text!r}')
     for peer in peers:
-        if not peer or len(peer) > _PEER_MAX or not _PEER.fullmatch(peer):
-            raise UserError(f'--peers: expected host names or IPv4 addresses separated by '
-                            f'commas (host1,host2), got {text!r}')
         try:
             socket.getaddrinfo(peer, None, socket.AF_INET)
         except (socket.gaierror, UnicodeError):

@@ -27,6 +27,8 @@ import pytest
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
 from tests.integration.graph import wait_until
+from tests.integration.netns import ip
+from tests.integration.netns import namespace_pair
 
 PROFILE = REPO / 'config' / 'fastdds' / 'localhost_only.xml'
 #: s the rogue tries to match (a match takes one announcement period, about 3 s)
@@ -55,39 +57,16 @@ sys.exit(1)
 '''
 
 
-def _ip(*args, check=True) -> subprocess.CompletedProcess:
-    return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
-
-
 @pytest.fixture
 def netns():
     """Two namespaces joined by a veth pair: yields (victim ns, rogue ns, victim address)."""
-    if os.geteuid() != 0:
-        pytest.skip('network namespaces need root (ip netns add)')
-    k = os.getpid() % 250
-    a, b = f'ebf_victim_{os.getpid()}', f'ebf_rogue_{os.getpid()}'
-    try:
-        _ip('netns', 'add', a)
-    except (OSError, subprocess.CalledProcessError) as exc:
-        pytest.skip(f'ip netns add failed: {getattr(exc, "stderr", exc)}')
-    try:
-        _ip('netns', 'add', b)
-        _ip('-n', a, 'link', 'add', 'veth_v', 'type', 'veth', 'peer', 'name', 'veth_r',
-            'netns', b)
-        _ip('-n', a, 'addr', 'add', f'10.200.{k}.1/30', 'dev', 'veth_v')
-        _ip('-n', b, 'addr', 'add', f'10.200.{k}.2/30', 'dev', 'veth_r')
-        for ns, dev in ((a, 'veth_v'), (b, 'veth_r')):
-            _ip('-n', ns, 'link', 'set', dev, 'up')
-            _ip('-n', ns, 'link', 'set', 'lo', 'up')
-        yield a, b, f'10.200.{k}.1'
-    finally:
-        _ip('netns', 'del', b, check=False)     # the veth pair goes with it
-        _ip('netns', 'del', a, check=False)
+    with namespace_pair('ebf_victim', 'ebf_rogue') as (a, b, addr_a, _):
+        yield a, b, addr_a
 
 
 def _udp_sockets(ns: str, pid: int) -> list[str]:
     """Local addresses of the UDP sockets of ``pid`` in namespace ``ns`` (``ss -ulpn``)."""
-    out = _ip('netns', 'exec', ns, 'ss', '-Hulpn').stdout
+    out = ip('netns', 'exec', ns, 'ss', '-Hulpn').stdout
     return [line.split()[3] for line in out.splitlines() if f'pid={pid},' in line]
 
 
