@@ -10,6 +10,10 @@ node watches the status, samples and estimates. When the plant simulator has fin
 :class:`RunResult` with the summary; if any node fails it stops the rest and raises
 :class:`RunFailed` with that node's last log lines.
 
+Across hosts, ``role`` starts one part of the graph (plant simulator, identifier or
+recorder) and ``discovery`` sets the discovery range and static peers of its nodes; see
+:mod:`ebf_identifier.roles`, :mod:`ebf_identifier.discovery` and docs/distributed.md.
+
 Signals. SIGINT, SIGTERM and SIGHUP stop a run in order (plant simulator, identifier,
 recorder), the results collected so far are written and returned marked partial
 (:attr:`RunResult.stopped_by`), and the command exits 128 + the signal number; the nodes
