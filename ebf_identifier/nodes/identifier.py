@@ -78,6 +78,7 @@ from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
@@ -107,6 +108,8 @@ RESUME_TOPIC = topics.RESUME
 #: Samples, and bytes of their arrays, held while a joining identifier waits to start.
 _BUFFER_MAX = 1000
 _BUFFER_MAX_BYTES = 1 << 20
+#: s the identifier waits at its stop for readers to acknowledge its last estimates
+CLOSE_FLUSH_TIMEOUT = 2.0
 #: Least time between two immediate ERROR diagnostics (divergences).
 _ERROR_DIAG_PERIOD = 0.2
 #: What a description with a new run id does to the estimate.
@@ -476,8 +479,13 @@ class IdentifierNode(Node):
         self.pub_diag.publish(arr)
 
     def close(self):
-        """Before the node goes: the last diagnostics."""
+        """Before the node goes: the last diagnostics; let the last estimates out.
+
+        A reliable reader that has not acknowledged every estimate yet (a recorder on a
+        loaded host) gets them resent while the publisher lives: at most 2 s more.
+        """
         self.publish_diagnostics()
+        self.pub_estimate.wait_for_all_acked(Duration(seconds=CLOSE_FLUSH_TIMEOUT))
 
 
 def _sample_bytes(msg: PlantSample) -> int:

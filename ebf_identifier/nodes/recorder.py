@@ -283,15 +283,36 @@ class Recorder(Node):
 
     # ------------------------------------------------------------------ closing
     def close(self) -> None:
-        """Close the bag (idempotent) and log where it is and what it holds."""
+        """Record what the subscriptions still hold, close the bag (idempotent), log it."""
         if self.bag.closed:
             return
+        self._drain()
         self.bag.close()
         counts = self.bag.topic_counts()
         # Not the node's logger: after a signal the context (and /rosout) is already shut down.
         rclpy.logging.get_logger('ebf_identifier.recorder').info(
             f'bag {self.bag.path}: {self.bag.message_count} messages'
             + ''.join(f'\n  {topic}: {count}' for topic, count in sorted(counts.items())))
+
+
+    def _drain(self) -> None:
+        """Write the messages received but not yet taken when the stop came.
+
+        A recorder that fell behind (a loaded machine, a run across hosts stopped as soon as
+        the plant has finished) still holds them in its readers' histories: acknowledged to
+        their publishers, which may be gone by now. Taken as the executor takes them
+        (``take_message`` on the handle), at most :data:`RECORD_DEPTH` a topic.
+        """
+        for topic, sub in self._subscriptions_by_topic.items():
+            for _ in range(RECORD_DEPTH):
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # the context is gone (SIGINT during the shutdown)
+                    return
+                if taken is None:
+                    break
+                sub.callback(*taken)
 
 
 #: ``run`` for the commands (with parameter overrides), ``main`` for the executable
