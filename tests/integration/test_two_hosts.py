@@ -73,13 +73,16 @@ def test_plant_and_identifier_on_two_hosts_record_the_one_host_estimates(tmp_pat
                                   **{'simulation.duration': DURATION})
     scenario = load_scenario(scenario_path)
     total = scenario.samples_total
-    one_host = run_scenario(scenario_path, mode='fast', out_root=tmp_path / 'one_host',
-                            domain_id=domain, echo=lambda *a: None)
     profile = tmp_path / 'udp_only.xml'
     profile.write_text(UDP_ONLY)
     procs = Processes(tmp_path, node_env(domain, FASTRTPS_DEFAULT_PROFILES_FILE=profile))
+    # (skipped here without root, before any run)
     with namespace_pair('ebf_plant', 'ebf_ident', multicast=True) as (
             plant_ns, ident_ns, plant_addr, ident_addr):
+        # the reference: one host, --role all, in the test's own network namespace
+        one_host = run_scenario(scenario_path, mode='fast', out_root=tmp_path / 'one_host',
+                                domain_id=domain, echo=lambda *a: None)
+
         def role(name, ns, peer):
             return procs.start(name, ['ip', 'netns', 'exec', ns, *OWN_SHM, sys.executable,
                                       '-m', 'ebf_identifier', 'run', str(scenario_path),
