@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['FitError', 'LinearFit', 'fit_linear', 'free_run_error', 'logm_eig']
+__all__ = ['FitError', 'LinearFit', 'fit_linear', 'free_run_error', 'logm_eig', 'whole_window']
 
 
 class FitError(ValueError):
@@ -68,13 +68,23 @@ def logm_eig(M: np.ndarray) -> np.ndarray:
     return L.real
 
 
-def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None) -> LinearFit:
+def _consecutive(index, N: int) -> np.ndarray:
+    """(N - 1,) bool: rows k, k+1 are neighbours on the grid (all, without ``index``)."""
+    if index is None:
+        return np.ones(max(N - 1, 0), dtype=bool)
+    return np.diff(np.asarray(index, dtype=np.int64)) == 1
+
+
+def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None,
+               index=None) -> LinearFit:
     """Fit ``x[k+1] = Phi x[k] + Gamma_d u[k]`` by least squares; convert to A, B.
 
     :param X: (N, n) state perturbations on the grid of ``dt``.
     :param U: (N, m) input perturbations.
     :param dt: the step, s.
     :param train: ``slice`` of samples to fit on (default: all); pairs (k, k+1) inside it.
+    :param index: (N,) grid indices of the rows (default: consecutive); a pair across a
+        gap (samples missed between them) is no ``x[k+1]`` of ``x[k]`` and is left out.
     :raises FitError: fewer samples than unknowns, a rank-deficient window (an input or
         state that does not move), or a Phi without a real logarithm.
     """
@@ -82,21 +92,24 @@ def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None) -> LinearFit
     U = np.asarray(U, dtype=float)
     train = train or slice(0, len(X))
     Xw, Uw = X[train], U[train]
+    pairs = _consecutive(None if index is None else np.asarray(index)[train], len(Xw))
     n, m = X.shape[1], U.shape[1]
-    N = len(Xw) - 1
+    N = int(pairs.sum())
     start = train.start or 0
+    last = start + len(pairs)
     if N < n + m:
         raise FitError(f'{N} sample pairs in the training window, fewer than the n + m = '
                        f'{n + m} unknowns per state')
-    Z = np.hstack([Xw[:-1], Uw[:-1]])                  # (N, n + m)
+    Z = np.hstack([Xw[:-1], Uw[:-1]])[pairs]           # (N, n + m): x[k], u[k]
+    Y = Xw[1:][pairs]                                  # (N, n): x[k+1]
     rank = np.linalg.matrix_rank(Z)
     if rank < n + m:
-        raise FitError(f'the training window (samples {start}..{start + N}) has rank {rank} '
+        raise FitError(f'the training window (samples {start}..{last}) has rank {rank} '
                        f'< n + m = {n + m}: a state or input that does not move')
     # [Phi Gamma_d]^T = argmin |Z theta - X[k+1]|^2
-    theta, *_ = np.linalg.lstsq(Z, Xw[1:], rcond=None)
+    theta, *_ = np.linalg.lstsq(Z, Y, rcond=None)
     Phi, Gd = theta[:n].T, theta[n:].T
-    residual = Xw[1:] - Z @ theta
+    residual = Y - Z @ theta
     A = logm_eig(Phi) / dt
     I = np.eye(n)
     if np.linalg.cond(Phi - I) > 1e12:
@@ -104,18 +117,27 @@ def fit_linear(X: np.ndarray, U: np.ndarray, dt: float, train=None) -> LinearFit
                        'the zero-order-hold relation')
     # ZOH: Gamma_d = A^-1 (Phi - I) B  =>  B = (Phi - I)^-1 A Gamma_d
     B = np.linalg.solve(Phi - I, A @ Gd)
+    skipped = len(pairs) - N
+    gaps = f'; pairs across a gap left out: {skipped}' if skipped else ''
     return LinearFit(A=A, B=B, Phi=Phi, Gamma_d=Gd, samples=N,
                      residual_rms=np.sqrt(np.mean(residual ** 2, axis=0)),
-                     description=f'least squares on samples {start}..{start + N} '
-                                 f'(x[k+1] = Phi x[k] + Gamma_d u[k], ZOH to continuous)')
+                     description=f'least squares on samples {start}..{last} '
+                                 f'(x[k+1] = Phi x[k] + Gamma_d u[k], ZOH to continuous{gaps})')
 
 
-def free_run_error(A, B, X, U, dt: float, horizon: int, start: int = 0) -> np.ndarray:
+def whole_window(index, k0: int, horizon: int) -> bool:
+    """Whether rows ``k0 .. k0 + horizon`` are consecutive grid samples (no gap inside)."""
+    return index is None or int(index[k0 + horizon]) - int(index[k0]) == horizon
+
+
+def free_run_error(A, B, X, U, dt: float, horizon: int, start: int = 0,
+                   index=None) -> np.ndarray:
     """Rms error per state of ``xdot = A x + B u`` run free over windows of ``horizon`` steps.
 
     From each window's first sample ``X[k0]`` (k0 = start, start + horizon, ...) the model
     runs with the recorded inputs held over each step (RK4, 4 substeps) and no correction
-    from the data; the error is against ``X`` over the window.
+    from the data; the error is against ``X`` over the window. With the rows' grid
+    ``index`` (N,), a window with a gap inside is left out.
 
     :returns: (n,) rms error, units of the states (NaN if no whole window fits).
     """
@@ -128,6 +150,8 @@ def free_run_error(A, B, X, U, dt: float, horizon: int, start: int = 0) -> np.nd
 
     sq, count = np.zeros(X.shape[1]), 0
     for k0 in range(start, len(X) - horizon, horizon):
+        if not whole_window(index, k0, horizon):
+            continue
         x = X[k0].copy()
         for k in range(k0, k0 + horizon):
             for _ in range(4):

@@ -70,3 +70,17 @@ def test_free_run_of_the_true_model_is_exact_and_of_a_wrong_one_is_not():
     assert free_run_error(A, B, X, U, DT, horizon=100).max() < 1e-8
     wrong = free_run_error(A * 1.2, B, X, U, DT, horizon=100)
     assert wrong.min() > 1e-4
+
+
+def test_pairs_and_windows_across_a_gap_are_left_out():
+    # samples 250..269 missed (a stale signal): x[k] of row 249 is not the x[k-1] of row 250
+    from ebf_identifier.core.fit import free_run_error
+    X, U = sampled(A, B, DT, 600)
+    keep = np.r_[0:250, 270:600]
+    X, U = X[keep], U[keep]
+    fit = fit_linear(X, U, DT, index=keep)
+    np.testing.assert_allclose(fit.A, A, atol=1e-7)
+    assert fit.samples == len(keep) - 2 and 'pairs across a gap left out: 1' in fit.description
+    assert np.abs(fit_linear(X, U, DT).A - A).max() > 1e-3       # as if consecutive: wrong
+    assert free_run_error(A, B, X, U, DT, horizon=100, index=keep).max() < 1e-8
+    assert free_run_error(A, B, X, U, DT, horizon=100).max() > 1e-4
