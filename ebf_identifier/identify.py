@@ -13,19 +13,27 @@ steps are the live graph's, in one process:
 3. :func:`identifier_config` + :func:`run_identifier`: the core identifier over the samples,
    with the ``identifier.*`` parameters of a scenario file (without plant or program).
 4. :func:`summary_lines`: the report's text (which linear model, errors, free-run errors).
+
+The same ``identifier.*`` file runs the live identifier node of a mapped system
+(:func:`identifier_file`: n, m from the file's C and Lambda, dt from the plant's description),
+and the report of its bag fits the linear model as step 2 does (:func:`linear_model_errors`).
 """
 
 from dataclasses import dataclass
+from dataclasses import field
+import math
 
 import numpy as np
 
 from ebf_identifier.bag.errors import BagError
 from ebf_identifier.core.build import build_identifier
 from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.fit import FitError
 from ebf_identifier.core.fit import fit_linear
 from ebf_identifier.core.fit import free_run_error
+from ebf_identifier.core.fit import whole_window
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.core.resample import Adapter
@@ -34,8 +42,8 @@ from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import schedule_parameters
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['Model', 'fit_model', 'identifier_config', 'run_identifier', 'samples_from_bag',
-           'summary_lines']
+__all__ = ['IdentifierFile', 'Model', 'fit_model', 'identifier_config', 'identifier_file',
+           'linear_model_errors', 'run_identifier', 'samples_from_bag', 'summary_lines']
 
 
 def samples_from_bag(bag, mapping) -> tuple[list, Adapter]:
@@ -81,12 +89,15 @@ class Model:
     description: str
 
 
-def fit_model(X, U, dt: float, train_fraction: float) -> Model:
-    """Fit A, B on the first ``train_fraction`` of the samples; zeros and the reason if not."""
+def fit_model(X, U, dt: float, train_fraction: float, index=None) -> Model:
+    """Fit A, B on the first ``train_fraction`` of the samples; zeros and the reason if not.
+
+    ``index`` (N,): the samples' grid indices; pairs across a gap are not fitted.
+    """
     n, m = X.shape[1], U.shape[1]
     train = slice(0, max(2, int(round(train_fraction * len(X)))))
     try:
-        fit = fit_linear(X, U, dt, train)
+        fit = fit_linear(X, U, dt, train, index)
     except FitError as exc:
         return Model(np.zeros((n, n)), np.zeros((n, m)), False,
                      f'none: no linear model could be fitted ({exc}); the comparison with '
@@ -94,12 +105,10 @@ def fit_model(X, U, dt: float, train_fraction: float) -> Model:
     return Model(fit.A, fit.B, True, fit.description)
 
 
-def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
-    """The identifier's configuration from the ``identifier.*`` parameters of a file.
+def _identifier_values(flat: dict) -> dict:
+    """The ``identifier.*`` parameters of ``flat``, type-checked, defaults filled in.
 
-    ``identifier.G0`` / ``H0`` empty start from the fitted model (an error if none was fitted).
-
-    :raises ConfigError: naming the parameter.
+    :raises ConfigError: an unknown ``identifier.*`` parameter, a missing or mistyped one.
     """
     params = [p for p in PARAMETERS if p.name.startswith('identifier.')]
     for name in flat.get('identifier.schedules') or []:
@@ -108,13 +117,99 @@ def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
     unknown = sorted(k for k in flat if k.startswith('identifier.') and k not in schema)
     if unknown:
         raise ConfigError(f'unknown parameter(s) {unknown}')
-    values = {'simulation.dt': dt, **checked_values(flat, schema.values())}
+    return checked_values(flat, schema.values())
+
+
+def identifier_config(flat: dict, n: int, m: int, dt: float | None, model: Model):
+    """The identifier's configuration from the ``identifier.*`` parameters of a file.
+
+    ``identifier.G0`` / ``H0`` empty start from the fitted model (an error if none was fitted).
+    ``dt`` (s) None: not known yet (the live node takes the plant's).
+
+    :raises ConfigError: naming the parameter.
+    """
+    values = {'simulation.dt': dt, **_identifier_values(flat)}
     if not model.fitted:
         for key in ('identifier.G0', 'identifier.H0'):
             if not values[key]:
                 raise ConfigError(f'empty, and there is no fitted model to start from '
                                   f'({model.description})', parameter=key)
     return build_identifier(values, np.zeros((n, n)) + model.A, np.zeros((n, m)) + model.B)
+
+
+@dataclass(frozen=True)
+class IdentifierFile:
+    """The identifier of a system without a scenario (a mapped one), from its ``identifier.*``
+    file: what the identifier node needs of a :class:`~ebf_identifier.core.scenario.Scenario`.
+
+    :ivar name: what the node calls the system (the plant description's scenario, once known).
+    :ivar dt: None: the sample period is the plant description's.
+    :ivar identifier: the configuration (``dt`` None).
+    :ivar A: (n, n) and ``B`` (n, m): the linear model of the estimates' ``x_linear``; the
+        initial G0, H0, the only linear model a live identifier has (its report fits one).
+    :ivar parameters: the typed ``identifier.*`` values it was built from.
+    """
+
+    name: str
+    dt: float | None
+    identifier: IdentifierConfig
+    A: np.ndarray
+    B: np.ndarray
+    parameters: dict = field(repr=False)
+
+    def with_parameters(self, **changes) -> 'IdentifierFile':
+        """A copy with dotted-name parameters changed, validated as the file was."""
+        return identifier_file({**self.parameters, **changes}, self.name)
+
+
+def _dimensions(values: dict) -> tuple[int, int]:
+    """n from the n*n values of ``identifier.C``, m from the n*m of ``identifier.Lambda``."""
+    c, lam = len(values['identifier.C']), len(values['identifier.Lambda'])
+    n = math.isqrt(c)
+    if n == 0 or n * n != c:
+        raise ConfigError(f'expected n*n values (C of the n states, row-major), got {c}',
+                          parameter='identifier.C')
+    if lam == 0 or lam % n:
+        raise ConfigError(f'expected n*m values (n = {n} from identifier.C, m inputs, '
+                          f'row-major), got {lam}', parameter='identifier.Lambda')
+    return n, lam // n
+
+
+def identifier_file(flat: dict, name: str = 'mapped') -> IdentifierFile:
+    """The identifier of a file with ``identifier.*`` parameters only (no plant, no program).
+
+    n and m are those of C (n*n values) and Lambda (n*m); the node checks them against the
+    plant description. G0 and H0 must be given: there is no linearisation to default to,
+    and live no fitted model either.
+
+    :raises ConfigError: naming the parameter (``identifier.G0: empty: ...``).
+    """
+    values = _identifier_values(flat)
+    n, m = _dimensions(values)
+    for key, size in (('identifier.G0', n * n), ('identifier.H0', n * m)):
+        if not values[key]:
+            raise ConfigError(f'empty: without a scenario there is no linear model to start '
+                              f'from; give the initial {key[-2]} ({size} values row-major, '
+                              f'n = {n}, m = {m}), e.g. the A, B that identify fitted',
+                              parameter=key)
+    model = Model(np.zeros((n, n)), np.zeros((n, m)), False, 'none')
+    config = identifier_config(values, n, m, None, model)
+    return IdentifierFile(name=name, dt=None, identifier=config, A=config.G0.copy(),
+                          B=config.H0.copy(), parameters=values)
+
+
+def linear_model_errors(model: Model, history) -> np.ndarray:
+    """(N, n) ``x_linear - x`` of ``model`` beside the samples of ``history``, units of the states.
+
+    The core identifier's own ``x_linear`` (eq. of the linear model, integrated by RK4 across
+    the same sample intervals and restarted at the same gaps), with every gain 0 and G0, H0 =
+    A, B, so that nothing else changes it: what a run with this linear model records.
+    """
+    n, m = model.B.shape
+    config = IdentifierConfig(C=-np.eye(n), P=np.eye(n), Gamma=np.zeros((n, n)),
+                              Lambda=np.zeros((n, m)), G0=model.A, H0=model.B, vary=())
+    core = Identifier(config, A=model.A, B=model.B)
+    return core.run(history.t_ns, history.x, history.u, history.index).e_linear
 
 
 def run_identifier(samples, config, model: Model):
@@ -138,6 +233,8 @@ def _free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
     X, U = history.x, history.u
     sq, count = np.zeros(X.shape[1]), 0
     for k0 in range(start, len(X) - steps, steps):
+        if not whole_window(history.index, k0, steps):
+            continue
         e = free_run_error(history.G[k0], history.H[k0], X[k0:k0 + steps + 1],
                            U[k0:k0 + steps + 1], dt, steps)
         sq += e ** 2 * steps
@@ -146,12 +243,16 @@ def _free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
 
 
 def summary_lines(mapping, history, model: Model, horizon_s: float, train_fraction: float,
-                  missed: dict) -> list[str]:
-    """The report's markdown: the linear model used, rms errors, free-run errors."""
+                  missed: dict, title: str = 'identified from a bag') -> list[str]:
+    """The report's markdown: the linear model used, rms errors, free-run errors.
+
+    ``history.e_linear`` must be the error of ``model`` (the run's, or
+    :func:`linear_model_errors`); ``missed``: grid times missed by reason.
+    """
     X, U, N = history.x, history.u, len(history.x)
     test0 = int(round(train_fraction * N))
     steps = max(1, int(round(horizon_s / mapping.dt)))
-    lines = [f'# {mapping.name}: identified from a bag', '',
+    lines = [f'# {mapping.name}: {title}', '',
              f'{N} samples at dt = {mapping.dt} s ({seconds(int(history.t_ns[-1])):.2f} s); '
              f'grid times missed: {sum(missed.values())} {dict(missed) or ""}', '',
              f'Linear model: {model.description}.', '']
@@ -166,7 +267,8 @@ def summary_lines(mapping, history, model: Model, horizon_s: float, train_fracti
               'identified model is G, H as estimated at the start of each window.', '']
     if model.fitted:
         rms_lin = np.sqrt(np.mean(history.e_linear[test0:] ** 2, axis=0))
-        free_lin = free_run_error(model.A, model.B, X, U, mapping.dt, steps, start=test0)
+        free_lin = free_run_error(model.A, model.B, X, U, mapping.dt, steps, start=test0,
+                                  index=history.index)
         lines += ['| state | unit | rms e | rms e_linear | free run identified | '
                   'free run linear |', '|---|---|---|---|---|---|']
         lines += [f'| {n} | {u} | {a:.3e} | {b:.3e} | {c:.3e} | {d:.3e} |'
@@ -184,7 +286,22 @@ def summary_lines(mapping, history, model: Model, horizon_s: float, train_fracti
         lines += ['| state | unit | rms e | free run identified |', '|---|---|---|---|']
         lines += [f'| {n} | {u} | {a:.3e} | {c:.3e} |'
                   for n, u, a, c in zip(names, units, rms, free_id)]
-    lines += ['', 'G (last):', '', '    ' + np.array2string(G, precision=4).replace(
-        '\n', '\n    '), '', 'H (last):', '', '    ' + np.array2string(
-        H, precision=4).replace('\n', '\n    '), '']
+    lines += _matrix_lines('G (last)', G) + _matrix_lines('H (last)', H)
+    if model.fitted:
+        lines += _matrix_lines('A (the linear model)', model.A) + _matrix_lines(
+            'B (the linear model)', model.B)
+        lines += ['The linear model as the initial G, H of a live identifier file '
+                  '(docs/own_system.md):', '', '    identifier:',
+                  f'      G0: [{", ".join(_yaml_float(v) for v in model.A.ravel())}]',
+                  f'      H0: [{", ".join(_yaml_float(v) for v in model.B.ravel())}]', '']
     return lines
+
+
+def _matrix_lines(title: str, M: np.ndarray) -> list[str]:
+    return [title + ':', '', '    ' + np.array2string(M, precision=4).replace(
+        '\n', '\n    '), '']
+
+
+def _yaml_float(v: float) -> str:
+    """A float that YAML and ROS parameters read as a double (``0.0``, ``-1.234560e+00``)."""
+    return '0.0' if v == 0 else f'{v:.6e}'

@@ -66,7 +66,7 @@ def main(args) -> int:
     samples, adapter = samples_from_bag(bag, mapping)
     X = np.array([s[3] for s in samples])
     U = np.array([s[4] for s in samples])
-    model = fit_model(X, U, mapping.dt, args.train)
+    model = fit_model(X, U, mapping.dt, args.train, [s[0].index for s in samples])
     try:
         config = identifier_config(flat, mapping.n, mapping.m, mapping.dt, model)
     except ConfigError as exc:

@@ -3,6 +3,12 @@
 Usage::
 
     ros2 run ebf_identifier identifier --ros-args --params-file config/ebf_sinusoid.yaml
+    ros2 run ebf_identifier identifier --ros-args --params-file identifier.yaml
+
+The file is a scenario, or for a system without one (a mapped system behind
+``topic_adapter``, docs/own_system.md) the ``identifier.*`` parameters alone, as
+``ebf_identifier identify --config`` takes them: n, m from C and Lambda (checked against the
+plant description), G0 and H0 given, dt the plant description's.
 
 Subscribes to ``/ebf/plant/sample``; for each sample it updates the core
 :class:`~ebf_identifier.core.identifier.Identifier` once and publishes one
@@ -92,7 +98,7 @@ from ebf_identifier.core.schema import is_live
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter
-from ebf_identifier.nodes.params import declare_scenario
+from ebf_identifier.nodes.params import declare_identifier
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import JoinBuffer
 from ebf_identifier.protocols import TIMEOUT
@@ -114,7 +120,8 @@ class IdentifierNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('identifier', **kwargs)
-        self.scenario = declare_scenario(self)
+        # a scenario, or an identifier.* file of a mapped system (n, m from C, Lambda)
+        self.scenario = declare_identifier(self)
         d = ParameterDescriptor
         self.diag_period = declare_node_parameter(self, 'diagnostics_period', 1.0, d(
             description='s between /diagnostics messages', read_only=True), low=0.01)
@@ -292,14 +299,22 @@ class IdentifierNode(Node):
         if not dt > 0 or dt == float('inf'):
             self.get_logger().warn(f'ignoring the plant description: dt = {dt!r}')
             return
-        own = self.scenario.dt
-        if round(dt * 1e9) != round(own * 1e9):
+        own = self.scenario.dt          # None: no scenario, the plant's dt is the one
+        if own is not None and round(dt * 1e9) != round(own * 1e9):
             self.dt_mismatch = (f'simulation.dt = {own!r} s of scenario {self.scenario.name!r} '
                                 f'disagrees with the plant\'s dt = {dt!r} s '
                                 f'({topics.DESCRIPTION}); using the plant\'s')
             self.get_logger().error(self.dt_mismatch)
         else:
             self.dt_mismatch = ''
+        shape = _shape_mismatch(msg, self.core.config)
+        if shape:
+            self.dt_mismatch = shape
+            self.get_logger().error(shape)
+        elif self.scenario.dt is None and msg.scenario != self.scenario.name:
+            self.scenario = dataclasses.replace(self.scenario, name=msg.scenario)
+            self.get_logger().info(f'plant {msg.scenario}: states {list(msg.state_names)}, '
+                                   f'inputs {list(msg.input_names)}, dt = {dt} s')
         duration = float(msg.duration)
         total = int(round(duration / dt)) + 1 if 0.0 < duration < float('inf') else None
         run_id = int(msg.run_id)
@@ -373,7 +388,9 @@ class IdentifierNode(Node):
             if not description_ok:
                 self.get_logger().warn(
                     f'no plant description after {self.resume_timeout} s: using simulation.dt'
-                    f' = {self.scenario.dt} s of the scenario')
+                    f' = {self.scenario.dt} s of the scenario' if self.scenario.dt else
+                    f'no plant description after {self.resume_timeout} s: dt unknown, gaps '
+                    f'are found from the sample indices')
         if decision in (GO, TIMEOUT):
             if self.join.evicted:
                 self.get_logger().warn(f'{self.join.evicted} samples evicted from the join '
@@ -468,6 +485,14 @@ class IdentifierNode(Node):
     def close(self):
         """Before the node goes: the last diagnostics."""
         self.publish_diagnostics()
+
+
+def _shape_mismatch(msg: PlantDescription, config) -> str:
+    """'' if the plant's n, m are the identifier's, else the ERROR text saying both."""
+    if (int(msg.n), int(msg.m)) == (config.n, config.m):
+        return ''
+    return (f'the plant {msg.scenario!r} has n, m = {msg.n}, {msg.m} ({topics.DESCRIPTION}); '
+            f'this identifier has {config.n}, {config.m}: its samples are rejected')
 
 
 def _sample_bytes(msg: PlantSample) -> int:

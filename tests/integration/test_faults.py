@@ -420,6 +420,9 @@ BAD_FILES = {
                  r'identifier.Gamma: expected finite values'),
     'bad_limit': ({'identifier.limits.x_max': [-1.0]},
                   r'identifier.limits.x_max: expected values in \(0, '),
+    # a misspelt sensor key is refused as offline, not run noise-free
+    'unknown_sensor_key': ({'sensors.x_sgima': [0.1]},
+                           r"unknown parameter\(s\) \['sensors.x_sgima'\]"),
 }
 
 
@@ -449,6 +452,26 @@ def test_a_node_given_a_bad_file_exits_with_one_line(tmp_path, domain, node, cas
     assert out.returncode != 0
     assert 'Traceback' not in out.stderr + out.stdout, out.stderr
     lines = [line for line in out.stderr.splitlines() if line.startswith(f'{node}:')]
+    assert len(lines) == 1 and re.search(message, lines[0]), out.stderr
+
+
+@pytest.mark.parametrize('text, message', [
+    (None, r'^identifier: invalid scenario: identifier.G0: empty: without a scenario there is '
+           r'no linear model to start from; give the initial G \(16 values'),
+    ('/**:\n  ros__parameters:\n    resume: true\n',
+     r'no scenario \(plant.model, ...\) and no identifier.\* parameters'),
+], ids=['identify_file_without_G0', 'no_identifier_parameters'])
+def test_the_identifier_without_a_scenario_says_what_its_file_lacks(tmp_path, domain, text,
+                                                                    message):
+    # identify's file of the example starts from the fitted model: live there is none
+    path = REPO / 'examples' / 'cart_pendulum_identifier.yaml'
+    if text is not None:
+        path = tmp_path / 'node_only.yaml'
+        path.write_text(text)
+    out = subprocess.run([exe('identifier'), '--ros-args', '--params-file', str(path)],
+                         capture_output=True, text=True, env=node_env(domain), timeout=60)
+    assert out.returncode == 2, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.startswith('identifier:')]
     assert len(lines) == 1 and re.search(message, lines[0]), out.stderr
 
 

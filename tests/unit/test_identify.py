@@ -14,6 +14,9 @@ from ebf_identifier.bag.foreign import schema_fields
 from ebf_identifier.errors import ConfigError
 from ebf_identifier.identify import fit_model
 from ebf_identifier.identify import identifier_config
+from ebf_identifier.identify import identifier_file
+from ebf_identifier.identify import linear_model_errors
+from ebf_identifier.identify import Model
 from ebf_identifier.identify import run_identifier
 from ebf_identifier.identify import samples_from_bag
 from ebf_identifier.identify import summary_lines
@@ -130,6 +133,12 @@ def test_identified_from_a_bag_the_running_error_is_below_the_fitted_linear_mode
     assert (rms < rms_lin).all()
     text = '\n'.join(summary_lines(mapping, history, model, 1.0, 0.5, {}))
     assert 'Linear model: least squares on samples' in text and '| theta | rad |' in text
+    assert 'A (the linear model):' in text and '      H0: [' in text
+    # the report of a bag runs the model beside its samples as the run did (gains 0, rk4):
+    # the e_linear this run recorded, every bit; another model differs
+    assert linear_model_errors(model, history).tobytes() == history.e_linear.tobytes()
+    other = Model(model.A * 1.1, model.B, True, 'another')
+    assert not np.array_equal(linear_model_errors(other, history), history.e_linear)
 
 
 def test_nothing_to_fit_leaves_the_comparison_out_and_says_why():
@@ -140,3 +149,34 @@ def test_nothing_to_fit_leaves_the_comparison_out_and_says_why():
     with pytest.raises(ConfigError, match=r'^identifier.G0: empty, and there is no fitted'):
         identifier_config(parse_parameter_file(CONFIG), 4, 1, 0.01, fit_model(
             np.zeros((100, 4)), np.zeros((100, 1)), 0.01, 0.5))
+
+
+LIVE = REPO / 'examples' / 'cart_pendulum_identifier_live.yaml'
+
+
+def test_an_identifier_file_alone_gives_n_m_and_the_initial_model():
+    setup = identifier_file(parse_parameter_file(LIVE))
+    config = setup.identifier
+    assert (config.n, config.m, config.dt, setup.dt) == (4, 1, None, None)
+    # the linear model of the live estimates is the initial one: nothing else is known
+    np.testing.assert_array_equal(setup.A, config.G0)
+    assert setup.A[0, 2] == setup.A[1, 3] == 1.0 and not setup.A[2:].any()
+    changed = setup.with_parameters(**{'identifier.Gamma': [1.0] * 16})
+    assert changed.identifier.Gamma.max() == 1.0 and changed.name == setup.name
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'identifier.G0': []}, r'^identifier.G0: empty: without a scenario there is no linear '
+                            r'model to start from; give the initial G \(16 values'),
+    ({'identifier.H0': []}, r'^identifier.H0: empty: .* \(4 values row-major, n = 4, m = 1\)'),
+    ({'identifier.C': [-1.0] * 15}, r'^identifier.C: expected n\*n values .*, got 15$'),
+    ({'identifier.Lambda': [0.0] * 6}, r'^identifier.Lambda: expected n\*m values \(n = 4 '),
+    ({'identifier.H0': [0.0] * 8}, r'^identifier.H0: expected 4 values'),
+    ({'identifier.Gama': [1.0]}, r"unknown parameter\(s\) \['identifier.Gama'\]"),
+], ids=['no_G0', 'no_H0', 'C_not_square', 'Lambda_not_n_m', 'H0_length', 'unknown'])
+def test_an_identifier_file_that_lacks_something_is_one_line(change, message):
+    flat = {**parse_parameter_file(LIVE), **change}
+    with pytest.raises(ConfigError, match=message) as info:
+        identifier_file(flat)
+    assert '\n' not in str(info.value)
+
