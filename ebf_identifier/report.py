@@ -24,6 +24,9 @@ coefficient statistics (final, mean, largest deviation) are taken over those sam
 Numbers that are not finite (an identifier that diverged; a ratio over an error that is
 exactly 0) are written as ``null`` in the JSON and as ``inf``/``nan`` in the Markdown.
 
+The bag of a mapped system (topics through ``topic_adapter``, or ``identify``'s bag) has no
+plant model: its report is ``identify``'s ``summary.md`` (:mod:`ebf_identifier.mapped_report`).
+
 Nothing is overwritten: if any report file exists, nothing is written. The files are written
 under temporary names and put in place when complete, all or none
 (:class:`~ebf_identifier.paths.OutputGroup`): a failure (a full disk) leaves no report file. Files are only written
@@ -45,6 +48,8 @@ from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.errors import UserError
+from ebf_identifier.mapped_report import bag_mapping
+from ebf_identifier.mapped_report import mapped_summary
 from ebf_identifier.paths import OutputGroup
 from ebf_identifier.paths import atomic_write
 from ebf_identifier.results import load_results
@@ -277,13 +282,24 @@ def _markdown(summary: dict, scenario, plant, kind: str, source, figures: list,
     return '\n'.join(L) + '\n'
 
 
-def write_report(source, out_dir) -> pathlib.Path:
+def write_report(source, out_dir, *, train: float = 0.5, horizon: float = 1.0) -> pathlib.Path:
     """Write the report of a run into ``out_dir``; return the path of ``summary.md``.
 
     :param source: a bag directory, an ``.mcap`` file or a results ``.npz``.
     :param out_dir: the output folder (made if missing); no file in it is overwritten.
+    :param train: the bag of a mapped system (no plant model): fraction of the samples its
+        linear model is fitted on; ``horizon``: its free-run horizon, s
+        (:mod:`ebf_identifier.mapped_report`: ``summary.md`` as ``identify`` writes it).
     :raises UserError: unreadable source, existing report files, a path escaping ``out_dir``.
     """
+    mapping = bag_mapping(source)
+    if mapping is not None:
+        out = _checked_out_dir(out_dir, ['summary.md'])
+        text = mapped_summary(source, mapping, train, horizon)
+        out.mkdir(parents=True, exist_ok=True)
+        with atomic_write(out / 'summary.md') as fh:
+            fh.write(text)
+        return out / 'summary.md'
     from ebf_identifier import figures as F   # matplotlib only when a report is drawn
     data, scenario, kind = load_run(source)
     plant = scenario.make_plant()

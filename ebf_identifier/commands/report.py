@@ -11,6 +11,12 @@ def add_arguments(parser):
     parser.add_argument('--out', default=None,
                         help="output folder (default: <source's folder>/report); existing "
                              'report files are never overwritten')
+    parser.add_argument('--train', type=float, default=0.5,
+                        help='a mapped system\'s bag (docs/own_system.md): fraction of the '
+                             'samples its linear model is fitted on (default 0.5)')
+    parser.add_argument('--horizon', type=float, default=1.0,
+                        help='a mapped system\'s bag: free-run prediction horizon, s '
+                             '(default 1.0)')
 
 
 def main(args) -> int:
@@ -18,6 +24,6 @@ def main(args) -> int:
     from ebf_identifier.report import write_report
     source = pathlib.Path(args.source)
     out = pathlib.Path(args.out) if args.out else source.parent / 'report'
-    md = write_report(source, out)
+    md = write_report(source, out, train=args.train, horizon=args.horizon)
     print(f'report: {md}')
     return 0
