@@ -3,11 +3,13 @@
 It publishes only standard messages: ``sensor_msgs/JointState`` on ``/cart/joint_states``
 (position [p m, theta rad], velocity [v m/s, omega rad/s], header stamped with the ROS clock)
 and the force it is pushed with as ``std_msgs/Float64MultiArray`` on ``/cart/force``
-(``data[0]``, N). ``examples/cart_pendulum_mapping.yaml`` maps them to x and u.
+(``data[0]``, N), every ``DT`` (a timer); between two publications the motion is integrated
+over the time that really passed, with the force held. ``examples/cart_pendulum_mapping.yaml``
+maps them to x and u.
 
 Run it beside ``topic_adapter`` (see the README)::
 
-    python examples/cart_pendulum.py --ros-args -p duration:=60.0
+    python examples/cart_pendulum.py --ros-args -p duration:=60.0 -p wait_for_subscribers:=1
 
 The model (cart of mass M on a spring k with damping c, a point mass m on a rod l with pivot
 damping b; theta = 0 hanging down):
@@ -71,7 +73,11 @@ def simulate(duration: float, dt: float = DT):
 
 
 def main(args=None) -> int:
-    """The vehicle node: publish JointState and the force every DT until ``duration``."""
+    """The vehicle node: publish JointState and the force every DT until ``duration`` s.
+
+    Parameters: ``duration`` (s, 30.0); ``wait_for_subscribers`` (0): start once that many
+    subscriptions have matched each of its two topics.
+    """
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -80,25 +86,37 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     node = Node('cart_pendulum')
     duration = node.declare_parameter('duration', 30.0).value
+    # start once this many subscriptions (the topic_adapter's) have matched each topic, so
+    # that the first messages are not lost to discovery
+    wait = node.declare_parameter('wait_for_subscribers', 0).value
     joints = node.create_publisher(JointState, '/cart/joint_states', 100)
     push = node.create_publisher(Float64MultiArray, '/cart/force', 100)
-    state = {'k': 0, 'x': np.zeros(4)}
+    # t: the vehicle's time, s, on the ROS clock from its first tick; the physics follows it
+    # (a late tick is a longer step), so the stamps and the motion agree on a busy machine
+    state = {'t0': None, 't': 0.0, 'x': np.zeros(4)}
 
     def tick():
-        k = state['k']
-        t = k * DT
+        now = node.get_clock().now()
+        if state['t0'] is None:
+            state['t0'] = now.nanoseconds
+        t = (now.nanoseconds - state['t0']) * 1e-9
+        if t > state['t']:
+            # from the last tick to now, under the force published then
+            state['x'] = step(state['x'], state['t'], t - state['t'])
+        state['t'] = t
         msg = JointState(name=['cart', 'pendulum'])
-        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.header.stamp = now.to_msg()
         msg.position = [float(state['x'][0]), float(state['x'][1])]
         msg.velocity = [float(state['x'][2]), float(state['x'][3])]
         joints.publish(msg)
         push.publish(Float64MultiArray(data=[force(t)]))
-        state['x'] = step(state['x'], t, DT)
-        state['k'] = k + 1
 
-    node.create_timer(DT, tick)
     try:
-        while rclpy.ok() and state['k'] * DT <= duration:
+        while rclpy.ok() and min(joints.get_subscription_count(),
+                                 push.get_subscription_count()) < wait:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        node.create_timer(DT, tick)
+        while rclpy.ok() and state['t'] <= duration:
             rclpy.spin_once(node, timeout_sec=0.1)
     except KeyboardInterrupt:
         pass

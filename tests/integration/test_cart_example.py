@@ -1,47 +1,111 @@
-"""The example on a real graph: the vehicle (standard messages only) -> topic_adapter ->
-recorder, three processes; the recorded samples are the vehicle's states."""
+"""The example on a real graph, four processes: the vehicle (standard messages only) ->
+topic_adapter -> identifier (an identifier-only file, no scenario) -> recorder. The recorded
+samples are the vehicle's states; the live estimates are the offline core's on them, bit for
+bit, none missing; the bag's report is identify's summary of the same samples."""
 
 import numpy as np
 import pytest
 
+from ebf_identifier import topics
 from ebf_identifier.bag import BagReader
+from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.core.estimate import FIELDS
+from ebf_identifier.core.identifier import Identifier
+from ebf_identifier.identify import fit_model
+from ebf_identifier.identify import identifier_config
+from ebf_identifier.identify import identifier_file
+from ebf_identifier.identify import summary_lines
+from ebf_identifier.mapping_io import load_mapping
+from ebf_identifier.report import write_report
 from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.scenario_io import parse_parameter_file
 from examples.cart_pendulum import simulate
 from tests.integration.graph import python
 from tests.integration.graph import REPO
-from tests.integration.graph import wait_until
 
 pytestmark = pytest.mark.integration
 
 MAPPING = REPO / 'examples' / 'cart_pendulum_mapping.yaml'
+LIVE = REPO / 'examples' / 'cart_pendulum_identifier_live.yaml'
+DURATION = 3.0          # s of vehicle time
 
 
-def test_vehicle_adapter_recorder(procs, tmp_path):
+def _subscribed(node, topic: str, names: set) -> bool:
+    return names <= {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
+
+
+def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
+    from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantDescription
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
+
+    from ebf_identifier.nodes import qos
     exe = lambda name: str(get_executable_path('ebf_identifier', name))  # noqa: E731
+    seen = {'samples': set(), 'estimates': set()}
+    graph.node.create_subscription(PlantSample, topics.SAMPLE,
+                                   lambda m: seen['samples'].add(m.index), qos.STREAM)
+    graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
+                                   lambda m: seen['estimates'].add(m.index), qos.STREAM)
     procs.start('recorder', [exe('recorder'), '--ros-args', '-p',
                              f'output:={tmp_path / "bag"}'])
+    procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(LIVE)])
     procs.start('topic_adapter', [exe('topic_adapter'), '--ros-args', '--params-file',
                                   str(MAPPING)])
-    assert wait_until(lambda: 'mapping cart_pendulum' in procs.log('topic_adapter') and
-                      'ecording' in procs.log('recorder'), 60.0)
-    vehicle = procs.start('vehicle', python(str(REPO / 'examples' / 'cart_pendulum.py'),
-                                            '--ros-args', '-p', 'duration:=4.0'))
-    assert vehicle.wait(120) == 0, procs.log('vehicle')
-    assert procs.stop('topic_adapter') == 0, procs.log('topic_adapter')
-    assert procs.stop('recorder') == 0, procs.log('recorder')
+    # the recorder subscribes once it has found a topic's publisher: all listening
+    node = graph.node
+    assert graph.spin_until(lambda: _subscribed(node, topics.SAMPLE, {'identifier', 'recorder'})
+                            and _subscribed(node, topics.DESCRIPTION, {'identifier', 'recorder'})
+                            and _subscribed(node, topics.ESTIMATE, {'recorder'}), 60.0), (
+        procs.log('identifier'), procs.log('recorder'), procs.log('topic_adapter'))
+    vehicle = procs.start('vehicle', python(
+        str(REPO / 'examples' / 'cart_pendulum.py'), '--ros-args', '-p',
+        f'duration:={DURATION}', '-p', 'wait_for_subscribers:=1'))
+    assert graph.spin_until(lambda: vehicle.poll() is not None, 120.0), procs.log('vehicle')
+    assert vehicle.returncode == 0, procs.log('vehicle')
+    # the last sample the adapter made has its estimate
+    assert graph.spin_until(lambda: seen['samples'] and seen['samples'] <= seen['estimates'],
+                            30.0), procs.log('identifier')
+    for name in ('topic_adapter', 'identifier', 'recorder'):
+        assert procs.stop(name) == 0, procs.log(name)
+    assert 'plant cart_pendulum: states' in procs.log('identifier')
+
     reader = BagReader(tmp_path / 'bag')
     samples = [deserialize_message(bytes(m.data), PlantSample)
-               for m in reader.messages(topics=['/ebf/plant/sample'])]
+               for m in reader.messages(topics=[topics.SAMPLE])]
     (desc,) = [deserialize_message(bytes(m.data), PlantDescription)
-               for m in reader.messages(topics=['/ebf/plant/description'])]
+               for m in reader.messages(topics=[topics.DESCRIPTION])]
     assert list(desc.time_sources) == ['header.stamp of /cart/joint_states'] * 4 + [
         'receive time of /cart/force']
-    assert len(samples) > 200                      # 4 s at 100 Hz, a few lost at most
+    index = [s.index for s in samples]
+    # the vehicle waited for the adapter: the grid starts at its first message
+    assert index[0] == 0 and len(index) > 0.5 * DURATION / 0.01 and set(index) == seen['samples']
     x = np.array([s.x for s in samples])
-    _, X, _ = simulate(4.0)
+    _, X, _ = simulate(DURATION)
     # the samples lie on the vehicle's trajectory: each close to some state it went through
     dist = np.min(np.linalg.norm(x[:, None, :] - X[None, :, :], axis=2), axis=1)
     assert dist.max() < 0.05 * np.abs(X).max()
+
+    # live = the core on the recorded samples, from the same file: every field, every bit
+    live = history_from_bag(reader).history
+    assert live.index.tolist() == index                     # an estimate for every sample
+    assert live.samples_missed[-1] == index[-1] + 1 - len(index)
+    setup = identifier_file(parse_parameter_file(LIVE))
+    config = setup.identifier.replace(dt=desc.dt)           # the plant's dt, as the node
+    offline = Identifier(config, A=setup.A, B=setup.B).run(live.t_ns, live.x, live.u,
+                                                           live.index)
+    for spec in FIELDS:
+        assert getattr(live, spec.name).tobytes() == getattr(offline, spec.name).tobytes(), \
+            spec.name
+
+    # the bag's report is identify's summary of these samples, with the same fitted model
+    text = write_report(tmp_path / 'bag', tmp_path / 'report').read_text()
+    mapping = load_mapping(MAPPING)
+    model = fit_model(live.x, live.u, mapping.dt, 0.5, live.index)
+    assert model.fitted and f'Linear model: {model.description}.' in text
+    fitted = identifier_config(parse_parameter_file(LIVE), 4, 1, desc.dt, model)
+    identified = Identifier(fitted, A=model.A, B=model.B).run(live.t_ns, live.x, live.u,
+                                                              live.index)
+    expected = '\n'.join(summary_lines(mapping, identified, model, 1.0, 0.5, {}))
+    assert text.split('\n')[3:] == (expected + '\n').split('\n')[3:]
+    assert '| theta | rad |' in text and 'A (the linear model):' in text
