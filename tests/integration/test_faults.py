@@ -475,6 +475,29 @@ def test_the_identifier_without_a_scenario_says_what_its_file_lacks(tmp_path, do
     assert len(lines) == 1 and re.search(message, lines[0]), out.stderr
 
 
+def test_a_plant_of_other_dimensions_is_an_error_and_its_samples_are_rejected(procs, graph):
+    """The cart's identifier file (n, m = 4, 1 from C, Lambda) meets a spring (2, 1)."""
+    from ebf_identifier_msgs.msg import PlantDescription
+    from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.conversions import description_msg
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.nodes import qos
+    spring = load_scenario(REPO / 'config' / 'spring_stiffness_step.yaml')
+    listen = Listener(graph)
+    desc = graph.node.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
+    desc.publish(description_msg(spring, spring.make_plant()))
+    pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+    procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
+                               str(REPO / 'examples' / 'cart_pendulum_identifier_live.yaml')])
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and
+                            desc.get_subscription_count() > 0 and listen.diagnostics, 30.0)
+    pub.publish(sample_msg(sample_stream(spring, 1)[0], spring.name))
+    assert graph.spin_until(lambda: listen.last_diag()[2].get('rejected_shape') == '1', 10.0)
+    level, message, _ = listen.last_diag()
+    assert level == 2 and "the plant 'spring_stiffness_step' has n, m = 2, 1" in message
+    assert 'this identifier has 4, 1' in procs.log('identifier')
+
+
 @pytest.mark.parametrize('node, arg, message', [
     ('plant_simulator', 'mode:=warp', r"mode: expected one of \['realtime', 'fast'\], got 'warp'"),
     ('plant_simulator', 'window:=0', r'window: expected 1 <= window <= 250, got 0'),
