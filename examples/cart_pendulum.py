@@ -3,8 +3,9 @@
 It publishes only standard messages: ``sensor_msgs/JointState`` on ``/cart/joint_states``
 (position [p m, theta rad], velocity [v m/s, omega rad/s], header stamped with the ROS clock)
 and the force it is pushed with as ``std_msgs/Float64MultiArray`` on ``/cart/force``
-(``data[0]``, N), every ``DT`` (a timer); between two publications the motion is integrated
-over the time that really passed, with the force held. ``examples/cart_pendulum_mapping.yaml``
+(``data[0]``, N), every ``DT`` (a timer). Between two publications the motion is integrated
+over the time that really passed on the ROS clock (:func:`advance`), so the states agree with
+their stamps even when a tick is late. ``examples/cart_pendulum_mapping.yaml``
 maps them to x and u.
 
 Run it beside ``topic_adapter`` (see the README)::
@@ -62,6 +63,17 @@ def step(x: np.ndarray, t: float, dt: float, substeps: int = 10) -> np.ndarray:
     return x
 
 
+def advance(x: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    """x at t1 s from x at t0 s, the force of each DT interval held over it (as :func:`simulate`),
+    whatever t0 and t1 are: the vehicle's motion does not depend on when its timer runs."""
+    while t1 - t0 > 1e-12:
+        k = math.floor(t0 / DT + 1e-9)
+        end = min((k + 1) * DT, t1)
+        x = step(x, k * DT, end - t0)
+        t0 = end
+    return x
+
+
 def simulate(duration: float, dt: float = DT):
     """``t`` (N,), ``X`` (N, 4), ``U`` (N,) of the vehicle from rest, without ROS."""
     N = int(round(duration / dt)) + 1
@@ -91,8 +103,8 @@ def main(args=None) -> int:
     wait = node.declare_parameter('wait_for_subscribers', 0).value
     joints = node.create_publisher(JointState, '/cart/joint_states', 100)
     push = node.create_publisher(Float64MultiArray, '/cart/force', 100)
-    # t: the vehicle's time, s, on the ROS clock from its first tick; the physics follows it
-    # (a late tick is a longer step), so the stamps and the motion agree on a busy machine
+    # t: the vehicle's time, s, on the ROS clock from its first tick; the motion follows it
+    # (a late tick integrates longer), so the stamps and the states agree on a busy machine
     state = {'t0': None, 't': 0.0, 'x': np.zeros(4)}
 
     def tick():
@@ -101,15 +113,15 @@ def main(args=None) -> int:
             state['t0'] = now.nanoseconds
         t = (now.nanoseconds - state['t0']) * 1e-9
         if t > state['t']:
-            # from the last tick to now, under the force published then
-            state['x'] = step(state['x'], state['t'], t - state['t'])
+            state['x'] = advance(state['x'], state['t'], t)
         state['t'] = t
         msg = JointState(name=['cart', 'pendulum'])
         msg.header.stamp = now.to_msg()
         msg.position = [float(state['x'][0]), float(state['x'][1])]
         msg.velocity = [float(state['x'][2]), float(state['x'][3])]
         joints.publish(msg)
-        push.publish(Float64MultiArray(data=[force(t)]))
+        # the force acting now: that of the DT interval t is in
+        push.publish(Float64MultiArray(data=[force(math.floor(t / DT + 1e-9) * DT)]))
 
     try:
         while rclpy.ok() and min(joints.get_subscription_count(),
