@@ -71,8 +71,10 @@ def mapped_summary(source, mapping: Mapping, train: float = 0.5,
     model = fit_model(history.x, history.u, mapping.dt, train, history.index)
     if model.fitted:
         history = dataclasses.replace(history, e_linear=linear_model_errors(model, history))
-    gaps = int(history.index[-1] - history.index[0] + 1 - len(history.index))
+    # the grid starts at sample 0 (topic_adapter, identify): the samples of 0 .. the last
+    # that the bag has no estimate of, before the first one too
+    missing = int(history.index[-1] + 1 - len(history.index))
     lines = summary_lines(mapping, history, model, horizon, train,
-                          {'index gaps': gaps} if gaps else {},
+                          {'not in the bag': missing} if missing else {},
                           title=f'report of the bag {pathlib.Path(source).name}')
     return '\n'.join(lines) + '\n'
