@@ -433,6 +433,9 @@ BAD_FILES = {
                  r'identifier.Gamma: expected finite values'),
     'bad_limit': ({'identifier.limits.x_max': [-1.0]},
                   r'identifier.limits.x_max: expected values in \(0, '),
+    # a misspelt sensor key is refused as offline, not run noise-free
+    'unknown_sensor_key': ({'sensors.x_sgima': [0.1]},
+                           r"unknown parameter\(s\) \['sensors.x_sgima'\]"),
 }
 
 
@@ -463,6 +466,49 @@ def test_a_node_given_a_bad_file_exits_with_one_line(tmp_path, domain, node, cas
     assert 'Traceback' not in out.stderr + out.stdout, out.stderr
     lines = [line for line in out.stderr.splitlines() if line.startswith(f'{node}:')]
     assert len(lines) == 1 and re.search(message, lines[0]), out.stderr
+
+
+@pytest.mark.parametrize('text, message', [
+    (None, r'^identifier: invalid scenario: identifier.G0: empty: without a scenario there is '
+           r'no linear model to start from; give the initial G \(16 values'),
+    ('/**:\n  ros__parameters:\n    resume: true\n',
+     r'no scenario \(plant.model, ...\) and no identifier.\* parameters'),
+], ids=['identify_file_without_G0', 'no_identifier_parameters'])
+def test_the_identifier_without_a_scenario_says_what_its_file_lacks(tmp_path, domain, text,
+                                                                    message):
+    # identify's file of the example starts from the fitted model: live there is none
+    path = REPO / 'examples' / 'cart_pendulum_identifier.yaml'
+    if text is not None:
+        path = tmp_path / 'node_only.yaml'
+        path.write_text(text)
+    out = subprocess.run([exe('identifier'), '--ros-args', '--params-file', str(path)],
+                         capture_output=True, text=True, env=node_env(domain), timeout=60)
+    assert out.returncode == 2, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.startswith('identifier:')]
+    assert len(lines) == 1 and re.search(message, lines[0]), out.stderr
+
+
+def test_a_plant_of_other_dimensions_is_an_error_and_its_samples_are_rejected(procs, graph):
+    """The cart's identifier file (n, m = 4, 1 from C, Lambda) meets a spring (2, 1)."""
+    from ebf_identifier_msgs.msg import PlantDescription
+    from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.conversions import description_msg
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.nodes import qos
+    spring = load_scenario(REPO / 'config' / 'spring_stiffness_step.yaml')
+    listen = Listener(graph)
+    desc = graph.node.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
+    desc.publish(description_msg(spring, spring.make_plant()))
+    pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+    procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
+                               str(REPO / 'examples' / 'cart_pendulum_identifier_live.yaml')])
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and
+                            desc.get_subscription_count() > 0 and listen.diagnostics, 30.0)
+    pub.publish(sample_msg(sample_stream(spring, 1)[0], spring.name))
+    assert graph.spin_until(lambda: listen.last_diag()[2].get('rejected_shape') == '1', 10.0)
+    level, message, _ = listen.last_diag()
+    assert level == 2 and "the plant 'spring_stiffness_step' has n, m = 2, 1" in message
+    assert 'this identifier has 4, 1' in procs.log('identifier')
 
 
 @pytest.mark.parametrize('node, arg, message', [
