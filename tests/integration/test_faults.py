@@ -259,8 +259,10 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
                       r'new sample (\d+): (\d+) samples missed', log)
     assert found, log
     resumed, first_new, missed = map(int, found.groups())
-    before = {e.index: e for e in listen.estimates if e.samples_missed == 0}
-    after = [e for e in listen.estimates if e.samples_missed > 0]
+    # the first identifier's estimates end at the one resumed from, the new one's begin at
+    # first_new (by index: on a loaded machine the first may have counted missed samples too)
+    before = {e.index: e for e in listen.estimates if e.index <= resumed}
+    after = [e for e in listen.estimates if e.index >= first_new]
     # It resumes from the last estimate the plant simulator received. The test saw
     # ``killed_at`` before the kill landed; the identifier may have published a few more, and
     # a SIGKILL between two deliveries can leave the plant simulator one behind this test.
@@ -274,7 +276,11 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     # the missed samples are counted: everything between the two
     assert missed == first_new - resumed - 1 > 0
     assert after and after[-1].index == total - 1
-    assert all(e.samples_missed == missed for e in after)
+    # the restart's gap is counted from the first new estimate on (more only if later gaps)
+    counts = [e.samples_missed for e in after]
+    assert counts == sorted(counts) and counts[0] >= missed, (counts[:3], missed)
+    if after[0].index == first_new:
+        assert counts[0] - before[resumed].samples_missed == missed, (counts[0], missed)
     assert all(e.index >= first_new for e in after)
     # continuity, by computation: resume the core exactly as the node does, feed it the
     # same samples, and compare with every estimate of the new identifier the test has

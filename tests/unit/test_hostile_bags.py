@@ -203,7 +203,8 @@ def test_listed_files_stay_inside_the_bag_folder(how, tmp_path):
         match = r"relative_file_paths\[0\]: '\.\./secret\.mcap' is not a plain name inside"
     elif how == 'absolute':
         _edit_metadata(bag, _listing(str(secret)))
-        match = r'relative_file_paths\[0\]: .*secret\.mcap\' is not a plain name inside'
+        # the quoted path is cut short when long (a worker's tmp_path can make it so)
+        match = r"relative_file_paths\[0\]: '/[^']*' is not a plain name inside"
     else:
         (bag / 'bag_0.mcap').unlink()
         (bag / 'bag_0.mcap').symlink_to(secret)
