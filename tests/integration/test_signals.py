@@ -22,8 +22,10 @@ from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
 from tests.integration.graph import wait_until
 
-#: s a node gets to be gone after its orchestrator died (it stops in well under a second)
-GONE_TIMEOUT = 20.0
+#: s a node may take to be gone after its orchestrator died: it stops in well under a second
+#: on an idle machine (a recorder finishing its bag takes longest); the bound only ends a wait
+#: for a node that would never stop, so it is generous for a loaded machine
+GONE_TIMEOUT = 120.0
 
 
 def _children(pid: int) -> list[int]:

@@ -204,7 +204,7 @@ def test_listed_files_stay_inside_the_bag_folder(how, tmp_path):
     elif how == 'absolute':
         _edit_metadata(bag, _listing(str(secret)))
         # the quoted path is cut short when long (a worker's tmp_path can make it so)
-        match = r"relative_file_paths\[0\]: '/[^']*' is not a plain name inside"
+        match = r"relative_file_paths\[0\]: '/.* is not a plain name inside"
     else:
         (bag / 'bag_0.mcap').unlink()
         (bag / 'bag_0.mcap').symlink_to(secret)
