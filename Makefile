@@ -9,7 +9,7 @@ SCENARIO ?= ebf_sinusoid
 OUT ?= runs
 PYTEST_ARGS ?=
 
-.PHONY: setup run test test-unit test-integration reproduce bench clean distclean
+.PHONY: setup run test test-unit test-integration reproduce robustness bench clean distclean
 
 setup:
 	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
@@ -32,6 +32,10 @@ test-integration: setup
 ## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
 reproduce: setup
 	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
+
+## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (~10 min).
+robustness: setup
+	@$(ENV) python -m ebf_identifier robustness --out $(OUT)/robustness --doc docs/robustness.md
 
 ## make bench: the benchmarks in bench/ (ratios against baselines measured in the same run).
 bench: setup

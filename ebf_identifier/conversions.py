@@ -16,6 +16,7 @@ import array
 import os
 
 from builtin_interfaces.msg import Time
+from ebf_identifier_msgs.msg import Identifiability
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
@@ -26,11 +27,12 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.clock import NS_PER_S
 from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import FIELDS
+from ebf_identifier.core.identifiability import regressor_names
 from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.errors import UserError
 
 __all__ = ['MessageError', 'description_msg', 'estimate_from_msg', 'estimate_msg',
-           'new_run_id', 'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
+           'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
            'status_msg']
 
 #: the stamp is the header's, not a field of its own
@@ -182,4 +184,29 @@ def status_msg(*, node: str, state: int, samples: int, samples_total: int, t_ns:
     msg.samples = int(samples)
     msg.samples_total = int(samples_total)
     msg.message = message
+    return msg
+
+
+def identifiability_msg(report, frame_id: str) -> Identifiability:
+    """A core :class:`~ebf_identifier.core.identifiability.Identifiability` report as a
+    message (stamp: its last sample's)."""
+    msg = Identifiability()
+    msg.header.stamp = stamp_from_ns(report.t_ns)
+    msg.header.frame_id = frame_id
+    msg.index = int(report.index)
+    msg.window_samples = int(report.window_samples)
+    msg.window = float(report.window_s)
+    n = len(report.row_min_eig)
+    msg.regressors = regressor_names(n, len(report.regressor_rms) - n)
+    msg.regressor_rms = _f64(report.regressor_rms)
+    msg.min_eig = float(report.min_eig)
+    msg.cond = float(report.cond)
+    msg.row_min_eig = _f64(report.row_min_eig)
+    msg.row_cond = _f64(report.row_cond)
+    msg.elements = list(report.elements)
+    msg.excitation = _f64(report.excitation)
+    msg.status = bytes(int(v) for v in report.status)
+    msg.reasons = list(report.reasons)
+    msg.frozen = [bool(v) for v in report.frozen]
+    msg.verdict = report.verdict
     return msg

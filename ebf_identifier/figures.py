@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 from ebf_identifier.core.config import element_index  # noqa: E402
 from ebf_identifier.paths import atomic_write  # noqa: E402
 
-__all__ = ['DPI', 'FIGSIZE', 'SIZE_PX', 'coefficients_figure', 'controls_figure',
+__all__ = ['BAND_COLORS', 'DPI', 'FIGSIZE', 'SIZE_PX', 'coefficients_figure', 'controls_figure',
            'element_unit', 'error_figure', 'lyapunov_figure', 'save', 'states_figure']
 
 #: Figure size in inches and resolution: 900 x 500 pixels.
@@ -172,14 +172,52 @@ def error_figure(data: dict, plant, name: str, i: int) -> Figure:
     return fig
 
 
+#: Colours of the identifiability band: supported, unexcited, confounded
+#: (:mod:`ebf_identifier.core.identifiability` status codes 0, 1, 2).
+BAND_COLORS = ('tab:green', 'tab:red', 'tab:orange')
+
+
+def _band(ax, t_reports: np.ndarray, status: np.ndarray, t_end: float) -> None:
+    """The monitor's status of one element as coloured spans, one per run of reports."""
+    edges = np.append(t_reports, max(t_end, t_reports[-1]))
+    change = np.flatnonzero(np.diff(status)) + 1
+    starts = np.concatenate(([0], change))
+    stops = np.concatenate((change, [len(status)]))
+    for code, color in enumerate(BAND_COLORS):
+        spans = [(edges[a], edges[b] - edges[a]) for a, b in zip(starts, stops)
+                 if status[a] == code]
+        if spans:
+            ax.broken_barh(spans, (0.0, 1.0), color=color)
+    ax.set_ylim(0.0, 1.0)
+    ax.set_yticks([])
+    ax.grid(False)
+
+
 @_styled
 def coefficients_figure(data: dict, plant, name: str, names, sub: np.ndarray,
-                        reference: np.ndarray, reference_kind: str) -> Figure:
-    """Each varying element vs. time beside its reference (on the samples ``sub``)."""
+                        reference: np.ndarray, reference_kind: str, bands=None) -> Figure:
+    """Each varying element vs. time beside its reference (on the samples ``sub``).
+
+    :param bands: the identifiability monitor's reports, ``(t (R,), status (R, len(names)))``,
+        drawn as a band under each plot (:data:`BAND_COLORS`); None: no band.
+    """
     k = max(len(names), 1)
     ncols = min(3, k)
     nrows = math.ceil(k / ncols)
     fig, axes = _figure(nrows, ncols, f'{name}: varying elements of G and H vs. time')
+    if bands is not None and names:
+        fig.clear()
+        fig.suptitle(f'{name}: varying elements of G and H vs. time\nband: identifiability '
+                     f'(green supported, red unexcited, orange confounded)', fontsize=10.0)
+        grid = fig.subplots(2 * nrows, ncols, squeeze=False, sharex=True,
+                            gridspec_kw={'height_ratios': [8, 1] * nrows})
+        axes = grid[0::2]
+        for j in range(len(names)):
+            _band(grid[1::2].flat[j], bands[0], bands[1][:, j], float(data['t'][-1]))
+        for ax in grid[1::2].flat[len(names):]:
+            ax.set_visible(False)
+        for ax in axes.flat:
+            ax.grid(True, alpha=0.3)
     ref_label = f'reference: {reference_kind.split(" along")[0]}'
     t = data['t']
     for j, el in enumerate(names):
@@ -195,7 +233,8 @@ def coefficients_figure(data: dict, plant, name: str, names, sub: np.ndarray,
                           transform=axes.flat[0].transAxes)
     for ax in axes.flat[len(names) or 1:]:
         ax.set_visible(False)
-    for ax in axes.flat:
+    # the time axis under the band when there is one
+    for ax in (axes if bands is None or not names else grid[1::2]).flat:
         ax.xaxis.set_tick_params(labelbottom=True)
         ax.set_xlabel('t (s)')
     return fig

@@ -41,6 +41,7 @@ import numpy as np
 
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
@@ -50,7 +51,8 @@ from ebf_identifier.paths import atomic_write
 from ebf_identifier.results import load_results
 from ebf_identifier.scenario_io import scenario_from_text
 
-__all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'load_run', 'reference_kind',
+__all__ = ['REFERENCE_STRIDE', 'captions', 'figure_names', 'identifiability_bands', 'load_run',
+           'reference_kind',
            'reference_subsample', 'summarise', 'write_report']
 
 #: Coefficient references are computed on every REFERENCE_STRIDE-th sample (and the last).
@@ -170,6 +172,24 @@ def reference_kind(plant) -> str:
             else 'local Jacobian along the trajectory')
 
 
+def identifiability_bands(data: dict, scenario):
+    """The identifiability monitor over the run's samples: ``(t (R,), status (R, k))`` for
+    the k varying elements, and the last verdict; None when the monitor is off.
+
+    The monitor is a function of the samples and its settings alone, so this is what the
+    identifier published during the run (``/ebf/identifier/identifiability``), for a bag and
+    for an offline run alike.
+    """
+    cfg = scenario.identifier.monitor
+    if cfg is None or not cfg.enabled:
+        return None
+    reports = monitor_reports(cfg, scenario.identifier.varying(), data['t_ns'], data['x'],
+                              data['u'], data['index'])
+    t = np.array([r.t_ns for r in reports], dtype=float) * 1e-9
+    status = np.array([r.status for r in reports]).reshape(len(reports), -1)
+    return t, status, reports[-1].verdict
+
+
 # ---------------------------------------------------------------------------- writing
 def figure_names(plant) -> list[str]:
     """File names of the figures of a run of ``plant``, in report order."""
@@ -194,7 +214,9 @@ def captions(plant, scenario) -> dict:
     caps['coefficients.png'] = (
         f'Varying elements of G and H ({", ".join(scenario.identifier.varying()) or "none"})'
         f' vs. time; dashed: the reference, the {reference_kind(plant)} (every '
-        f'{REFERENCE_STRIDE}th sample).')
+        f'{REFERENCE_STRIDE}th sample). Band under each plot: the identifiability monitor '
+        f'over its sliding window (green: supported by the data, red: unexcited, orange: '
+        f'confounded with another varying element of its row).')
     caps['lyapunov.png'] = 'The Lyapunov term e^T P e vs. time (log axis).'
     return caps
 
@@ -229,7 +251,7 @@ def _fmt(v, spec: str = '.3e') -> str:
 
 
 def _markdown(summary: dict, scenario, plant, kind: str, source, figures: list,
-              caps: dict) -> str:
+              caps: dict, bands=None) -> str:
     L = [f'# Run report: {scenario.name}', '',
          f'{scenario.description}', '',
          f'- thesis: {scenario.thesis or "-"}',
@@ -266,6 +288,12 @@ def _markdown(summary: dict, scenario, plant, kind: str, source, figures: list,
                  f'| {_fmt(c["max_abs_deviation"], ".3e")} |')
     if not summary['coefficients']:
         L.append('| (none) | | | | | | | |')
+    if bands is not None:
+        supported = (bands[1] == 0).mean(axis=0)
+        L += ['', 'Identifiability (the monitor over its sliding window): supported by the '
+              'data in ' + ', '.join(f'{k} {100 * v:.0f} %' for k, v in zip(
+                  scenario.identifier.varying(), supported))
+              + f' of the reports; at the end: {bands[2]}.']
     L += ['', f'Lyapunov term e^T P e: max {_fmt(summary["lyapunov"]["max"])}, final '
           f'{_fmt(summary["lyapunov"]["final"])}.', '', '## Figures', '']
     for name in figures:
@@ -290,6 +318,9 @@ def write_report(source, out_dir) -> pathlib.Path:
     names = figure_names(plant)
     out = _checked_out_dir(out_dir, names + ['summary.md', 'summary.json'])
     summary = summarise(data, scenario, plant)
+    bands = identifiability_bands(data, scenario)
+    if bands is not None:
+        summary['identifiability'] = {'verdict_final': bands[2]}
     reference = summary.pop('reference')
     sub, ref = reference['sub'], reference['values']
     out.mkdir(parents=True, exist_ok=True)
@@ -297,7 +328,7 @@ def write_report(source, out_dir) -> pathlib.Path:
             'states.png': lambda: F.states_figure(data, plant, scenario.name),
             'coefficients.png': lambda: F.coefficients_figure(
                 data, plant, scenario.name, scenario.identifier.varying(), sub, ref,
-                reference_kind(plant)),
+                reference_kind(plant), bands=None if bands is None else bands[:2]),
             'lyapunov.png': lambda: F.lyapunov_figure(data, plant, scenario.name)}
     for i, s in enumerate(plant.state_names):
         draw[f'error_{s}.png'] = (lambda i=i: F.error_figure(data, plant, scenario.name, i))
@@ -319,5 +350,5 @@ def write_report(source, out_dir) -> pathlib.Path:
             json.dump(_jsonable(doc), fh, indent=1, allow_nan=False)
             fh.write('\n')
         with atomic_write(md, group=group) as fh:
-            fh.write(_markdown(summary, scenario, plant, kind, source, names, caps))
+            fh.write(_markdown(summary, scenario, plant, kind, source, names, caps, bands))
     return md

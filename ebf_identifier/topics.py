@@ -7,6 +7,8 @@ ESTIMATE = '/ebf/identifier/estimate'
 #: the last estimate the plant simulator received, latched, for a restarted identifier
 RESUME = '/ebf/identifier/resume'
 DIAGNOSTICS = '/diagnostics'
+#: the identifiability monitor's reports (lower rate than the estimates)
+IDENTIFIABILITY = '/ebf/identifier/identifiability'
 
 #: What the recorder records by default.
-RECORDED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, DIAGNOSTICS)
+RECORDED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, DIAGNOSTICS, IDENTIFIABILITY)

@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlantDescription.msg"
   "msg/IdentifierEstimate.msg"
   "msg/RunStatus.msg"
+  "msg/Identifiability.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -20,18 +20,21 @@ import re
 import numpy as np
 
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.identifiability import MonitorConfig
 from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.laws import LawConfig
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.plants import Plant
 from ebf_identifier.core.programs import make_program
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.schedule import Schedule
 from ebf_identifier.core.schema import check_choice
+from ebf_identifier.core.schema import PARAMETERS
 from ebf_identifier.core.schema import PLANT_PARAMETERS
 from ebf_identifier.core.schema import PROGRAM_PARAMETERS
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['IDENTIFIER_FIELDS', 'MAX_SAMPLES', 'PROGRAM_FIELDS', 'build_identifier',
+__all__ = ['IDENTIFIER_FIELDS', 'LAW_FIELDS', 'MAX_SAMPLES', 'MONITOR_FIELDS', 'PROGRAM_FIELDS', 'build_identifier',
            'build_plant', 'build_program', 'build_simulation']
 
 #: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
@@ -54,7 +57,22 @@ IDENTIFIER_FIELDS = {
     'max_jump': 'identifier.limits.max_jump',
     'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
     'checkpoint_interval': 'identifier.guard.checkpoint_interval',
+    # the law's and the monitor's fields are named after their parameters: law.leakage.kind
+    **{p.name[len('identifier.'):]: p.name for p in PARAMETERS
+       if p.name.startswith(('identifier.law.', 'identifier.monitor.'))},
 }
+
+#: Arguments of LawConfig -> their keys under ``identifier.law.``.
+LAW_FIELDS = {'leakage': 'leakage.kind', 'leakage_rate': 'leakage.rate',
+              'leakage_target': 'leakage.target', 'leakage_elements': 'leakage.elements',
+              'dead_zone': 'dead_zone.threshold', 'dead_zone_noise': 'dead_zone.noise',
+              'dead_zone_factor': 'dead_zone.factor', 'dead_zone_elements': 'dead_zone.elements',
+              'projection_names': 'projection.names', 'projection_min': 'projection.min',
+              'projection_max': 'projection.max', 'normalise': 'normalise.enabled',
+              'normalise_elements': 'normalise.elements'}
+#: Arguments of MonitorConfig, the same as their keys under ``identifier.monitor.``.
+MONITOR_FIELDS = ('enabled', 'window', 'rate', 'floor', 'max_corr', 'max_cond',
+                  'freeze_unexcited')
 
 
 def _named(exc: ConfigError, table: dict) -> ConfigError:
@@ -184,6 +202,11 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             raise _named(exc, table) from None
     limits = {key: values[f'identifier.limits.{key}'] or None for key in ('x_max', 'u_max')}
     try:
+        law = LawConfig(**{arg: values[f'identifier.law.{key}']
+                           for arg, key in LAW_FIELDS.items()})
+        monitor = MonitorConfig(**{key: values[f'identifier.monitor.{key}']
+                                   for key in MONITOR_FIELDS})
+        monitor.floors(n, m)            # n + m values, or one, or none
         return IdentifierConfig(
             C=matrix('identifier.C', (n, n), None), P=matrix('identifier.P', (n, n), None),
             Gamma=matrix('identifier.Gamma', (n, n), None),
@@ -196,6 +219,7 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             max_jump=values['identifier.limits.max_jump'],
             bound=values['identifier.guard.bound'],
             on_divergence=values['identifier.guard.reset'],
-            checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)
+            checkpoint_interval=values['identifier.guard.checkpoint_interval'], law=law,
+            monitor=monitor, **limits)
     except ConfigError as exc:
         raise _named(exc, table) from None

@@ -29,7 +29,10 @@ from typing import Sequence
 
 import numpy as np
 
+from ebf_identifier.core.identifiability import MonitorConfig
 from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.laws import LawConfig
+from ebf_identifier.core.laws import make_law
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.schedule import element_name
 from ebf_identifier.core.schedule import Schedule
@@ -138,6 +141,8 @@ class IdentifierConfig:
         (G0, H0); ``y`` and ``x_linear`` restart at the sample.
     :param checkpoint_interval: accepted samples between two checkpoints of G, H for
         ``on_divergence='last'``.
+    :param law: robust modifications of the adaptive law (:mod:`.laws`); None: the thesis's.
+    :param monitor: the identifiability monitor (:mod:`.identifiability`); None: none.
     """
 
     C: np.ndarray
@@ -159,6 +164,9 @@ class IdentifierConfig:
     bound: float = 1e6
     on_divergence: str = 'last'
     checkpoint_interval: int = 100
+    law: LawConfig | None = None
+    monitor: MonitorConfig | None = None
+    robust_law: object = field(init=False, repr=False, compare=False)
     mask_G: np.ndarray = field(init=False, repr=False)
     mask_H: np.ndarray = field(init=False, repr=False)
     gamma_base: np.ndarray = field(init=False, repr=False)
@@ -289,6 +297,7 @@ class IdentifierConfig:
         floor.setflags(write=False)
         set_(self, 'error_floor', floor)
         self._check_guard(n, m)
+        set_(self, 'robust_law', make_law(self.law, self))
 
     def _check_guard(self, n: int, m: int) -> None:
         """Validate the sample limits and the divergence guard."""
@@ -373,8 +382,7 @@ class IdentifierConfig:
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
             'integrator_tolerance', 'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'max_jump',
-            'bound', 'on_divergence',
-            'checkpoint_interval')}
+            'bound', 'on_divergence', 'checkpoint_interval', 'law', 'monitor')}
         unknown = set(changes) - set(kwargs)
         if unknown:
             raise ConfigError(f'unknown identifier setting(s): {sorted(unknown)}; expected '

@@ -109,6 +109,9 @@ class Estimate:
                             "sub-step halvings of the 'hpcg' integrator so far")
     step_doublings: int = _f('scalar', int, 'step_doublings', '1',
                              "sub-step doublings of the 'hpcg' integrator so far")
+    frozen_g: np.ndarray = _f('nn', float, 'frozen_g', '1', '1.0 where adaptation of G is '
+                              'frozen (identifier.monitor.freeze_unexcited), else 0.0')
+    frozen_h: np.ndarray = _f('nm', float, 'frozen_h', '1', 'the same for H')
 
     @property
     def t(self) -> float:

@@ -84,7 +84,10 @@ from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.estimate import percent_error
+from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.integrators import make_integrator
+from ebf_identifier.core.laws import clip
+from ebf_identifier.core.laws import modify
 
 __all__ = ['Estimate', 'History', 'Identifier', 'REJECT_REASONS', 'SampleRejected',
            'percent_error']
@@ -141,6 +144,14 @@ class Identifier:
         # of the newer one
         self._checkpoints: list[tuple[np.ndarray, np.ndarray]] = []
         self._checkpoint_index = -1
+        #: the identifiability monitor (:mod:`.identifiability`; None: off), its last report
+        #: and the keep masks of the elements it freezes (None: none frozen)
+        self.monitor = self._make_monitor(config)
+        self.identifiability = None
+        self._frozen = None
+        self._no_frozen = (np.zeros((n, n)), np.zeros((n, m)))
+        for a in self._no_frozen:
+            a.setflags(write=False)
 
     # ------------------------------------------------------------------ state
     @property
@@ -240,6 +251,10 @@ class Identifier:
         np.multiply(gamma, np.multiply.outer(Pe, -x), out=out[sg].reshape(n, n))
         # Hdot = -Lambda (*) (P e u^T)                       (31)
         np.multiply(lam, np.multiply.outer(Pe, -u), out=out[sh].reshape(n, m))
+        if cfg.robust_law is not None or self._frozen is not None:
+            # the robust modifications of the law and the monitor's freeze (core.laws)
+            modify(cfg.robust_law, self._frozen, out[sg].reshape(n, n),
+                   out[sh].reshape(n, m), s[sg].reshape(n, n), s[sh].reshape(n, m), e, Pe, x, u)
         # linear model: x_lin_dot = A x_lin + B u
         out[sl] = self.A @ s[sl] + self.B @ u
         return out
@@ -283,15 +298,31 @@ class Identifier:
                     self._control_base = self.step_control()
                     self._integrator = make_integrator(new.integrator,
                                                        new.integrator_tolerance)
+                if (new.monitor, new.varying()) != (self.config.monitor, self.config.varying()):
+                    self.monitor, self._frozen = self._make_monitor(new), None
                 self.config = self._pending_config
                 self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
                 self._pending_config = None
                 self.gains_revision += 1
             gamma, lam = self.config.gains(x, u)
             self._guard(index, x)
+        if self.monitor is not None:
+            self._watch(index, t_ns, x, u)
         self._last = (index, t_ns, x, u)
         self._gains = (gamma, lam)
         return self._outputs(index, t_ns, x, gamma, lam)
+
+    def _make_monitor(self, config) -> Monitor | None:
+        mon = config.monitor
+        return None if mon is None or not mon.enabled else Monitor(
+            mon, config.n, config.m, config.varying())
+
+    def _watch(self, index, t_ns, x, u) -> None:
+        """Feed the monitor; at its rate, its report (and the elements it freezes)."""
+        self.monitor.add(t_ns, x, u)
+        if self.monitor.due(t_ns):
+            self.identifiability = self.monitor.report(index, t_ns)
+            self._frozen = self.monitor.keep_masks(self.identifiability)
 
     def _restart_at(self, x) -> None:
         """Start the integration again at sample state ``x``: y, x_linear = x; G, H kept."""
@@ -365,6 +396,11 @@ class Identifier:
         # a runaway overflows quietly here; the guard right after handles it
         with np.errstate(over='ignore', invalid='ignore'):
             self._s = self._integrator.step(fun, t0, self._s, h)
+        if self.config.robust_law is not None:
+            # projection: the state never leaves its box (core.laws)
+            n, m = self._n, self._m
+            clip(self.config.robust_law, self._s[self._sg].reshape(n, n),
+                 self._s[self._sh].reshape(n, m))
 
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
@@ -377,6 +413,8 @@ class Identifier:
         denom = np.maximum(self._peak, self.config.error_floor)
         pe = percent_error(np.stack((e, el)), x)
         halvings, doublings = self.step_control()
+        frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
+                                                               1.0 - self._frozen[1])
         return Estimate(
             index=index, t_ns=t_ns,
             G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
@@ -387,7 +425,8 @@ class Identifier:
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed,
-            step_halvings=halvings, step_doublings=doublings)
+            step_halvings=halvings, step_doublings=doublings,
+            frozen_g=frozen[0], frozen_h=frozen[1])
 
     def update(self, t_ns: int, x, u, index: int | None = None) -> Estimate:
         """Take one sample and return the estimate at its time.

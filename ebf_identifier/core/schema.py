@@ -109,6 +109,54 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
     _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
        'of G, H for identifier.guard.reset = last'),
+    # robust modifications of the adaptive law (core.laws; Ioannou & Sun, Robust Adaptive
+    # Control, ch. 8); all off: the thesis law (eq. 30, 31). Element lists: empty = every
+    # varying element.
+    _P('identifier.law.leakage.kind', 'string', 'none', "Leakage of the update: 'none', "
+       "'sigma' (sigma-modification) or 'e1' (e1-modification, leakage scaled by |e|)",
+       live=True),
+    _P('identifier.law.leakage.rate', 'double', 0.0, 'Leakage rate: sigma, 1/s, or for e1 '
+       'nu0, 1/(s state); > 0 when the leakage is on', live=True),
+    _P('identifier.law.leakage.target', 'string', 'initial', "What G, H leak towards: "
+       "'initial' (G0, H0) or 'zero'", live=True),
+    _P('identifier.law.leakage.elements', 'string_array', [], 'Elements that leak (empty: '
+       'every varying element)', live=True),
+    _P('identifier.law.dead_zone.threshold', 'double', 0.0, 'No adaptation while e^T P e is '
+       'below it, state^2; 0: off, unless identifier.law.dead_zone.noise is given',
+       live=True),
+    _P('identifier.law.dead_zone.noise', 'double_array', [], 'Per state, the measurement '
+       'noise standard deviation (units of the states; one for all); with threshold 0 the '
+       'threshold is factor * sum_i P_ii sigma_i^2', live=True),
+    _P('identifier.law.dead_zone.factor', 'double', 4.0, 'Factor on the expected noise part '
+       'of e^T P e for the derived dead-zone threshold, > 0', live=True),
+    _P('identifier.law.dead_zone.elements', 'string_array', [], 'Elements the dead zone '
+       'applies to (empty: every varying element)', live=True),
+    _P('identifier.law.projection.names', 'string_array', [], 'Elements kept inside a box '
+       '[min, max] by parameter projection, e.g. [g21]', live=True),
+    _P('identifier.law.projection.min', 'double_array', [], 'Lower bound of each of them '
+       '(units of the element)', live=True),
+    _P('identifier.law.projection.max', 'double_array', [], 'Upper bound of each of them',
+       live=True),
+    _P('identifier.law.normalise.enabled', 'bool', False, 'Divide the update by '
+       '1 + x^T x + u^T u (the normalised gradient)', live=True),
+    _P('identifier.law.normalise.elements', 'string_array', [], 'Elements normalised (empty: '
+       'every varying element)', live=True),
+    # the identifiability monitor (core.identifiability), published on
+    # /ebf/identifier/identifiability
+    _P('identifier.monitor.enabled', 'bool', True, 'Run the identifiability monitor'),
+    _P('identifier.monitor.window', 'double', 5.0, 'Length of its sliding window, s',
+       live=True),
+    _P('identifier.monitor.rate', 'double', 10.0, 'Reports per second of sample time, Hz',
+       live=True),
+    _P('identifier.monitor.floor', 'double_array', [], 'Per regressor [x; u] (n + m values, '
+       'or one for all), the RMS at or below which it is unexcited; empty: 1e-6 each',
+       live=True),
+    _P('identifier.monitor.max_corr', 'double', 0.999, '|corr| of two regressors of one row '
+       'at or above which their elements are confounded', live=True),
+    _P('identifier.monitor.max_cond', 'double', 1e6, 'Condition number of a row\'s '
+       'correlation matrix at or above which its elements are confounded', live=True),
+    _P('identifier.monitor.freeze_unexcited', 'bool', False, 'Freeze the adaptation of the '
+       'elements the monitor reports unexcited (conditional adaptation)', live=True),
     # realistic sensors of the plant simulator (core.sensors); all off: the true samples
     _P('sensors.x_sigma', 'double_array', [], 'White measurement noise of each published '
        'state, standard deviation (n values, one for all, or none), units of the states'),

@@ -73,6 +73,7 @@ CHANNELS = {
     topics.STATUS: ('ebf_identifier_msgs/msg/RunStatus', qos.LATCHED),
     topics.ESTIMATE: ('ebf_identifier_msgs/msg/IdentifierEstimate', qos.STREAM),
     topics.DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', qos.DIAGNOSTICS),
+    topics.IDENTIFIABILITY: ('ebf_identifier_msgs/msg/Identifiability', qos.STREAM),
 }
 assert set(CHANNELS) == set(topics.RECORDED)
 

@@ -8,7 +8,11 @@ Subscribes to ``/ebf/plant/sample``; for each sample it updates the core
 :class:`~ebf_identifier.core.identifier.Identifier` once and publishes one
 ``IdentifierEstimate`` on ``/ebf/identifier/estimate`` (so 100 Hz at dt = 0.01 s).
 ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: samples in, estimates out,
-rejected samples by reason, gaps, largest error, status.
+rejected samples by reason, gaps, largest error, status, and the identifiability verdict.
+The identifiability monitor's reports (:mod:`ebf_identifier.core.identifiability`) go to
+``/ebf/identifier/identifiability`` (``Identifiability``) at ``identifier.monitor.rate``
+(10 Hz of sample time by default): a companion topic, so that the per-sample estimate keeps
+its cost and layout.
 
 Faults (docs/failure.md):
 
@@ -70,6 +74,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
+from ebf_identifier_msgs.msg import Identifiability
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
@@ -83,6 +88,7 @@ from rcl_interfaces.msg import SetParametersResult
 from ebf_identifier import topics
 from ebf_identifier.conversions import estimate_from_msg
 from ebf_identifier.conversions import estimate_msg
+from ebf_identifier.conversions import identifiability_msg
 from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import Identifier
@@ -163,6 +169,11 @@ class IdentifierNode(Node):
                                                   qos.STREAM)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
+        # the monitor's reports: a companion topic at its own (lower) rate, so the 100 Hz
+        # estimates keep their cost and layout (core.identifiability)
+        self.pub_identifiability = self.create_publisher(Identifiability,
+                                                         topics.IDENTIFIABILITY, qos.STREAM)
+        self._published_report = None
         if self.resume_enabled:
             self.create_subscription(IdentifierEstimate, RESUME_TOPIC, self.on_resume,
                                      qos.LATCHED)
@@ -264,6 +275,10 @@ class IdentifierNode(Node):
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id))
         self.estimates_out += 1
+        report = self.core.identifiability
+        if report is not None and report is not self._published_report:
+            self._published_report = report
+            self.pub_identifiability.publish(identifiability_msg(report, msg.header.frame_id))
         if self.core.divergences > self._div_reported:
             now = self._now()
             if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
@@ -455,6 +470,13 @@ class IdentifierNode(Node):
             values.append(('last_divergence', core.last_divergence[1]))
         if self.last_problem:
             values.append(('last_rejection', self.last_problem))
+        report = self.core.identifiability
+        if report is not None:
+            values.append(('identifiability', report.verdict))
+            values += [(f'excitation_{el}', f'{v:.3g}')
+                       for el, v in zip(report.elements, report.excitation)]
+            values.append(('frozen', ' '.join(el for el, f in zip(report.elements,
+                                                                  report.frozen) if f)))
         if self.dt_mismatch:
             values += [('dt_config', f'{self.scenario.dt!r}'), ('dt_plant', f'{self.plant_dt!r}')]
         status = DiagnosticStatus(

@@ -56,3 +56,9 @@ uint64 samples_missed
 # 0 for the fixed-step integrators.
 uint64 step_halvings
 uint64 step_doublings
+
+# Conditional adaptation (identifier.monitor.freeze_unexcited): 1.0 where the adaptation of
+# an element of G (n x n) / H (n x m), row-major, is frozen because the identifiability
+# monitor reports it unexcited (/ebf/identifier/identifiability), else 0.0.
+float64[] frozen_g
+float64[] frozen_h

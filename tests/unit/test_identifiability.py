@@ -1,0 +1,158 @@
+"""The identifiability monitor (core.identifiability) on the thesis's cases and on streams
+built to have (or lack) excitation. The verdicts are checked against the data itself: the
+window's RMS and correlations recomputed directly with numpy, not golden numbers."""
+
+import numpy as np
+import pytest
+
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.identifiability import CONFOUNDED
+from ebf_identifier.core.identifiability import Monitor
+from ebf_identifier.core.identifiability import MonitorConfig
+from ebf_identifier.core.identifiability import SUPPORTED
+from ebf_identifier.core.identifiability import UNEXCITED
+from ebf_identifier.core.identifiability import monitor_reports
+from ebf_identifier.core.identifier import Identifier
+from ebf_identifier.core.simulate import simulate_plant
+from ebf_identifier.scenario_io import load_scenario
+
+
+def reports_of(name, **changes):
+    sc = load_scenario(f'config/{name}.yaml').with_parameters(**changes)
+    s = simulate_plant(sc)
+    cfg = sc.identifier.monitor
+    return sc, s, monitor_reports(cfg, sc.identifier.varying(), s['t_ns'], s['x'], s['u'])
+
+
+def window(s, report, window_s):
+    """The samples of a report's window, recomputed from the stamps."""
+    t = s['t_ns']
+    keep = (t > report.t_ns - round(window_s * 1e9)) & (t <= report.t_ns)
+    return np.hstack((s['x'][keep], s['u'][keep]))
+
+
+def test_stiffness_and_input_case_flags_g21_and_h21_confounded():
+    sc, s, reports = reports_of('spring_stiffness_input_step', **{'simulation.duration': 30.0})
+    last = reports[-1]
+    assert list(last.status) == [CONFOUNDED, CONFOUNDED]
+    assert 'g21 and h21 confounded: x1 and u1 collinear' in last.verdict
+    phi = window(s, last, sc.identifier.monitor.window)
+    corr = abs(phi[:, 0] @ phi[:, 2]) / np.sqrt((phi[:, 0] @ phi[:, 0]) * (phi[:, 2] @ phi[:, 2]))
+    assert corr >= sc.identifier.monitor.max_corr
+    assert f'(|corr| {corr:.4f})' in last.verdict
+    # during the transient x1 and u1 are not proportional: both supported
+    assert any(list(r.status) == [SUPPORTED, SUPPORTED] for r in reports[5:])
+
+
+def test_stiffness_only_case_is_not_flagged():
+    sc, s, reports = reports_of('spring_stiffness_step', **{'simulation.duration': 30.0})
+    after_start = [r for r in reports if r.t_ns >= 0.5e9]
+    assert after_start and all(list(r.status) == [SUPPORTED] for r in after_start)
+    assert all(r.verdict == 'every varying element supported' for r in after_start)
+
+
+def test_an_input_held_at_its_reference_is_unexcited():
+    # delta_e is held in the sinusoid: h12 (row 1, regressor u2) has no excitation
+    _, _, reports = reports_of('ebf_sinusoid', **{'simulation.duration': 5.0,
+                                                  'identifier.vary': ['g11', 'h12']})
+    last = reports[-1]
+    assert dict(zip(last.elements, last.status)) == {'g11': SUPPORTED, 'h12': UNEXCITED}
+    assert 'h12 unexcited: u2 constant' in last.verdict
+
+
+def test_ebf_sinusoid_reports_which_of_g11_g22_g32_the_data_supports():
+    sc, s, reports = reports_of('ebf_sinusoid', **{'simulation.duration': 20.0})
+    last = reports[-1]
+    assert last.elements == ('g11', 'g22', 'g32')
+    phi = window(s, last, sc.identifier.monitor.window)
+    rms = np.sqrt((phi ** 2).mean(axis=0))
+    np.testing.assert_allclose(last.regressor_rms, rms, rtol=1e-9)
+    # one varying element per row: its excitation is its regressor's RMS (x1; x2 for both)
+    np.testing.assert_allclose(last.excitation, rms[[0, 1, 1]], rtol=1e-9)
+    supported = set(last.supported())
+    floor = 1e-6
+    assert supported == {el for el, r in zip(last.elements, rms[[0, 1, 1]]) if r > floor}
+    assert supported == {'g11', 'g22', 'g32'}
+    # at t = 0 nothing has moved yet: nothing is supported, and the verdict says why
+    assert reports[0].supported() == [] and 'g11 unexcited: x1 constant' in reports[0].verdict
+
+
+def stream(N, dt, x, u):
+    t = np.arange(N, dtype=np.int64) * dt_ns(dt)
+    return t, np.asarray(x, float).reshape(N, -1), np.asarray(u, float).reshape(N, -1)
+
+
+def test_constant_nonzero_regressors_of_one_row_are_confounded_and_sums_stay_exact():
+    N, dt = 3000, 0.01
+    rng = np.random.default_rng(0)
+    t, X, U = stream(N, dt, np.column_stack((np.full(N, 0.3), rng.standard_normal(N))),
+                     np.full(N, 2.0))
+    cfg = MonitorConfig(window=2.0)
+    reports = monitor_reports(cfg, ['g11', 'h11', 'g22'], t, X, U)
+    last = reports[-1]
+    assert list(last.status) == [CONFOUNDED, CONFOUNDED, SUPPORTED]
+    # the recursive window sums equal a direct recomputation
+    keep = (t > last.t_ns - dt_ns(2.0)) & (t <= last.t_ns)
+    phi = np.hstack((X[keep], U[keep]))
+    np.testing.assert_allclose(last.regressor_rms, np.sqrt((phi ** 2).mean(axis=0)), rtol=1e-9)
+    assert last.window_samples == keep.sum()
+
+
+def test_reports_come_at_the_rate_of_sample_time():
+    N, dt = 1001, 0.01
+    t, X, U = stream(N, dt, np.ones(N), np.ones(N))
+    reports = monitor_reports(MonitorConfig(rate=4.0), ['g11'], t, X, U)
+    assert [r.t_ns for r in reports] == [int(k * 0.25e9) for k in range(41)]
+
+
+def test_freezing_stops_the_adaptation_of_an_unexcited_element_and_the_estimate_says_so():
+    N, dt = 1000, 0.01
+    rng = np.random.default_rng(1)
+    x = np.sin(np.arange(N) * dt * 3.0)
+    u = 1e-4 * rng.standard_normal(N)          # below the floor: unexcited
+    t, X, U = stream(N, dt, x, u)
+
+    def run(freeze):
+        mon = MonitorConfig(floor=(1e-3,), freeze_unexcited=freeze)
+        cfg = IdentifierConfig(C=[[-5.0]], P=[[1.0]], Gamma=[[20.0]], Lambda=[[20.0]],
+                               G0=[[0.0]], H0=[[0.0]], dt=dt, monitor=mon)
+        ident = Identifier(cfg)
+        return ident.run(t, X, U), ident.identifiability
+
+    free, report = run(False)
+    frozen, report_f = run(True)
+    assert dict(zip(report.elements, report.status)) == {'g11': SUPPORTED, 'h11': UNEXCITED}
+    assert not report.frozen.any() and list(report_f.frozen) == [False, True]
+    assert np.all(frozen.H[1:, 0, 0] == frozen.H[1, 0, 0]) and np.ptp(free.H[:, 0, 0]) > 0
+    assert np.all(frozen.frozen_h[1:] == 1.0) and np.all(free.frozen_h == 0.0)
+    # g11 too, for the first report only: at t = 0, x = sin 0 has no excitation yet
+    assert np.all(frozen.frozen_g[:10] == 1.0) and np.all(frozen.frozen_g[10:] == 0.0)
+
+
+def test_monitor_off_or_on_does_not_change_the_estimates():
+    sc = load_scenario('config/spring_stiffness_input_step.yaml')
+    off = sc.with_parameters(**{'identifier.monitor.enabled': False})
+    N = 400
+    rng = np.random.default_rng(2)
+    t = np.arange(N, dtype=np.int64) * dt_ns(sc.dt)
+    X, U = rng.standard_normal((N, 2)), rng.standard_normal((N, 1))
+    a = sc.make_identifier().run(t, X, U)
+    b = off.make_identifier().run(t, X, U)
+    assert off.make_identifier().monitor is None
+    for name in ('G', 'H', 'y', 'e', 'lyapunov'):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+
+
+@pytest.mark.parametrize('kw, match', [
+    (dict(window=0.0), 'monitor.window'), (dict(rate=-1.0), 'monitor.rate'),
+    (dict(max_corr=1.5), 'monitor.max_corr'), (dict(floor=(-1.0,)), 'monitor.floor'),
+], ids=['window', 'rate', 'corr', 'floor'])
+def test_bad_monitor_settings_name_the_field(kw, match):
+    with pytest.raises(ValueError, match=match):
+        MonitorConfig(**kw)
+
+
+def test_monitor_floor_length_is_checked():
+    with pytest.raises(ValueError, match='monitor.floor'):
+        Monitor(MonitorConfig(floor=(1.0, 2.0)), 2, 1, ['g21'])

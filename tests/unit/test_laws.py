@@ -1,0 +1,149 @@
+"""The robust adaptive laws (core.laws) against the theory, on a scalar case where drift is fast.
+
+The plant is at rest and only measurement noise is seen: x = nu, white, u = 0. The thesis law
+then drifts, ``E[gdot] = -gamma E[(y - nu) nu] ~ gamma sigma^2 > 0``, without bound. Each
+modification's own argument (docs of :mod:`ebf_identifier.core.laws`) gives a bound that the
+run must respect; the bounds are computed from the run's own signals, not golden numbers.
+"""
+
+import numpy as np
+import pytest
+
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.identifier import Identifier
+from ebf_identifier.core.laws import LawConfig
+from ebf_identifier.errors import ConfigError
+from ebf_identifier.scenario_io import load_scenario
+
+DT = 0.01
+N = 2000            # 20 s
+SIGMA = 0.1         # noise standard deviation
+GAMMA = 50.0
+G0 = -1.0
+
+
+def noise_run(law=None, seed=0, n_samples=N):
+    cfg = IdentifierConfig(C=[[-1.0]], P=[[1.0]], Gamma=[[GAMMA]], Lambda=[[0.0]],
+                           G0=[[G0]], H0=[[0.0]], dt=DT, law=law)
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_samples, dtype=np.int64) * dt_ns(DT)
+    X = SIGMA * rng.standard_normal((n_samples, 1))
+    return Identifier(cfg).run(t, X, np.zeros((n_samples, 1)))
+
+
+@pytest.fixture(scope='module')
+def plain():
+    return noise_run()
+
+
+def drift(h):
+    return np.abs(h.G[:, 0, 0] - G0)
+
+
+def test_the_plain_law_drifts_with_noise(plain):
+    d = drift(plain)
+    # growing, not settling: the second half adds at least as much as the first
+    assert d[-1] > 1.0
+    assert d[-1] > 1.5 * d[N // 2]
+
+
+def sup_update(h):
+    """sup over the samples of |gamma (P e) x|, the thesis's update (P = 1)."""
+    return GAMMA * np.max(np.abs(h.e[:, 0] * h.x[:, 0]))
+
+
+@pytest.mark.parametrize('rate', [0.5, 2.0])
+def test_sigma_modification_respects_its_bound(plain, rate):
+    h = noise_run(LawConfig(leakage='sigma', leakage_rate=rate))
+    # |theta - theta0| <= max(|theta(0) - theta0|, sup |g| / sigma); 10 % for the midpoint
+    # stages of RK4, which see the first-order hold between samples
+    bound = 1.1 * sup_update(h) / rate
+    assert drift(h).max() <= bound
+    assert bound < drift(plain)[-1] or rate < 1.0
+
+
+def test_e1_modification_respects_its_bound(plain):
+    nu0 = 5.0
+    h = noise_run(LawConfig(leakage='e1', leakage_rate=nu0))
+    # |theta - theta0| <= gamma |P_1| sup |phi| / nu0
+    bound = 1.1 * GAMMA * 1.0 * np.abs(h.x).max() / nu0
+    assert drift(h).max() <= bound < drift(plain)[-1]
+
+
+def test_leakage_towards_zero_pulls_towards_zero():
+    h = noise_run(LawConfig(leakage='sigma', leakage_rate=5.0, leakage_target='zero'))
+    assert abs(h.G[-1, 0, 0]) < abs(G0)
+
+
+def test_dead_zone_above_the_error_stops_adaptation(plain):
+    d0 = 2.0 * float(plain.lyapunov.max())
+    h = noise_run(LawConfig(dead_zone=d0))
+    assert np.all(h.G[:, 0, 0] == G0)
+    assert np.all(h.lyapunov < d0)
+
+
+def test_dead_zone_from_the_noise_level_holds_drift(plain):
+    # d0 = factor * P sigma^2; adaptation only where e^T P e is well above the noise's part
+    h = noise_run(LawConfig(dead_zone_noise=(SIGMA,), dead_zone_factor=9.0))
+    moved = np.flatnonzero(np.diff(h.G[:, 0, 0]) != 0.0)
+    assert moved.size < N // 5
+    assert drift(h)[-1] < 0.2 * drift(plain)[-1]
+
+
+def test_projection_never_leaves_its_box(plain):
+    lo, hi = -1.5, 0.0
+    h = noise_run(LawConfig(projection_names=('g11',), projection_min=(lo,),
+                            projection_max=(hi,)))
+    g = h.G[:, 0, 0]
+    assert np.all((g >= lo) & (g <= hi))
+    assert g.max() == hi            # the drift presses on the bound: the box is tested
+    assert drift(plain).max() > hi - G0
+
+
+def test_normalisation_bounds_the_rate():
+    h = noise_run(LawConfig(normalise=True))
+    t = h.t - h.t[0]
+    # |thetadot| <= gamma |P e| / 2, so |theta(t) - theta(0)| <= t gamma sup |P e| / 2
+    bound = 1.1 * t * GAMMA * np.abs(h.e[:, 0]).max() / 2.0
+    assert np.all(drift(h) <= bound + 1e-12)
+
+
+def test_no_modification_is_the_thesis_law(plain):
+    h = noise_run(LawConfig(leakage='none'))
+    for name in ('G', 'H', 'y', 'e', 'lyapunov'):
+        assert np.array_equal(getattr(h, name), getattr(plain, name))
+
+
+def test_scenario_without_law_section_and_with_none_give_identical_arrays():
+    sc = load_scenario('config/spring_stiffness_input_step.yaml')
+    explicit = sc.with_parameters(**{'identifier.law.leakage.kind': 'none',
+                                     'identifier.law.projection.names': []})
+    N_ = 300
+    t = np.arange(N_, dtype=np.int64) * dt_ns(sc.dt)
+    rng = np.random.default_rng(3)
+    X, U = rng.standard_normal((N_, 2)), rng.standard_normal((N_, 1))
+    a = sc.make_identifier().run(t, X, U)
+    b = explicit.make_identifier().run(t, X, U)
+    for name in ('G', 'H', 'y', 'e', 'x_linear', 'lyapunov'):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert sc.identifier.robust_law is None and explicit.identifier.robust_law is None
+
+
+@pytest.mark.parametrize('changes, parameter', [
+    ({'identifier.law.leakage.kind': 'sigmaa'}, 'identifier.law.leakage.kind'),
+    ({'identifier.law.leakage.kind': 'sigma'}, 'identifier.law.leakage.rate'),
+    ({'identifier.law.leakage.kind': 'sigma', 'identifier.law.leakage.rate': 1.0,
+      'identifier.law.leakage.elements': ['g11']}, 'identifier.law.leakage.elements'),
+    ({'identifier.law.projection.names': ['g21'], 'identifier.law.projection.min': [0.0],
+      'identifier.law.projection.max': [1.0]}, 'identifier.law.projection.names'),
+    ({'identifier.law.projection.names': ['g21']}, 'identifier.law.projection.min'),
+    ({'identifier.law.dead_zone.noise': [0.1, 0.1, 0.1]}, 'identifier.law.dead_zone.noise'),
+    ({'identifier.monitor.window': -1.0}, 'identifier.monitor.window'),
+], ids=['kind', 'rate', 'not_varying', 'box_without_initial', 'box_lengths', 'noise_length',
+        'window'])
+def test_bad_law_settings_are_one_line_errors_naming_the_parameter(changes, parameter):
+    sc = load_scenario('config/spring_stiffness_input_step.yaml')
+    with pytest.raises(ConfigError, match=parameter.replace('.', r'\.')) as info:
+        sc.with_parameters(**changes)
+    assert '\n' not in str(info.value)
