@@ -187,26 +187,26 @@ def status_msg(*, node: str, state: int, samples: int, samples_total: int, t_ns:
     return msg
 
 
+#: ``Identifiability`` message field -> (attribute of the core report, conversion).
+_IDENTIFIABILITY = {
+    'index': ('index', int), 'window_samples': ('window_samples', int),
+    'window': ('window_s', float), 'regressor_rms': ('regressor_rms', _f64),
+    'min_eig': ('min_eig', float), 'cond': ('cond', float),
+    'row_min_eig': ('row_min_eig', _f64), 'row_cond': ('row_cond', _f64),
+    'elements': ('elements', list), 'excitation': ('excitation', _f64),
+    'status': ('status', lambda v: bytes(int(c) for c in v)), 'reasons': ('reasons', list),
+    'frozen': ('frozen', lambda v: [bool(f) for f in v]), 'verdict': ('verdict', str),
+}
+
+
 def identifiability_msg(report, frame_id: str) -> Identifiability:
     """A core :class:`~ebf_identifier.core.identifiability.Identifiability` report as a
     message (stamp: its last sample's)."""
     msg = Identifiability()
     msg.header.stamp = stamp_from_ns(report.t_ns)
     msg.header.frame_id = frame_id
-    msg.index = int(report.index)
-    msg.window_samples = int(report.window_samples)
-    msg.window = float(report.window_s)
     n = len(report.row_min_eig)
     msg.regressors = regressor_names(n, len(report.regressor_rms) - n)
-    msg.regressor_rms = _f64(report.regressor_rms)
-    msg.min_eig = float(report.min_eig)
-    msg.cond = float(report.cond)
-    msg.row_min_eig = _f64(report.row_min_eig)
-    msg.row_cond = _f64(report.row_cond)
-    msg.elements = list(report.elements)
-    msg.excitation = _f64(report.excitation)
-    msg.status = bytes(int(v) for v in report.status)
-    msg.reasons = list(report.reasons)
-    msg.frozen = [bool(v) for v in report.frozen]
-    msg.verdict = report.verdict
+    for name, (attr, convert) in _IDENTIFIABILITY.items():
+        setattr(msg, name, convert(getattr(report, attr)))
     return msg

@@ -153,10 +153,8 @@ def run_case(name: str, noisy: str, duration: float, levels=LEVELS, laws=LAWS,
                  'sensors.seed': int(sigma_src['sensors.seed'])}
         measured = _noisy(truth, long.with_parameters(**noise).make_sensors(), plant)
         for law in laws:
-            if law == 'dead_zone' and level == 0.0:
-                # without noise the derived dead zone is off: the plain law's run
-                results[(law, level)] = results[('plain', level)]
-                continue
+            if level == 0.0 and law != 'plain':
+                continue            # without noise: the thesis law alone, the baseline
             sc = long.with_parameters(**law_settings(law, base, x_sigma, level))
             run = _run(sc, measured, names)
             m = _measures(t, run['theta'], ref, run['e2'])
@@ -233,7 +231,10 @@ def _doc(cases, figures, rel: str, command: str, duration: float) -> str:
          's_i^2` (`identifier.law.dead_zone.noise`, default factor); off without noise.',
          '- projection: each varying element in `[theta0 - 2 |theta0|, theta0 + 2 |theta0|]`, '
          'theta0 its initial value (the linearisation at the reference).',
-         '- normalise: every varying element.', '',
+         '- normalise: every varying element.',
+         '- without noise only the thesis law is run: the baseline of the drift rate and of '
+         'the final error (the reference is not exactly reachable: the identifier tracks a '
+         'varying coefficient with a lag).', '',
          '## Measures', '',
          '- drift rate: least-squares slope of |theta(t) - theta(0)| (Euclidean over the '
          'varying elements) over the second half of the run, per 1000 s;',
@@ -251,6 +252,8 @@ def _doc(cases, figures, rel: str, command: str, duration: float) -> str:
               'divergences |', '|---|---|---|---|---|---|']
         for level in LEVELS:
             for law in LAWS:
+                if (law, level) not in case['results']:
+                    continue
                 m = case['results'][(law, level)]
                 L.append(f'| {law} | x{level:g} | {m["drift_rate"]:.3g} | '
                          f'{m["final_error"]:.3g} | {m["rms_e"]:.3g} | {m["divergences"]} |')

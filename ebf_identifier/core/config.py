@@ -19,6 +19,8 @@ The rules (section II of the thesis):
 - gain schedules of Table 2's form: a gain element takes piecewise-constant values by bands
   of the magnitude of one state or input perturbation; band lower bounds start at 0 and
   increase strictly, values are finite and >= 0.
+
+(Just over 400 lines: one self-validating dataclass, whose rules read best in one place.)
 """
 
 import bisect

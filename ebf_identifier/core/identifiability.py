@@ -2,13 +2,14 @@
 
 The identifier fits row i of ``ydot = C e + G x + H u`` through the regressor
 ``phi = [x; u]`` (n + m). Over a sliding window of ``window`` seconds the monitor keeps the
-(uncentred) Gram matrix ``S = sum_k phi_k phi_k^T`` by recursive sums: each sample adds
-``phi phi^T`` and each sample leaving the window subtracts its own, so a sample costs
-O((n + m)^2), not a recomputation of the window (to bound the rounding of the running
-difference, ``S`` is summed afresh from the window's samples once per window length:
-O((n + m)^2) per sample on average). The model has no intercept, so the Gram matrix is not
-centred: a constant non-zero signal is excitation, two signals proportional to each other are
-not separable.
+(uncentred) Gram matrix ``S = sum_k phi_k phi_k^T`` by recursive sums: the samples that
+entered the window since the last report add ``B_in^T B_in`` and those that left it subtract
+``B_out^T B_out`` (one matrix product each, at the report), so a sample costs O((n + m)^2),
+not a recomputation of the window; between reports a sample is only written into a ring
+buffer. To bound the rounding of the running difference, ``S`` is summed afresh from the
+window's samples once per window length (O((n + m)^2) per sample on average). The model has
+no intercept, so the Gram matrix is not centred: a constant non-zero signal is excitation,
+two signals proportional to each other are not separable.
 
 At the publishing rate (``rate`` Hz, on sample time, so a live run, a replay and an offline
 run report at the same samples) :meth:`Monitor.report` computes from ``S``:
@@ -30,7 +31,6 @@ run report at the same samples) :meth:`Monitor.report` computes from ``S``:
 The eigen-decompositions run only in :meth:`Monitor.report`, not per sample.
 """
 
-from collections import deque
 from dataclasses import dataclass
 import math
 
@@ -192,7 +192,12 @@ class Monitor:
         self._window_ns = int(round(config.window * NS_PER_S))
         self._period_ns = max(int(round(NS_PER_S / config.rate)), 1)
         self._next_ns = None
-        self._buf: deque = deque()
+        # ring buffer of stamps and regressors; absolute sample counts: the window is
+        # [lo, count), S covers [lo, synced)
+        self._cap = 64
+        self._t = np.empty(self._cap, dtype=np.int64)
+        self._phi = np.empty((self._cap, self._p))
+        self._lo = self._synced = self._count = 0
         self._S = np.zeros((self._p, self._p))
         self._since_exact = 0
         self._names = regressor_names(n, m)
@@ -208,21 +213,49 @@ class Monitor:
             self._where.append((r, c if which == 'G' else self.n + c))
 
     def add(self, t_ns: int, x, u) -> None:
-        """Take one sample's regressor ``[x; u]`` into the window, O((n + m)^2)."""
-        phi = np.concatenate((x, u))
-        buf = self._buf
-        buf.append((t_ns, phi))
-        # S += phi phi^T for the new sample, -= for each one leaving the window
-        self._S += np.outer(phi, phi)
-        start = t_ns - self._window_ns
-        while buf[0][0] <= start:
-            old = buf.popleft()[1]
-            self._S -= np.outer(old, old)
-        self._since_exact += 1
-        if self._since_exact >= len(buf):
-            block = np.array([b[1] for b in buf])
+        """Take one sample's regressor ``[x; u]`` (into the ring buffer; the sums are
+        brought up to date at the next report)."""
+        if self._count - self._lo == self._cap:
+            self._grow()
+        i = self._count % self._cap
+        self._t[i] = t_ns
+        self._phi[i, :self.n] = x
+        self._phi[i, self.n:] = u
+        self._count += 1
+
+    def _grow(self) -> None:
+        rows = np.arange(self._lo, self._count) % self._cap
+        t, phi = self._t[rows], self._phi[rows]
+        self._cap *= 2
+        self._t = np.empty(self._cap, dtype=np.int64)
+        self._phi = np.empty((self._cap, self._p))
+        new = np.arange(self._lo, self._count) % self._cap
+        self._t[new], self._phi[new] = t, phi
+
+    def _rows(self, a: int, b: int) -> np.ndarray:
+        return self._phi[np.arange(a, b) % self._cap]
+
+    def _sync(self) -> None:
+        """S of the window ending at the last sample: add the samples that entered, subtract
+        those that left (recursive sums), or sum afresh once per window length."""
+        count = self._count
+        if count == 0:
+            return
+        start = int(self._t[(count - 1) % self._cap]) - self._window_ns
+        lo = self._lo
+        while lo < count - 1 and self._t[lo % self._cap] <= start:
+            lo += 1
+        self._since_exact += count - self._synced
+        if self._since_exact >= count - lo:
+            block = self._rows(lo, count)
             self._S = block.T @ block
             self._since_exact = 0
+        else:
+            # S += B_in^T B_in - B_out^T B_out
+            new = self._rows(self._synced, count)
+            old = self._rows(self._lo, lo)
+            self._S += new.T @ new - old.T @ old
+        self._lo, self._synced = lo, count
 
     def due(self, t_ns: int) -> bool:
         """Whether a report is due at sample stamp ``t_ns`` (every 1/rate s of sample
@@ -235,7 +268,8 @@ class Monitor:
     def report(self, index: int, t_ns: int) -> Identifiability:
         """The report of the current window (eigen-decompositions happen here only)."""
         cfg = self.config
-        N = len(self._buf)
+        self._sync()
+        N = self._count - self._lo
         S = self._S
         diag = np.maximum(np.diag(S), 0.0)
         rms = np.sqrt(diag / max(N, 1))
@@ -256,7 +290,9 @@ class Monitor:
             if not mine:
                 continue
             cols = [self._where[a][1] for a in mine]
-            row_min[row] = float(np.linalg.eigvalsh(S[np.ix_(cols, cols)] / max(N, 1)).min())
+            # one element: its Gram is the scalar S_jj (no decomposition needed)
+            row_min[row] = (diag[cols[0]] if len(cols) == 1 else float(
+                np.linalg.eigvalsh(S[np.ix_(cols, cols)]).min())) / max(N, 1)
             for a, c in zip(mine, cols):
                 if not excited[c]:
                     status[a] = UNEXCITED
@@ -264,6 +300,9 @@ class Monitor:
                     problems.append(f'{self.elements[a]} unexcited: {reasons[a]}')
             live = [(a, c) for a, c in zip(mine, cols) if excited[c]]
             if not live:
+                continue
+            if len(live) == 1:
+                row_cond[row], excitation[live[0][0]] = 1.0, rms[live[0][1]]
                 continue
             R, w, V = _corr_eig(S, [c for _, c in live])
             row_cond[row] = _cond(w)
@@ -291,7 +330,8 @@ class Monitor:
                 problems.append(f'{", ".join(els)} confounded: {why}')
                 for a, _ in live:
                     status[a], reasons[a] = CONFOUNDED, why
-        span = (self._buf[-1][0] - self._buf[0][0]) / NS_PER_S if N else 0.0
+        span = (int(self._t[(self._count - 1) % self._cap])
+                - int(self._t[self._lo % self._cap])) / NS_PER_S if N else 0.0
         frozen = (status == UNEXCITED) if cfg.freeze_unexcited else np.zeros(k, dtype=bool)
         return Identifiability(
             index=int(index), t_ns=int(t_ns), window_samples=N, window_s=span,

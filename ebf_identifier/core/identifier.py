@@ -40,6 +40,13 @@ integrator:
 Gains (schedules of Table 2) are evaluated from the sample at the start of each interval and
 held over it.
 
+Robust laws and identifiability (issue 13): with ``config.law`` on, :func:`.laws.modify`
+changes the update of eq. 30, 31 inside :meth:`Identifier.rhs` (sigma, e1, dead zone,
+projection, normalisation) and :func:`.laws.clip` keeps a projected element in its box after
+each step; with nothing on, neither is called. :attr:`Identifier.monitor`
+(:mod:`.identifiability`) sees every accepted sample and leaves the estimates unchanged, unless
+``freeze_unexcited`` freezes the elements it reports unexcited (``frozen_g``, ``frozen_h``).
+
 (Over 400 lines: the ODE, its sample loop, the gap and divergence handling and the resume
 share one state, which is clearest in one class.)
 

@@ -61,7 +61,8 @@ freeze mask of the identifiability monitor (:mod:`.identifiability`), projection
 box is never left). :class:`LawConfig` is the validated setting (all off: the thesis law);
 :func:`make_law` resolves it against an identifier configuration into a :class:`Law`, or
 ``None`` when nothing is on, in which case the identifier evaluates exactly what it did
-without this module.
+without this module. The joint integration (:func:`~.simulate.run_joint`) uses the same
+right-hand side, so the same modifications, but not the clip after each step.
 """
 
 from dataclasses import dataclass

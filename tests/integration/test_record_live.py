@@ -12,7 +12,10 @@ import sys
 import numpy as np
 import pytest
 
+from ebf_identifier import topics
+from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.scenario_io import load_scenario
 from ebf_identifier.core.simulate import run_sampled
@@ -55,6 +58,28 @@ def test_recorded_estimates_equal_the_offline_sampled_core(recorded):
     for spec in FIELDS:
         assert np.array_equal(data[spec.name], getattr(offline, spec.name),
                               equal_nan=spec.dtype is float), spec.name
+
+
+def test_recorded_identifiability_reports_equal_the_offline_monitor(recorded):
+    from ebf_identifier_msgs.msg import Identifiability
+    from rclpy.serialization import deserialize_message
+    scenario = load_scenario(SCENARIO)
+    samples = simulate_plant(scenario)
+    cfg = scenario.identifier
+    want = {r.index: r for r in monitor_reports(cfg.monitor, cfg.varying(), samples['t_ns'],
+                                                samples['x'], samples['u'], samples['index'])}
+    got = [deserialize_message(m.data, Identifiability)
+           for m in BagReader(recorded.bag).messages([topics.IDENTIFIABILITY])]
+    # published at 10 Hz of sample time from the start, recorded from (at the latest) the
+    # first second on without a gap, up to the last report
+    indices = [int(g.index) for g in got]
+    assert indices and indices[0] <= 100
+    assert indices == sorted(i for i in want if i >= indices[0])
+    for g in got:
+        w = want[int(g.index)]
+        assert g.verdict == w.verdict and list(g.elements) == list(w.elements)
+        assert np.array_equal(np.array(g.excitation), w.excitation)
+        assert list(g.status) == [int(v) for v in w.status]
 
 
 def test_run_with_a_relative_output_folder_records_its_bag_there(tmp_path, domain):

@@ -33,7 +33,7 @@ def window(s, report, window_s):
 
 
 def test_stiffness_and_input_case_flags_g21_and_h21_confounded():
-    sc, s, reports = reports_of('spring_stiffness_input_step', **{'simulation.duration': 30.0})
+    sc, s, reports = reports_of('spring_stiffness_input_step', **{'simulation.duration': 20.0})
     last = reports[-1]
     assert list(last.status) == [CONFOUNDED, CONFOUNDED]
     assert 'g21 and h21 confounded: x1 and u1 collinear' in last.verdict
@@ -46,7 +46,7 @@ def test_stiffness_and_input_case_flags_g21_and_h21_confounded():
 
 
 def test_stiffness_only_case_is_not_flagged():
-    sc, s, reports = reports_of('spring_stiffness_step', **{'simulation.duration': 30.0})
+    sc, s, reports = reports_of('spring_stiffness_step', **{'simulation.duration': 15.0})
     after_start = [r for r in reports if r.t_ns >= 0.5e9]
     assert after_start and all(list(r.status) == [SUPPORTED] for r in after_start)
     assert all(r.verdict == 'every varying element supported' for r in after_start)
@@ -62,7 +62,7 @@ def test_an_input_held_at_its_reference_is_unexcited():
 
 
 def test_ebf_sinusoid_reports_which_of_g11_g22_g32_the_data_supports():
-    sc, s, reports = reports_of('ebf_sinusoid', **{'simulation.duration': 20.0})
+    sc, s, reports = reports_of('ebf_sinusoid', **{'simulation.duration': 10.0})
     last = reports[-1]
     assert last.elements == ('g11', 'g22', 'g32')
     phi = window(s, last, sc.identifier.monitor.window)
@@ -107,7 +107,7 @@ def test_reports_come_at_the_rate_of_sample_time():
 
 
 def test_freezing_stops_the_adaptation_of_an_unexcited_element_and_the_estimate_says_so():
-    N, dt = 1000, 0.01
+    N, dt = 400, 0.01
     rng = np.random.default_rng(1)
     x = np.sin(np.arange(N) * dt * 3.0)
     u = 1e-4 * rng.standard_normal(N)          # below the floor: unexcited

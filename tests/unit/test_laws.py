@@ -13,6 +13,8 @@ from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.laws import LawConfig
+from ebf_identifier.core.schema import PARAMETERS
+from ebf_identifier.core.schema import is_live
 from ebf_identifier.errors import ConfigError
 from ebf_identifier.scenario_io import load_scenario
 
@@ -147,3 +149,17 @@ def test_bad_law_settings_are_one_line_errors_naming_the_parameter(changes, para
     with pytest.raises(ConfigError, match=parameter.replace('.', r'\.')) as info:
         sc.with_parameters(**changes)
     assert '\n' not in str(info.value)
+
+
+def test_law_parameters_are_live_and_a_live_change_reaches_the_core():
+    names = [p.name for p in PARAMETERS if p.name.startswith('identifier.law.')]
+    assert names and all(is_live(n) for n in names)
+    sc = load_scenario('config/spring_stiffness_input_step.yaml')
+    ident = sc.make_identifier()
+    t = dt_ns(sc.dt)
+    ident.update(0, [0.1, 0.0], [0.4])
+    changed = sc.with_parameters(**{'identifier.law.leakage.kind': 'sigma',
+                                    'identifier.law.leakage.rate': 1.0})
+    ident.set_config(changed.identifier)
+    est = ident.update(t, [0.1, 0.0], [0.4])
+    assert est.gains_revision == 1 and ident.config.robust_law is not None
