@@ -7,7 +7,7 @@ ratios mean something on a shared machine:
    baseline), and with each modification of ``core.laws`` (sigma, e1, dead zone, projection,
    normalisation, all of them at once), as ratios to the baseline;
 2. the identifiability monitor alone (``Monitor.add`` per sample, plus ``Monitor.report`` at
-   its 10 Hz of sample time, amortised over the samples), against the update itself: the
+   its rate (2 Hz of sample time by default), amortised over the samples), against the update itself: the
    monitor must cost less than the update. It prints whether it does.
 
 Costs are means over all samples (what a run pays, reports included). Each variant is timed

@@ -28,7 +28,10 @@ run report at the same samples) :meth:`Monitor.report` computes from ``S``:
   (|corr| 0.9998)``, or a row whose correlation matrix has ``cond >= max_cond``), else
   *supported*; and one line joining the problems.
 
-The eigen-decompositions run only in :meth:`Monitor.report`, not per sample.
+The eigen-decompositions run only in :meth:`Monitor.report`, not per sample. The default rate,
+2 Hz, is a tenth of the default window (5 s): consecutive reports share 90 % of their samples,
+so a faster rate shows little more, while the report's cost, amortised, would approach that
+of the update itself (``bench/bench_laws.py``).
 """
 
 from dataclasses import dataclass
@@ -73,7 +76,7 @@ class MonitorConfig:
 
     enabled: bool = True
     window: float = 5.0
-    rate: float = 10.0
+    rate: float = 2.0
     floor: tuple[float, ...] = ()
     max_corr: float = 0.999
     max_cond: float = 1e6

@@ -146,7 +146,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P('identifier.monitor.enabled', 'bool', True, 'Run the identifiability monitor'),
     _P('identifier.monitor.window', 'double', 5.0, 'Length of its sliding window, s',
        live=True),
-    _P('identifier.monitor.rate', 'double', 10.0, 'Reports per second of sample time, Hz',
+    _P('identifier.monitor.rate', 'double', 2.0, 'Reports per second of sample time, Hz',
        live=True),
     _P('identifier.monitor.floor', 'double_array', [], 'Per regressor [x; u] (n + m values, '
        'or one for all), the RMS at or below which it is unexcited; empty: 1e-6 each',

@@ -11,7 +11,7 @@ Subscribes to ``/ebf/plant/sample``; for each sample it updates the core
 rejected samples by reason, gaps, largest error, status, and the identifiability verdict.
 The identifiability monitor's reports (:mod:`ebf_identifier.core.identifiability`) go to
 ``/ebf/identifier/identifiability`` (``Identifiability``) at ``identifier.monitor.rate``
-(10 Hz of sample time by default): a companion topic, so that the per-sample estimate keeps
+(2 Hz of sample time by default): a companion topic, so that the per-sample estimate keeps
 its cost and layout.
 
 Faults (docs/failure.md):

@@ -1,5 +1,5 @@
 # The identifiability monitor's report (ebf_identifier.core.identifiability), published on
-# /ebf/identifier/identifiability at identifier.monitor.rate (10 Hz by default) of sample
+# /ebf/identifier/identifiability at identifier.monitor.rate (2 Hz by default) of sample
 # time: which varying elements of G and H the data of a sliding window supports.
 # Regressor phi = [x; u] (n + m); S = sum phi phi^T over the window (uncentred Gram).
 

@@ -70,7 +70,7 @@ def test_recorded_identifiability_reports_equal_the_offline_monitor(recorded):
                                                 samples['x'], samples['u'], samples['index'])}
     got = [deserialize_message(m.data, Identifiability)
            for m in BagReader(recorded.bag).messages([topics.IDENTIFIABILITY])]
-    # published at 10 Hz of sample time from the start, recorded from (at the latest) the
+    # published at 2 Hz of sample time from the start, recorded from (at the latest) the
     # first second on without a gap, up to the last report
     indices = [int(g.index) for g in got]
     assert indices and indices[0] <= 100
