@@ -50,6 +50,9 @@ LAWS = ('plain', 'sigma', 'e1', 'dead_zone', 'projection', 'normalise')
 CASES = (('ebf_sinusoid', 'noisy/ebf_sinusoid_noisy'),
          ('spring_stiffness_step', 'noisy/spring_stiffness_step_noisy'))
 _STRIDE = 10        # samples between stored points of the curves
+_LEVEL_COLORS = ('tab:blue', 'tab:orange', 'tab:red', 'tab:purple')
+_LAW_COLORS = ('black', 'tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple',
+               'tab:brown')
 
 
 def law_settings(law: str, scenario, x_sigma, level: float) -> dict:
@@ -180,9 +183,17 @@ def _figures(case: dict, folder: pathlib.Path) -> list[tuple[str, str]]:
     axes = fig.subplots(1, len(names), squeeze=False)[0]
     for j, el in enumerate(names):
         ax = axes[j]
-        for level in levels:
-            ax.plot(t, res[('plain', level)]['theta'][:, j], lw=0.8, label=f'noise x{level:g}')
+        # the noisiest first, so the quieter runs stay visible on top of it
+        for level in sorted(levels, reverse=True):
+            ax.plot(t, res[('plain', level)]['theta'][:, j], lw=0.6, alpha=0.8,
+                    color=_LEVEL_COLORS[levels.index(level) % len(_LEVEL_COLORS)],
+                    label=f'noise x{level:g}')
         ax.plot(t, case['ref'][:, j], color='black', ls='--', lw=0.8, label='reference')
+        # the scale of the reference and of the noise-free estimate; a runaway goes off it
+        base = np.concatenate((case['ref'][:, j], res[('plain', min(levels))]['theta'][:, j]))
+        lo, hi = float(base.min()), float(base.max())
+        pad = max(hi - lo, 1e-3 * max(abs(lo), abs(hi), 1.0))
+        ax.set_ylim(lo - pad, hi + pad)
         ax.set_title(el, fontsize=9)
         ax.set_xlabel('t (s)')
         ax.grid(True, alpha=0.3)
@@ -192,11 +203,14 @@ def _figures(case: dict, folder: pathlib.Path) -> list[tuple[str, str]]:
     path = folder / f'robustness_{name}_plain.png'
     save(fig, path)
     out.append((path.name, f'{name}: each varying element with the thesis law at noise levels '
-                           f'{", ".join(f"x{v:g}" for v in levels)}; dashed: the reference.'))
+                           f'{", ".join(f"x{v:g}" for v in levels)}; dashed: the reference. '
+                           f'The axes span the reference and the noise-free estimate; a '
+                           f'runaway leaves them.'))
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout='constrained')
     ax = fig.subplots()
-    for law in case['laws']:
-        ax.plot(t, res[(law, top)]['drift'], lw=0.9, label=law)
+    for k, law in enumerate(case['laws']):
+        ax.plot(t, res[(law, top)]['drift'], lw=0.8, label=law,
+                color=_LAW_COLORS[k % len(_LAW_COLORS)])
     ax.set_yscale('symlog', linthresh=1e-3)
     ax.set_xlabel('t (s)')
     ax.set_ylabel('|theta(t) - theta(0)|')
@@ -208,6 +222,30 @@ def _figures(case: dict, folder: pathlib.Path) -> list[tuple[str, str]]:
     out.append((path.name, f'{name}: distance of the varying elements from their initial '
                            f'values, per law, at noise level x{top:g} (symmetric log axis).'))
     return out
+
+
+def _findings(case: dict) -> list[str]:
+    """What the table says, computed from it: the thesis law against its noise-free run,
+    and the laws whose drift rate at the highest level is below the thesis law's."""
+    res, levels = case['results'], case['levels']
+    top, clean = max(levels), res[('plain', min(levels))]
+    plain = res[('plain', top)]
+    size = float(np.linalg.norm(plain['theta'][0]))
+    lines = [f'- The thesis law: drift rate {clean["drift_rate"]:.3g} /1000 s without noise, '
+             f'{plain["drift_rate"]:.3g} at x{top:g} ({100 * plain["drift_rate"] / size:.2g} % '
+             f'of |theta(0)| = {size:.3g} per 1000 s); final error {clean["final_error"]:.3g} '
+             f'and {plain["final_error"]:.3g}; {plain["divergences"]} divergence-guard '
+             f'interventions at x{top:g}.']
+    for law in case['laws']:
+        if law == 'plain' or (law, top) not in res:
+            continue
+        m = res[(law, top)]
+        slower = abs(m['drift_rate']) < abs(plain['drift_rate'])
+        lines.append(f'- {law} at x{top:g}: |drift rate| {"below" if slower else "not below"} '
+                     f'the thesis law\'s ({_ratio(m["drift_rate"], plain["drift_rate"])} of it), '
+                     f'final error {_ratio(m["final_error"], plain["final_error"])} of it, '
+                     f'rms e {_ratio(m["rms_e"], plain["rms_e"])} of it.')
+    return lines
 
 
 def _ratio(a: float, b: float) -> str:
@@ -270,7 +308,7 @@ def _doc(cases, figures, rel: str, command: str, duration: float) -> str:
                 L.append(f'| {law} | x{level:g} | {m["drift_rate"]:.3g} | '
                          f'{m["final_error"]:.3g} | {m["rms_e"]:.3g} | {ratios} | '
                          f'{m["divergences"]} |')
-        L.append('')
+        L += [''] + _findings(case) + ['']
         for fname, cap in figures[case['name']]:
             L += [f'![{fname}]({rel}/{fname})', '', f'*{cap}*', '']
     return '\n'.join(L) + '\n'
@@ -284,10 +322,18 @@ def robustness(out, doc, *, duration: float = DURATION,
     :param doc: the Markdown document to (re)write.
     """
     out = output_dir(out, '--out')
-    # one process per case (the runs are independent); the numbers are kept in the run
-    # folder before anything is drawn
-    with multiprocessing.get_context('spawn').Pool(len(CASES)) as pool:
-        cases = pool.starmap(run_case, [(name, noisy, duration) for name, noisy in CASES])
+    # one process per case and noise level (the runs are independent), at most four; the
+    # numbers are kept in the run folder before anything is drawn
+    tasks = [(name, noisy, duration, (level,)) for name, noisy in CASES for level in LEVELS]
+    with multiprocessing.get_context('spawn').Pool(min(4, len(tasks))) as pool:
+        parts = pool.starmap(run_case, tasks)
+    cases = []
+    for name, _ in CASES:
+        mine = [p for p in parts if p['name'] == name]
+        case = dict(mine[0], levels=LEVELS, results={})
+        for p in mine:
+            case['results'].update(p['results'])
+        cases.append(case)
     with open(out / 'robustness.pickle', 'wb') as fh:
         pickle.dump(cases, fh)
     return write_document(cases, doc, out, command, duration)
