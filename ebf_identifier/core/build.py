@@ -60,6 +60,8 @@ IDENTIFIER_FIELDS = {
     # the law's and the monitor's fields are named after their parameters: law.leakage.kind
     **{p.name[len('identifier.'):]: p.name for p in PARAMETERS
        if p.name.startswith(('identifier.law.', 'identifier.monitor.'))},
+    **{group: ', '.join(p.name for p in PARAMETERS if p.name.startswith(f'identifier.{group}.'))
+       for group in ('law', 'monitor')},
 }
 
 #: Arguments of LawConfig -> their keys under ``identifier.law.``.

@@ -9,8 +9,9 @@ dict against them as rclpy would (:func:`check_type`: a YAML ``5`` is an integer
 refused where a double is expected), so a file that loads offline also loads in a node.
 
 A parameter is **live** when the identifier node accepts a change of it while it runs (the
-gains C, P, Gamma, Lambda, the varying elements and the schedules' bands): the change is
-validated by the same builder and applied at the next sample boundary
+gains C, P, Gamma, Lambda, the varying elements, the schedules' bands, the robust laws
+``identifier.law.*`` and the monitor's settings ``identifier.monitor.*`` but ``enabled``): the
+change is validated by the same builder and applied at the next sample boundary
 (:meth:`~ebf_identifier.core.identifier.Identifier.set_config`). Everything else describes
 structure (dimensions, the plant, the program, timing) and is read-only.
 """

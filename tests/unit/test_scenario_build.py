@@ -181,8 +181,12 @@ def test_live_parameters_are_the_gains_vary_and_schedule_bands():
     every = parameters_for(EBF)
     live = sorted(p.name for p in every if p.live)
     bands = [p.name for s in EBF['identifier.schedules'] for p in schedule_parameters(s)]
+    # the robust laws and the monitor's settings too (issue 13), but not whether it runs
+    robust = [p.name for p in PARAMETERS if p.name.startswith('identifier.law.')] + [
+        f'identifier.monitor.{k}' for k in ('window', 'rate', 'floor', 'max_corr', 'max_cond',
+                                            'freeze_unexcited')]
     assert live == sorted(['identifier.C', 'identifier.P', 'identifier.Gamma',
-                           'identifier.Lambda', 'identifier.vary', *bands])
+                           'identifier.Lambda', 'identifier.vary', *bands, *robust])
     for p in every:
         assert p.read_only is (not p.live) and is_live(p.name) is p.live, p.name
 
