@@ -385,8 +385,10 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
                  foxglove=None) -> None:
     """Recorder, identifier (, Foxglove bridge), then the plant simulator.
 
-    The plant simulator waits for its listeners; the bridge is not one of them (a viewer
-    may join at any time), so it does not hold the run back.
+    The plant simulator waits for its listeners. The bridge subscribes to the samples and
+    estimates as soon as it starts, so it is counted among them: otherwise it could stand in
+    for the monitor, which would then miss the first estimates. (A Foxglove app may still
+    join the bridge at any time; it does not hold the run back.)
     """
     if foxglove is not None:
         host, port = foxglove
@@ -399,8 +401,11 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
     # who must be listening before the first sample: identifier, monitor (, recorder), and
     # every recorder started before the run (e.g. `ebf_identifier record`)
     others = _recorders_started_before(monitor, procs, int(record), deadline)
-    subs_sample = 2 + int(record) + others
-    subs_estimate = 1 + int(record) + int(mode == 'fast') + others
+    # a Foxglove bridge subscribes to both too: counted, so that it cannot stand in for the
+    # monitor, which then would miss the first estimates
+    bridge = int(foxglove is not None)
+    subs_sample = 2 + int(record) + others + bridge
+    subs_estimate = 1 + int(record) + int(mode == 'fast') + others + bridge
     procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
         *params, '-p', f'mode:={mode}',
         '-p', f'wait_for_sample_subscribers:={subs_sample}',

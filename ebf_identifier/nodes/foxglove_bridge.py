@@ -251,14 +251,24 @@ class FoxgloveBridge(Node):
         if answer is None:
             self._unavailable('get')
             return []
+        values = list(answer.values)
+        if len(values) != len(names) and len(names) > 1:
+            # one parameter without a value (a list declared empty, by type only) makes the
+            # service answer nothing: ask one by one, leaving that one out
+            pairs = [(n, v) for n in names for v in self._get_values([n])]
+            names, values = [n for n, _ in pairs], [v for _, v in pairs]
         out = []
         with self._lock:
-            for name, value in zip(names, answer.values):
+            for name, value in zip(names, values):
                 if value.type == ParameterType.PARAMETER_NOT_SET:
                     continue
                 self._types[name] = value.type
                 out.append(to_foxglove(name, value))
         return out
+
+    def _get_values(self, names: list[str]) -> list:
+        answer = self._call(self.getter, GetParameters.Request(names=names))
+        return [] if answer is None or len(answer.values) != len(names) else list(answer.values)
 
     def _unavailable(self, what: str) -> None:
         self.server.publish_status(
