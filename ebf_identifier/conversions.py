@@ -114,6 +114,7 @@ def estimate_msg(est: Estimate, frame_id: str) -> IdentifierEstimate:
             setattr(msg, spec.msg, _f64(value))
         else:
             setattr(msg, spec.msg, spec.dtype(value))
+    msg.method = est.method
     return msg
 
 
@@ -140,7 +141,8 @@ def estimate_from_msg(msg: IdentifierEstimate) -> Estimate:
                 spec.dims(n, m))
         else:
             values[spec.name] = spec.dtype(getattr(msg, spec.msg))
-    return Estimate(**values)
+    # '' in a message from before the field: the identifier had only the one method
+    return Estimate(**values, method=msg.method or 'lyapunov')
 
 
 def description_msg(scenario, plant, run_id: int = 0) -> PlantDescription:

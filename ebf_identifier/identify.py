@@ -20,13 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ebf_identifier.bag.errors import BagError
+from ebf_identifier.core.build import build_estimator
 from ebf_identifier.core.build import build_identifier
+from ebf_identifier.core.build import build_method
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.fit import FitError
 from ebf_identifier.core.fit import fit_linear
 from ebf_identifier.core.fit import free_run_error
-from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import SampleRejected
 from ebf_identifier.core.resample import Adapter
 from ebf_identifier.core.schema import PARAMETERS
@@ -109,6 +110,7 @@ def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
     if unknown:
         raise ConfigError(f'unknown parameter(s) {unknown}')
     values = {'simulation.dt': dt, **checked_values(flat, schema.values())}
+    build_method(values)                                   # validates identifier.method
     if not model.fitted:
         for key in ('identifier.G0', 'identifier.H0'):
             if not values[key]:
@@ -117,9 +119,11 @@ def identifier_config(flat: dict, n: int, m: int, dt: float, model: Model):
     return build_identifier(values, np.zeros((n, n)) + model.A, np.zeros((n, m)) + model.B)
 
 
-def run_identifier(samples, config, model: Model):
-    """The core identifier over the samples; returns ``(history, accepted, rejected)``."""
-    core = Identifier(config, A=model.A, B=model.B)
+def run_identifier(samples, config, model: Model, flat: dict | None = None):
+    """The core estimator (``identifier.method`` of ``flat``, checked by
+    :func:`identifier_config`; default the Lyapunov identifier) over the samples; returns
+    ``(history, accepted, rejected)``."""
+    core = build_estimator(flat or {}, config, A=model.A, B=model.B)
     estimates, accepted, rejected = [], [], {}
     for point, x_abs, u_abs, x, u in samples:
         try:

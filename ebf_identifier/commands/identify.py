@@ -71,7 +71,7 @@ def main(args) -> int:
         config = identifier_config(flat, mapping.n, mapping.m, mapping.dt, model)
     except ConfigError as exc:
         raise exc.at(str(args.config)) from None
-    history, accepted, rejected = run_identifier(samples, config, model)
+    history, accepted, rejected = run_identifier(samples, config, model, flat)
     out = fresh_dir(args.out)
     ref = adapter.reference
     description = mapping_description_msg(mapping, ref.x_ref, ref.u_ref, [
@@ -92,7 +92,7 @@ def main(args) -> int:
                 mapping.name)), t, t)
             k = by_index.get(point.index)
             if k is not None:
-                est = _estimate(history, k)
+                est = _estimate(history, k, flat.get('identifier.method', 'lyapunov'))
                 writer.write(topics.ESTIMATE, serialize_message(estimate_msg(
                     est, mapping.name)), t, t)
     data = from_history(history, x_abs=np.array([a[1] for a in accepted]),
@@ -109,8 +109,9 @@ def main(args) -> int:
     return 0
 
 
-def _estimate(history, k: int):
+def _estimate(history, k: int, method: str):
     from ebf_identifier.core.estimate import Estimate
     from ebf_identifier.core.estimate import FIELDS
     return Estimate(**{s.name: (getattr(history, s.name)[k].item() if s.shape == 'scalar'
-                                else getattr(history, s.name)[k]) for s in FIELDS})
+                                else getattr(history, s.name)[k]) for s in FIELDS},
+                    method=method)

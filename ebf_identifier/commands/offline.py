@@ -15,6 +15,9 @@ def add_arguments(parser):
     parser.add_argument('--integration', choices=('sampled', 'joint'), default='sampled',
                         help='sampled: the identifier sees only samples, as the node does '
                              '(default); joint: plant and identifier in one ODE (the thesis)')
+    parser.add_argument('--set', action='append', metavar='NAME=VALUE', dest='set',
+                        help="change a scenario parameter (YAML value), e.g. "
+                             "'identifier.method=rls'; repeatable")
 
 
 def main(args) -> int:
@@ -29,7 +32,15 @@ def main(args) -> int:
     from ebf_identifier.results import from_history
     from ebf_identifier.results import save_csv
     from ebf_identifier.results import save_results
+    from ebf_identifier.core.config import ConfigError
+    from ebf_identifier.replay import parse_set
     scenario = load_scenario(args.scenario)
+    changes = parse_set(args.set)
+    if changes:
+        try:
+            scenario = scenario.with_parameters(**changes)
+        except ConfigError as exc:
+            raise UserError(f'--set: {exc}') from None
     out = output_dir(args.out, '--out')
     stem = out / f'{scenario.name}-{args.integration}'
     for suffix in ('.npz', '.csv'):
@@ -42,7 +53,8 @@ def main(args) -> int:
         npz = save_results(stem.with_suffix('.npz'), data, scenario.to_yaml(),
                            f'offline-{args.integration}', group=group)
         csv = save_csv(stem.with_suffix('.csv'), data, group=group)
-    print(f'{scenario.name}: {len(data["t"])} samples, {args.integration} integration')
+    print(f'{scenario.name}: {len(data["t"])} samples, {args.integration} integration, '
+          f'method {scenario.parameters["identifier.method"]}')
     print(f'numpy:  {npz}   (numpy.load)')
     print(f'pandas: {csv}   (pandas.read_csv)')
     return 0

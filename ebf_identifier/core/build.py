@@ -20,6 +20,8 @@ import re
 import numpy as np
 
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.estimators import make_estimator
+from ebf_identifier.core.estimators import MethodSettings
 from ebf_identifier.core.integrators import METHODS
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.plants import Plant
@@ -31,8 +33,9 @@ from ebf_identifier.core.schema import PLANT_PARAMETERS
 from ebf_identifier.core.schema import PROGRAM_PARAMETERS
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['IDENTIFIER_FIELDS', 'MAX_SAMPLES', 'PROGRAM_FIELDS', 'build_identifier',
-           'build_plant', 'build_program', 'build_simulation']
+__all__ = ['IDENTIFIER_FIELDS', 'MAX_SAMPLES', 'METHOD_FIELDS', 'PROGRAM_FIELDS',
+           'build_estimator', 'build_identifier', 'build_method', 'build_plant',
+           'build_program', 'build_simulation']
 
 #: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
 MAX_SAMPLES = 10**8
@@ -54,6 +57,16 @@ IDENTIFIER_FIELDS = {
     'max_jump': 'identifier.limits.max_jump',
     'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
     'checkpoint_interval': 'identifier.guard.checkpoint_interval',
+}
+
+#: Fields of MethodSettings -> scenario parameters.
+METHOD_FIELDS = {
+    'method': 'identifier.method', 'forgetting': 'identifier.rls.forgetting',
+    'trace_max': 'identifier.rls.trace_max', 'rls_p0': 'identifier.rls.p0',
+    'process_noise': 'identifier.kalman.process_noise',
+    'measurement_noise': 'identifier.kalman.measurement_noise',
+    'kalman_p0': 'identifier.kalman.p0', 'gain': 'identifier.gradient.gain',
+    'alpha': 'identifier.gradient.alpha',
 }
 
 
@@ -199,3 +212,32 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)
     except ConfigError as exc:
         raise _named(exc, table) from None
+
+
+# ---------------------------------------------------------------------------- estimator
+def build_method(values: dict) -> MethodSettings:
+    """The estimator and its settings (``identifier.method``, ``identifier.rls.*``, ...).
+
+    A value missing from ``values`` (a flat dict from before these parameters) takes its
+    default.
+
+    :raises ConfigError: naming the parameter.
+    """
+    defaults = MethodSettings()
+    kwargs = {key: values.get(name, getattr(defaults, key)) for key, name in
+              METHOD_FIELDS.items()}
+    try:
+        return MethodSettings(**kwargs)
+    except ConfigError as exc:
+        raise _named(exc, METHOD_FIELDS) from None
+
+
+def build_estimator(values: dict, config: IdentifierConfig, *, A=None, B=None,
+                    samples_total: int | None = None):
+    """The one factory of the online estimator (:mod:`.estimators`): the Lyapunov
+    identifier or the method ``identifier.method`` names, with ``config`` (n, m, masks,
+    limits), the linear model ``A`` (n, n), ``B`` (n, m) and the run's length.
+
+    :raises ConfigError: naming the parameter.
+    """
+    return make_estimator(config, build_method(values), A=A, B=B, samples_total=samples_total)

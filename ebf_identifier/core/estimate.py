@@ -109,6 +109,9 @@ class Estimate:
                             "sub-step halvings of the 'hpcg' integrator so far")
     step_doublings: int = _f('scalar', int, 'step_doublings', '1',
                              "sub-step doublings of the 'hpcg' integrator so far")
+    #: the estimator that made it (``identifier.method``); constant over a run, so not a
+    #: column of :data:`FIELDS` (the message's ``method``)
+    method: str = 'lyapunov'
 
     @property
     def t(self) -> float:
@@ -122,7 +125,7 @@ class Estimate:
 
 #: The fields of :class:`Estimate`, in order.
 FIELDS: tuple[FieldSpec, ...] = tuple(FieldSpec(f.name, *f.metadata['spec'])
-                                      for f in fields(Estimate))
+                                      for f in fields(Estimate) if 'spec' in f.metadata)
 
 
 def _history_t(self) -> np.ndarray:

@@ -100,6 +100,9 @@ class Identifier:
         a sample beyond it is rejected. None: unknown, unbounded.
     """
 
+    #: the estimator (:mod:`.estimators`): this one is the thesis's
+    method = 'lyapunov'
+
     def __init__(self, config: IdentifierConfig, *, A=None, B=None,
                  samples_total: int | None = None):
         self.config = config

@@ -44,12 +44,13 @@ from dataclasses import field
 
 import numpy as np
 
+from ebf_identifier.core.build import build_estimator
 from ebf_identifier.core.build import build_identifier
+from ebf_identifier.core.build import build_method
 from ebf_identifier.core.build import build_plant
 from ebf_identifier.core.build import build_program
 from ebf_identifier.core.build import build_simulation
 from ebf_identifier.core.config import IdentifierConfig
-from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.linearize import jacobians
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.programs import make_program
@@ -102,9 +103,11 @@ class Scenario:
         plant = self.make_plant()
         return sensors_of(self.parameters, plant.n, plant.m, self.dt)
 
-    def make_identifier(self):
-        """A new sampled identifier with this scenario's configuration and linear model."""
-        return Identifier(self.identifier, A=self.A, B=self.B)
+    def make_identifier(self, config=None, samples_total: int | None = None):
+        """A new estimator (``identifier.method``; the Lyapunov identifier by default) with
+        this scenario's configuration (or ``config``) and linear model."""
+        return build_estimator(self.parameters, config or self.identifier, A=self.A, B=self.B,
+                               samples_total=samples_total)
 
     def to_yaml(self) -> str:
         """The scenario as a ROS 2 parameter file (what ``load_scenario`` reads)."""
@@ -133,6 +136,7 @@ def from_parameters(flat: dict) -> Scenario:
     A, B = jacobians(plant, plant.x_ref, plant.u_ref)
     program_params = build_program(values, plant)
     config = build_identifier(values, A, B)
+    build_method(values)                                        # validates identifier.method
     sensors_of(values, plant.n, plant.m, simulation['dt'])      # validates sensors.*
     return Scenario(
         **simulation, description=values['scenario.description'],

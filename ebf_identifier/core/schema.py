@@ -109,6 +109,25 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
     _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
        'of G, H for identifier.guard.reset = last'),
+    # the estimator (core.estimators); each method's settings, validated whichever is chosen
+    _P('identifier.method', 'string', 'lyapunov', "Estimator: 'lyapunov' (the thesis, eq. 26, "
+       "30, 31), 'rls' (recursive least squares with forgetting), 'kalman' (Kalman filter on "
+       "random-walk parameters) or 'gradient' (normalised gradient), the last three on the "
+       'discrete model x[k+1] = Phi x[k] + Gamma_d u[k]'),
+    _P('identifier.rls.forgetting', 'double', 0.995, 'RLS forgetting factor lambda, (0, 1]; '
+       'memory 1 / (1 - lambda) samples'),
+    _P('identifier.rls.trace_max', 'double', 1e6, 'RLS: bound on trace(P) against wind-up; '
+       'P is scaled back to it'),
+    _P('identifier.rls.p0', 'double', 1e3, 'RLS: initial covariance P = p0 I, > 0'),
+    _P('identifier.kalman.process_noise', 'double', 1e-8, 'Kalman: Q_theta = q I, variance '
+       'of the parameters\' random walk per sample, >= 0'),
+    _P('identifier.kalman.measurement_noise', 'double', 1e-6, 'Kalman: R, variance of the '
+       'one-step target\'s noise, > 0, state^2'),
+    _P('identifier.kalman.p0', 'double', 1e3, 'Kalman: initial covariance P = p0 I, > 0'),
+    _P('identifier.gradient.gain', 'double', 0.5, 'Normalised gradient: step gain gamma, '
+       '(0, 2)'),
+    _P('identifier.gradient.alpha', 'double', 1e-6, 'Normalised gradient: alpha > 0 in '
+       'gamma phi e / (alpha + |phi|^2), state^2'),
     # realistic sensors of the plant simulator (core.sensors); all off: the true samples
     _P('sensors.x_sigma', 'double_array', [], 'White measurement noise of each published '
        'state, standard deviation (n values, one for all, or none), units of the states'),

@@ -175,7 +175,7 @@ class IdentifierNode(Node):
         self.get_logger().info(
             f'scenario {self.scenario.name}: n = {self.core.config.n}, m = '
             f'{self.core.config.m}, varying {self.core.config.varying()}, integrator '
-            f'{self.core.config.integrator}')
+            f'{self.core.config.integrator}, method {self.core.method}')
 
     def _now(self) -> float:
         """The steady clock, s."""
@@ -186,8 +186,9 @@ class IdentifierNode(Node):
         return config if self.plant_dt is None else dataclasses.replace(config, dt=self.plant_dt)
 
     def _make_core(self, config=None) -> Identifier:
-        return Identifier(self._core_config(config or self.scenario.identifier),
-                          A=self.scenario.A, B=self.scenario.B, samples_total=self.samples_total)
+        # the one factory (core.build): the estimator identifier.method names
+        return self.scenario.make_identifier(
+            self._core_config(config or self.scenario.identifier), self.samples_total)
 
     def _on_sample_info(self, msg: PlantSample, info) -> None:
         # two arguments: rclpy then passes the message info (source/receive timestamps)

@@ -56,3 +56,7 @@ uint64 samples_missed
 # 0 for the fixed-step integrators.
 uint64 step_halvings
 uint64 step_doublings
+
+# The estimator (identifier.method): 'lyapunov' (eq. 26, 30, 31), 'rls', 'kalman' or
+# 'gradient' (the discrete alternatives; there y is the one-step prediction).
+string method

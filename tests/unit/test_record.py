@@ -104,10 +104,12 @@ def test_the_old_float_times_differed_in_the_last_bit(short):
 # ---------------------------------------------------------------------------- one record
 def test_every_field_reaches_history_results_message_and_csv(short, tmp_path):
     names = [spec.name for spec in FIELDS]
-    assert names == [f.name for f in dataclasses.fields(Estimate)]
+    # every field is a column, but the estimator's name, constant over a run: a message field
+    assert names + ['method'] == [f.name for f in dataclasses.fields(Estimate)]
     hist = run_sampled(short)
     history_fields = {f.name for f in dataclasses.fields(History)}
     msg_fields = set(IdentifierEstimate.get_fields_and_field_types())
+    assert 'method' in msg_fields
     plant = short.make_plant()
     data = from_history(hist, plant.x_ref, plant.u_ref)
     csv = save_csv(tmp_path / 'run.csv', data)
