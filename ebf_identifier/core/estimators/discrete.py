@@ -106,6 +106,20 @@ class DiscreteEstimator(Identifier):
         """How often a row's trace(P) was scaled back (RLS)."""
         return sum(r[3].resets for r in self._rows or ())
 
+    def discrete_estimate(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The current discrete estimate ``(Phi, Gamma_d)``, (n, n) and (n, m): the rows'
+        parameters where they are estimated, the discretisation of G, H elsewhere (None
+        before the first regression)."""
+        if self._rows is None:
+            return None
+        n, m = self._n, self._m
+        s = self._s
+        Theta = np.hstack(discrete(s[self._sg].reshape(n, n), s[self._sh].reshape(n, m),
+                                   self.config.dt))
+        for i, cols, _, row in self._rows:
+            Theta[i, cols] = row.theta
+        return Theta[:, :n], Theta[:, n:]
+
     def rhs(self, s, x, u, gamma, lam):
         """Not an ODE: joint integration is refused (one line)."""
         raise ConfigError(f'joint integration integrates the Lyapunov identifier\'s ODE; '

@@ -91,7 +91,7 @@ class MethodSettings:
             set_(self, name, _number(name, getattr(self, name), low, high, **kw))
         if self.rls_p0 > self.trace_max:
             raise ConfigError(f'expected at most trace_max = {self.trace_max:g} (P starts as '
-                              f'p0 I), got {self.rls_p0:g}', field='rls_p0')
+                              f'p0 I), got {self.rls_p0!r}', field='rls_p0')
 
 
 class RLSRow:
