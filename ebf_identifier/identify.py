@@ -35,7 +35,8 @@ from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import schedule_parameters
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['Model', 'fit_model', 'identifier_config', 'run_identifier', 'samples_from_bag',
+__all__ = ['Model', 'fit_model', 'free_run_tracked', 'identifier_config', 'run_identifier',
+           'samples_from_bag',
            'summary_lines']
 
 
@@ -137,7 +138,7 @@ def run_identifier(samples, config, model: Model, flat: dict | None = None):
     return history, accepted, rejected
 
 
-def _free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
+def free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
     """Rms free-run error of xdot = G x + H u with G, H of each window's first sample."""
     X, U = history.x, history.u
     sq, count = np.zeros(X.shape[1]), 0
@@ -163,7 +164,7 @@ def summary_lines(mapping, history, model: Model, horizon_s: float, train_fracti
     units = [s.unit for s in mapping.states]
     rms = np.sqrt(np.mean(history.e[test0:] ** 2, axis=0))
     G, H = history.G[-1], history.H[-1]
-    free_id = _free_run_tracked(history, mapping.dt, steps, test0)
+    free_id = free_run_tracked(history, mapping.dt, steps, test0)
     lines += [f'Errors over the test window (samples {test0}..{N - 1}, after the training '
               f'window). Free run: the model alone from each {horizon_s:g} s window\'s first '
               'sample, with the recorded inputs and no correction from the states; the '
