@@ -9,7 +9,7 @@ SCENARIO ?= ebf_sinusoid
 OUT ?= runs
 PYTEST_ARGS ?=
 
-.PHONY: setup run test test-unit test-integration reproduce bench clean distclean
+.PHONY: setup run test test-unit test-integration reproduce compare bench clean distclean
 
 setup:
 	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
@@ -32,6 +32,11 @@ test-integration: setup
 ## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
 reproduce: setup
 	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
+
+## make compare: every estimator (lyapunov, rls, kalman, gradient) on every thesis scenario and
+## its noisy variants, on the same samples; docs/comparison.md and its figures.
+compare: setup
+	@$(ENV) python -m ebf_identifier compare --out $(OUT)/compare --doc docs/comparison.md
 
 ## make bench: the benchmarks in bench/ (ratios against baselines measured in the same run).
 bench: setup

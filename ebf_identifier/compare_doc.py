@@ -7,8 +7,9 @@ with the reference coefficients and the local Jacobian) and writes the document:
 for the settings, the metrics, a table and a verdict per scenario, and the tallies.
 
 The verdict of a metric names the method with the lowest value, the runner-up and the
-margin, and gives the reason from :data:`REASONS` (the mechanism of that method for that
-metric, written beforehand and not from the numbers); a margin below :data:`TIE` is a tie.
+margin, and gives the reason from :data:`REASONS` (the known mechanism of that method for
+that kind of metric, written beforehand, not derived from the numbers); methods within
+:data:`TIE` of the best tie.
 """
 
 import json
@@ -114,13 +115,14 @@ def _verdict(meta: dict, metric: str) -> tuple[str, str]:
     label, unit = METRICS[metric]
     if math.isinf(v1):
         return '', f'{label}: no method converged within the run.'
-    tie = math.isfinite(v2) and abs(v2 - v1) <= TIE * max(abs(v1), abs(v2), 1e-300)
-    if tie:
-        return f'{m1} = {m2}', (f'{label}: {m1} and {m2} tie ({_fmt(v1)} and {_fmt(v2)} '
-                                f'{unit}).')
+    tied = [m for v, m in rank
+            if math.isfinite(v) and abs(v - v1) <= TIE * max(abs(v1), abs(v), 1e-300)]
+    if len(tied) > 1:
+        values = ', '.join(_fmt(v) for v, m in rank if m in tied)
+        return ' = '.join(tied), f'{label}: {", ".join(tied)} tie ({values} {unit}).'
     reason = REASONS[(_KIND[metric], m1)]
-    return m1, (f'{label}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, {_fmt(v2)} {unit}), '
-                f'because {reason}.')
+    return m1, (f'{label}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, {_fmt(v2)} {unit}); '
+                f'the mechanism: {reason}.')
 
 
 def _figure(meta: dict, traces, path: pathlib.Path) -> pathlib.Path:
@@ -301,4 +303,8 @@ def _preamble(duration_scale: float) -> list:
         'its reference coefficient; "never" if it is outside at the end.',
         '- **compute per sample**: wall-clock time of the run / samples, in the same process '
         '(the machine was shared: ratios are more telling than values; see '
-        '`bench/bench_methods.py`).', '']
+        '`bench/bench_methods.py`).', '',
+        'A verdict names the lowest value of each metric and the runner-up; the reason '
+        'given is the known mechanism of the winning method for that kind of metric, '
+        'written before the runs (`REASONS` in `ebf_identifier/compare_doc.py`), not a '
+        'conclusion drawn from one number: the tables are the evidence.', '']
