@@ -19,8 +19,8 @@ logarithm guarantees (Psi's eigenvalues are ``(exp(mu dt) - 1) / mu``, ``dt`` at
 
 The exponential of these small matrices is :func:`expm`, scaling and squaring of a Taylor
 polynomial in numpy (Moler & Van Loan, SIAM Review 45, 2003, method 3): it runs every
-sample, and for matrices of order <= 10 it costs a tenth of ``scipy.linalg.expm`` (which
-the tests use as the reference).
+sample, and on these matrices (order <= 7) it costs about a third of
+``scipy.linalg.expm`` (which the tests use as the reference); the core stays numpy only.
 """
 
 import math
