@@ -52,7 +52,7 @@ __all__ = ['AFTER_STARTUP', 'CONVERGE_TOLERANCE', 'HORIZONS', 'METRICS', 'Method
 AFTER_STARTUP = 5.0          # s (reproduce.measures.AFTER_STARTUP)
 HORIZONS = (1.0, 5.0)        # s, free-run horizons
 CONVERGE_TOLERANCE = 0.05    # of the reference coefficient's largest magnitude
-#: metric -> (label, unit, lower is better)
+#: metric -> (label, unit); lower is better for every one
 METRICS = {
     'coef_jacobian': ('coefficient error vs. local Jacobian', '%'),
     'coef_reference': ('coefficient error vs. reference coefficients', '%'),

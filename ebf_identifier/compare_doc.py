@@ -14,6 +14,7 @@ that kind of metric, written beforehand, not derived from the numbers); methods 
 
 import json
 import math
+import os
 import pathlib
 
 import numpy as np
@@ -101,8 +102,18 @@ def _ranking(scores: dict, metric: str, methods) -> list:
     return sorted(vals)
 
 
-def _verdict(meta: dict, metric: str) -> tuple[str, str]:
-    """``(winner, sentence)`` for one metric of one scenario ('' when not scored)."""
+def _movement(traces, methods) -> dict:
+    """Per method, the rms change of its varying elements from their initial values."""
+    return {m: float(np.sqrt(np.mean((traces[m] - traces[m][:1]) ** 2))) for m in methods}
+
+
+def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
+    """``(winner, sentence)`` for one metric of one scenario ('' when not scored).
+
+    For a coefficient metric won by the method that moved least from G0, H0 (less than half
+    the others' median change), the sentence says so instead of the mechanism: the initial
+    values, not the adaptation, were then closest to the truth.
+    """
     scores = {m: meta['methods'][m]['scores'] for m in meta['methods']}
     methods = list(meta['methods'])
     if metric == 'ident_error':
@@ -121,6 +132,15 @@ def _verdict(meta: dict, metric: str) -> tuple[str, str]:
         values = ', '.join(_fmt(v) for v, m in rank if m in tied)
         return ' = '.join(tied), f'{label}: {", ".join(tied)} tie ({values} {unit}).'
     reason = REASONS[(_KIND[metric], m1)]
+    if _KIND[metric] == 'coef' and traces is not None:
+        moved = _movement(traces, list(meta['methods']))
+        others = [v for k, v in moved.items() if k != m1]
+        if others and moved[m1] < 0.5 * float(np.median(others)):
+            return m1, (f'{METRICS[metric][0]}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, '
+                        f'{_fmt(v2)} {unit}), but it moved least from its initial G0, H0 '
+                        f'(rms change {_fmt(moved[m1])} against a median '
+                        f'{_fmt(float(np.median(others)))} for the others): here the initial '
+                        'values were closer to the truth than what the others adapted to.')
     return m1, (f'{label}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, {_fmt(v2)} {unit}); '
                 f'the mechanism: {reason}.')
 
@@ -179,8 +199,9 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
     tallies = {m: {k: 0 for k in METHODS} for m in metrics}
     for meta in metas:
         cells = []
+        traces = np.load(out / f'{meta["name"]}.npz')
         for metric in metrics:
-            winner, _ = _verdict(meta, metric)
+            winner, _ = _verdict(meta, metric, traces)
             cells.append(winner or '-')
             if winner in tallies[metric]:
                 tallies[metric][winner] += 1
@@ -207,12 +228,16 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
                 _fmt(r['scores'].get(m, float('nan'))) for m in metrics) + ' |')
         lines += ['', 'Verdict:', '']
         for metric in metrics:
-            _, sentence = _verdict(meta, metric)
+            _, sentence = _verdict(meta, metric, traces)
             if sentence:
                 lines.append(f'- {sentence}')
         lines += ['', f'![{meta["name"]}](figures/{fig.name})', '']
-    with atomic_write(doc, 'w') as fh:
+    # the generated document is replaced whole: written complete under a fresh name, then
+    # renamed over the old one
+    fresh = doc.with_name(f'.{doc.name}.{os.getpid()}.new')
+    with atomic_write(fresh, 'w') as fh:
         fh.write('\n'.join(lines).rstrip() + '\n')
+    os.replace(fresh, doc)
     return doc
 
 

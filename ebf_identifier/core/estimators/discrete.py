@@ -10,8 +10,8 @@ samples leave the state as it was, timelines), gaps (counted; beyond ``max_gap``
 x_linear restart), divergence guard, resume and run-time configuration changes.
 
 The model, per sample pair (k, k+1) one dt apart (Ljung, *System Identification*, 1999,
-sec. 4.3 for the regression form; Astrom & Wittenmark, *Computer-Controlled Systems*, 1997,
-sec. 2.3 for the zero-order hold)::
+ch. 4, the linear-regression form of an equation-error model; Astrom & Wittenmark,
+*Computer-Controlled Systems*, 3rd ed., 1997, ch. 2, sampling under a zero-order hold)::
 
     x[k+1] = Phi x[k] + Gamma_d u[k]       Phi = exp(G dt),  Gamma_d = int_0^dt exp(G s) ds H
     x_i[k+1] = phi[k]^T theta_i            phi = [x[k]; u[k]],  theta_i = row i of [Phi Gamma_d]

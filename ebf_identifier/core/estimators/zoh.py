@@ -1,7 +1,7 @@
 """The zero-order-hold relation between a continuous model and its discrete one, both ways.
 
 For ``xdot = G x + H u`` with u held over each step of ``dt`` s (Astrom & Wittenmark,
-*Computer-Controlled Systems*, 3rd ed., 1997, sec. 2.3)::
+*Computer-Controlled Systems*, 3rd ed., 1997, ch. 2, sampling a state-space system)::
 
     Phi     = exp(G dt)
     Gamma_d = Psi H,    Psi = int_0^dt exp(G s) ds
