@@ -174,3 +174,15 @@ def test_a_bad_setting_is_one_line_naming_it(name, value):
         sc.with_parameters(**{name: value})
     text = str(exc.value)
     assert '\n' not in text and name in text and repr(value) in text
+
+
+def test_rls_without_excitation_keeps_trace_P_within_its_bound():
+    """No excitation: P grows as lambda^-k (wind-up) until the bound scales it back."""
+    from ebf_identifier.core.estimators.rules import RLSRow
+    s = MethodSettings(method='rls', forgetting=0.9, rls_p0=1.0, trace_max=100.0)
+    row = RLSRow(np.zeros(2), s)
+    for _ in range(200):
+        row.update(np.zeros(2), 0.0)
+        assert np.trace(row.P) <= s.trace_max * (1 + 1e-12)
+    # 2 / 0.9^k passes 100 after 38 samples: the bound acted, and keeps acting
+    assert row.resets == 200 - 37
