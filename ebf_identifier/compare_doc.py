@@ -27,10 +27,14 @@ from ebf_identifier.compare import METHODS
 from ebf_identifier.compare import METRICS
 from ebf_identifier.paths import atomic_write
 
-__all__ = ['REASONS', 'TIE', 'write_comparison']
+__all__ = ['REASONS', 'TIE', 'USELESS', 'write_comparison']
 
 #: Relative margin below which two scores are a tie.
 TIE = 0.05
+#: Below this ratio of its std over time to the reference's, an estimate "barely follows".
+FLAT = 0.3
+#: A coefficient or free-run error (%) from which no method is called a winner.
+USELESS = 50.0
 _COLORS = {'lyapunov': 'tab:blue', 'rls': 'tab:red', 'kalman': 'tab:green',
            'gradient': 'tab:orange'}
 
@@ -126,6 +130,10 @@ def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
     label, unit = METRICS[metric]
     if math.isinf(v1):
         return '', f'{label}: no method converged within the run.'
+    if _KIND[metric] in ('coef', 'free') and v1 >= USELESS:
+        return '', (f'{label}: no method is useful here (the best, {m1}, {_fmt(v1)} {unit}): '
+                    'the run leaves the neighbourhood of the reference, where no linear model '
+                    'through it holds.')
     tied = [m for v, m in rank
             if math.isfinite(v) and abs(v - v1) <= TIE * max(abs(v1), abs(v), 1e-300)]
     if len(tied) > 1:
@@ -133,6 +141,17 @@ def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
         return ' = '.join(tied), f'{label}: {", ".join(tied)} tie ({values} {unit}).'
     reason = REASONS[(_KIND[metric], m1)]
     if _KIND[metric] == 'coef' and traces is not None:
+        after = traces['t'] >= AFTER_STARTUP
+        ref = traces['reference'][after]
+        ref_std = ref.std(axis=0)
+        if (ref_std > 0).all():
+            follow = float(np.mean(traces[m1][after].std(axis=0) / ref_std))
+            if follow < FLAT:
+                return m1, (f'{METRICS[metric][0]}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, '
+                            f'{_fmt(v2)} {unit}), but it barely follows the variation (its '
+                            f'std over time is {follow:.0%} of the reference\'s): an estimate '
+                            'near the mean scores well on an rms error where the trackers lag '
+                            'or overshoot; see the figure.')
         moved = _movement(traces, list(meta['methods']))
         others = [v for k, v in moved.items() if k != m1]
         if others and moved[m1] < 0.5 * float(np.median(others)):
@@ -206,7 +225,9 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
             if winner in tallies[metric]:
                 tallies[metric][winner] += 1
         lines.append(f'| {meta["name"]} | ' + ' | '.join(cells) + ' |')
-    lines += ['', 'Wins per method (ties not counted):', '',
+    lines += ['', f'A coefficient or free-run error of {USELESS:g} % or more has no winner '
+              '(`-`): no method is useful there.', '', _summary(tallies, len(metas)), '',
+              'Wins per method (ties not counted):', '',
               '| metric | ' + ' | '.join(METHODS) + ' |', '|' + '---|' * (len(METHODS) + 1)]
     for metric in metrics:
         lines.append(f'| {METRICS[metric][0]} | ' + ' | '.join(
@@ -239,6 +260,16 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
         fh.write('\n'.join(lines).rstrip() + '\n')
     os.replace(fresh, doc)
     return doc
+
+
+def _summary(tallies: dict, scenarios: int) -> str:
+    """One sentence per metric: the method with the most outright wins."""
+    parts = []
+    for metric, wins in tallies.items():
+        best = max(wins, key=wins.get)
+        if wins[best]:
+            parts.append(f'{METRICS[metric][0]}: {best} ({wins[best]} of {scenarios})')
+    return ('Most outright wins, per metric: ' + '; '.join(parts) + '.') if parts else ''
 
 
 def _noise_section(metas: list) -> str:
