@@ -107,16 +107,31 @@ def _ranking(scores: dict, metric: str, methods) -> list:
 
 
 def _movement(traces, methods) -> dict:
-    """Per method, the rms change of its varying elements from their initial values."""
-    return {m: float(np.sqrt(np.mean((traces[m] - traces[m][:1]) ** 2))) for m in methods}
+    """Per method, the rms change of its varying elements from their initial values, after
+    start-up."""
+    after = traces['t'] >= AFTER_STARTUP
+    return {m: float(np.sqrt(np.mean((traces[m][after] - traces[m][:1]) ** 2)))
+            for m in methods}
+
+
+def _failures(meta: dict) -> str:
+    """The methods whose coefficient error is useless where the best one's is not."""
+    scores = {m: r['scores']['coef_jacobian'] for m, r in meta['methods'].items()}
+    best = min(scores, key=scores.get)
+    failed = [f'{m} ({_fmt(v)} %)' for m, v in scores.items() if v >= USELESS]
+    if scores[best] >= USELESS or not failed:
+        return ''
+    return (f'Failed here (coefficient error vs. the Jacobian of {USELESS:g} % or more, where '
+            f'{best} has {_fmt(scores[best])} %): {", ".join(failed)}.')
 
 
 def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
     """``(winner, sentence)`` for one metric of one scenario ('' when not scored).
 
-    For a coefficient metric won by the method that moved least from G0, H0 (less than half
-    the others' median change), the sentence says so instead of the mechanism: the initial
-    values, not the adaptation, were then closest to the truth.
+    For a coefficient metric the sentence replaces the mechanism by what the numbers show
+    when the winner barely follows the variation (std below :data:`FLAT` of the
+    reference's), or moved least from G0, H0 (under half the others' median change) and its
+    initial values held for the whole run would already beat the runner-up.
     """
     scores = {m: meta['methods'][m]['scores'] for m in meta['methods']}
     methods = list(meta['methods'])
@@ -154,12 +169,19 @@ def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
                             'or overshoot; see the figure.')
         moved = _movement(traces, list(meta['methods']))
         others = [v for k, v in moved.items() if k != m1]
-        if others and moved[m1] < 0.5 * float(np.median(others)):
+        key = 'jacobian' if metric == 'coef_jacobian' else 'reference'
+        truth = traces[key][after]
+        scale = np.maximum(np.sqrt(np.mean(truth ** 2, axis=0)), 1e-12)
+        # the score of the initial values held for the whole run
+        held = float(100 * np.sqrt(np.mean((np.sqrt(np.mean(
+            (traces[m1][:1] - truth) ** 2, axis=0)) / scale) ** 2)))
+        if others and moved[m1] < 0.5 * float(np.median(others)) and held <= v2:
             return m1, (f'{METRICS[metric][0]}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, '
-                        f'{_fmt(v2)} {unit}), but it moved least from its initial G0, H0 '
+                        f'{_fmt(v2)} {unit}), and it moved least from its initial G0, H0 '
                         f'(rms change {_fmt(moved[m1])} against a median '
-                        f'{_fmt(float(np.median(others)))} for the others): here the initial '
-                        'values were closer to the truth than what the others adapted to.')
+                        f'{_fmt(float(np.median(others)))} for the others): the initial '
+                        f'values held for the whole run would score {_fmt(held)} {unit}, '
+                        f'already better than {m2}.')
     return m1, (f'{label}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, {_fmt(v2)} {unit}); '
                 f'the mechanism: {reason}.')
 
@@ -252,7 +274,9 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
             _, sentence = _verdict(meta, metric, traces)
             if sentence:
                 lines.append(f'- {sentence}')
-        lines += ['', f'![{meta["name"]}](figures/{fig.name})', '']
+        failed = _failures(meta)
+        lines += ([f'- {failed}'] if failed else []) + [
+            '', f'![{meta["name"]}](figures/{fig.name})', '']
     # the generated document is replaced whole: written complete under a fresh name, then
     # renamed over the old one
     fresh = doc.with_name(f'.{doc.name}.{os.getpid()}.new')
