@@ -9,7 +9,7 @@ SCENARIO ?= ebf_sinusoid
 OUT ?= runs
 PYTEST_ARGS ?=
 
-.PHONY: setup run test test-unit test-integration reproduce robustness bench clean distclean
+.PHONY: setup run test test-unit test-integration reproduce robustness compare bench clean distclean
 
 setup:
 	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
@@ -36,6 +36,11 @@ reproduce: setup
 ## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (~10 min).
 robustness: setup
 	@$(ENV) python -m ebf_identifier robustness --out $(OUT)/robustness --doc docs/robustness.md
+
+## make compare: every estimator (lyapunov, rls, kalman, gradient) on every thesis scenario and
+## its noisy variants, on the same samples; docs/comparison.md and its figures.
+compare: setup
+	@$(ENV) python -m ebf_identifier compare --out $(OUT)/compare --doc docs/comparison.md
 
 ## make bench: the benchmarks in bench/ (ratios against baselines measured in the same run).
 bench: setup

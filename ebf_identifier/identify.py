@@ -26,7 +26,9 @@ import math
 import numpy as np
 
 from ebf_identifier.bag.errors import BagError
+from ebf_identifier.core.build import build_estimator
 from ebf_identifier.core.build import build_identifier
+from ebf_identifier.core.build import build_method
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimate import history_from_estimates
@@ -42,8 +44,9 @@ from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import schedule_parameters
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['IdentifierFile', 'Model', 'fit_model', 'identifier_config', 'identifier_file',
-           'linear_model_errors', 'run_identifier', 'samples_from_bag', 'summary_lines']
+__all__ = ['IdentifierFile', 'Model', 'fit_model', 'free_run_tracked', 'identifier_config',
+           'identifier_file', 'linear_model_errors', 'run_identifier', 'samples_from_bag',
+           'summary_lines']
 
 
 def samples_from_bag(bag, mapping) -> tuple[list, Adapter]:
@@ -129,6 +132,7 @@ def identifier_config(flat: dict, n: int, m: int, dt: float | None, model: Model
     :raises ConfigError: naming the parameter.
     """
     values = {'simulation.dt': dt, **_identifier_values(flat)}
+    build_method(values)                                   # validates identifier.method
     if not model.fitted:
         for key in ('identifier.G0', 'identifier.H0'):
             if not values[key]:
@@ -160,6 +164,12 @@ class IdentifierFile:
     def with_parameters(self, **changes) -> 'IdentifierFile':
         """A copy with dotted-name parameters changed, validated as the file was."""
         return identifier_file({**self.parameters, **changes}, self.name)
+
+    def make_identifier(self, config=None, samples_total: int | None = None):
+        """A new estimator (``identifier.method``), as :meth:`Scenario.make_identifier
+        <ebf_identifier.core.scenario.Scenario.make_identifier>`: the one factory."""
+        return build_estimator(self.parameters, config or self.identifier, A=self.A, B=self.B,
+                               samples_total=samples_total)
 
 
 def _dimensions(values: dict) -> tuple[int, int]:
@@ -212,9 +222,11 @@ def linear_model_errors(model: Model, history) -> np.ndarray:
     return core.run(history.t_ns, history.x, history.u, history.index).e_linear
 
 
-def run_identifier(samples, config, model: Model):
-    """The core identifier over the samples; returns ``(history, accepted, rejected)``."""
-    core = Identifier(config, A=model.A, B=model.B)
+def run_identifier(samples, config, model: Model, flat: dict | None = None):
+    """The core estimator (``identifier.method`` of ``flat``, checked by
+    :func:`identifier_config`; default the Lyapunov identifier) over the samples; returns
+    ``(history, accepted, rejected)``."""
+    core = build_estimator(flat or {}, config, A=model.A, B=model.B)
     estimates, accepted, rejected = [], [], {}
     for point, x_abs, u_abs, x, u in samples:
         try:
@@ -228,7 +240,7 @@ def run_identifier(samples, config, model: Model):
     return history, accepted, rejected
 
 
-def _free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
+def free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
     """Rms free-run error of xdot = G x + H u with G, H of each window's first sample."""
     X, U = history.x, history.u
     sq, count = np.zeros(X.shape[1]), 0
@@ -260,7 +272,7 @@ def summary_lines(mapping, history, model: Model, horizon_s: float, train_fracti
     units = [s.unit for s in mapping.states]
     rms = np.sqrt(np.mean(history.e[test0:] ** 2, axis=0))
     G, H = history.G[-1], history.H[-1]
-    free_id = _free_run_tracked(history, mapping.dt, steps, test0)
+    free_id = free_run_tracked(history, mapping.dt, steps, test0)
     lines += [f'Errors over the test window (samples {test0}..{N - 1}, after the training '
               f'window). Free run: the model alone from each {horizon_s:g} s window\'s first '
               'sample, with the recorded inputs and no correction from the states; the '

@@ -62,3 +62,6 @@ uint64 step_doublings
 # monitor reports it unexcited (/ebf/identifier/identifiability), else 0.0.
 float64[] frozen_g
 float64[] frozen_h
+# The estimator (identifier.method): 'lyapunov' (eq. 26, 30, 31), 'rls', 'kalman' or
+# 'gradient' (the discrete alternatives; there y is the one-step prediction).
+string method

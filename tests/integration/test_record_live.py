@@ -67,10 +67,10 @@ def test_recorded_estimates_equal_the_offline_sampled_core(recorded, scenario_pa
                               equal_nan=spec.dtype is float), spec.name
 
 
-def test_recorded_identifiability_reports_equal_the_offline_monitor(recorded):
+def test_recorded_identifiability_reports_equal_the_offline_monitor(recorded, scenario_path):
     from ebf_identifier_msgs.msg import Identifiability
     from rclpy.serialization import deserialize_message
-    scenario = load_scenario(SCENARIO)
+    scenario = load_scenario(scenario_path)
     samples = simulate_plant(scenario)
     cfg = scenario.identifier
     want = {r.index: r for r in monitor_reports(cfg.monitor, cfg.varying(), samples['t_ns'],
