@@ -8,6 +8,9 @@ ENV := tools/env.sh
 SCENARIO ?= ebf_sinusoid
 OUT ?= runs
 PYTEST_ARGS ?=
+# pytest-xdist: one worker per CPU, each test file on one worker (its module fixtures run once)
+PYTEST_WORKERS ?= auto
+XDIST := -n $(PYTEST_WORKERS) --dist loadfile
 
 .PHONY: setup run test test-unit test-integration reproduce robustness compare bench clean distclean
 
@@ -19,15 +22,16 @@ setup:
 run: setup
 	@$(ENV) python -m ebf_identifier run $(SCENARIO) --mode fast --out $(OUT)
 
-## make test: the whole suite (unit, then integration on real rclpy graphs).
+## make test: the whole suite (unit, and integration on real rclpy graphs), one worker per CPU
+## (PYTEST_WORKERS=0: in this process, one test after the other).
 test: setup
-	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests $(XDIST) $(PYTEST_ARGS)
 
 test-unit: setup
-	@$(ENV) python -m pytest tests/unit $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests/unit $(XDIST) $(PYTEST_ARGS)
 
 test-integration: setup
-	@$(ENV) python -m pytest tests/integration $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests/integration $(XDIST) $(PYTEST_ARGS)
 
 ## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
 reproduce: setup

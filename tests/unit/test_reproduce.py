@@ -18,6 +18,10 @@ from tests.unit.test_report import HEIGHT
 from tests.unit.test_report import png_size
 from tests.unit.test_report import WIDTH
 
+#: the module's fixture runs every scenario (a few minutes on a loaded 2-core machine): more
+#: than pytest.ini's 300 s per test; the bound only ends a hang
+pytestmark = pytest.mark.timeout(1200)
+
 COMMITTED = pathlib.Path(__file__).resolve().parents[2] / 'docs' / 'reproduction.md'
 
 
