@@ -8,8 +8,11 @@ ENV := tools/env.sh
 SCENARIO ?= ebf_sinusoid
 OUT ?= runs
 PYTEST_ARGS ?=
+# pytest-xdist: one worker per CPU, each test file on one worker (its module fixtures run once)
+PYTEST_WORKERS ?= auto
+XDIST := -n $(PYTEST_WORKERS) --dist loadfile
 
-.PHONY: setup run test test-unit test-integration reproduce bench clean distclean
+.PHONY: setup run test test-unit test-integration reproduce robustness compare bench clean distclean
 
 setup:
 	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
@@ -19,19 +22,29 @@ setup:
 run: setup
 	@$(ENV) python -m ebf_identifier run $(SCENARIO) --mode fast --out $(OUT)
 
-## make test: the whole suite (unit, then integration on real rclpy graphs).
+## make test: the whole suite (unit, and integration on real rclpy graphs), one worker per CPU
+## (PYTEST_WORKERS=0: in this process, one test after the other).
 test: setup
-	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests $(XDIST) $(PYTEST_ARGS)
 
 test-unit: setup
-	@$(ENV) python -m pytest tests/unit $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests/unit $(XDIST) $(PYTEST_ARGS)
 
 test-integration: setup
-	@$(ENV) python -m pytest tests/integration $(PYTEST_ARGS)
+	@$(ENV) python -m pytest tests/integration $(XDIST) $(PYTEST_ARGS)
 
 ## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
 reproduce: setup
 	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
+
+## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (~10 min).
+robustness: setup
+	@$(ENV) python -m ebf_identifier robustness --out $(OUT)/robustness --doc docs/robustness.md
+
+## make compare: every estimator (lyapunov, rls, kalman, gradient) on every thesis scenario and
+## its noisy variants, on the same samples; docs/comparison.md and its figures.
+compare: setup
+	@$(ENV) python -m ebf_identifier compare --out $(OUT)/compare --doc docs/comparison.md
 
 ## make bench: the benchmarks in bench/ (ratios against baselines measured in the same run).
 bench: setup

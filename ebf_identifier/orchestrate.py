@@ -423,8 +423,10 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
     """Recorder, identifier (, Foxglove bridge), then the plant simulator: those of ``role``.
 
     The plant simulator waits for its listeners (those of ``remote`` roles on other hosts
-    too, :func:`ebf_identifier.roles.plant_subscriptions`); the bridge is not one of them (a
-    viewer may join at any time), so it does not hold the run back.
+    too, :func:`ebf_identifier.roles.plant_subscriptions`). The bridge subscribes to the
+    samples and estimates as soon as it starts, so it is counted among them: otherwise it
+    could stand in for the monitor, which would then miss the first estimates. (A Foxglove
+    app may still join the bridge at any time; it does not hold the run back.)
     """
     nodes = roles.local_nodes(role, record)
     if foxglove is not None:
@@ -443,6 +445,10 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
     others = _recorders_started_before(monitor, procs,
                                        roles.expected_nodes(role, record, remote), deadline)
     subs_sample, subs_estimate = roles.plant_subscriptions(role, mode, record, remote, others)
+    # a Foxglove bridge subscribes to both too: counted, so that it cannot stand in for the
+    # monitor, which then would miss the first estimates
+    bridge = int(foxglove is not None)
+    subs_sample, subs_estimate = subs_sample + bridge, subs_estimate + bridge
     procs.start('plant_simulator', ros2_run_command('ebf_identifier', 'plant_simulator', [
         *params, '-p', f'mode:={mode}',
         '-p', f'wait_for_sample_subscribers:={subs_sample}',

@@ -20,18 +20,24 @@ import re
 import numpy as np
 
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.estimators import make_estimator
+from ebf_identifier.core.estimators import MethodSettings
+from ebf_identifier.core.identifiability import MonitorConfig
 from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.laws import LawConfig
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.plants import Plant
 from ebf_identifier.core.programs import make_program
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.schedule import Schedule
 from ebf_identifier.core.schema import check_choice
+from ebf_identifier.core.schema import PARAMETERS
 from ebf_identifier.core.schema import PLANT_PARAMETERS
 from ebf_identifier.core.schema import PROGRAM_PARAMETERS
 from ebf_identifier.errors import ConfigError
 
-__all__ = ['IDENTIFIER_FIELDS', 'MAX_SAMPLES', 'PROGRAM_FIELDS', 'build_identifier',
+__all__ = ['IDENTIFIER_FIELDS', 'LAW_FIELDS', 'MAX_SAMPLES', 'METHOD_FIELDS', 'MONITOR_FIELDS',
+           'PROGRAM_FIELDS', 'build_estimator', 'build_identifier', 'build_method',
            'build_plant', 'build_program', 'build_simulation']
 
 #: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
@@ -54,6 +60,32 @@ IDENTIFIER_FIELDS = {
     'max_jump': 'identifier.limits.max_jump',
     'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
     'checkpoint_interval': 'identifier.guard.checkpoint_interval',
+    # the law's and the monitor's fields are named after their parameters: law.leakage.kind
+    **{p.name[len('identifier.'):]: p.name for p in PARAMETERS
+       if p.name.startswith(('identifier.law.', 'identifier.monitor.'))},
+    **{group: ', '.join(p.name for p in PARAMETERS if p.name.startswith(f'identifier.{group}.'))
+       for group in ('law', 'monitor')},
+}
+
+#: Arguments of LawConfig -> their keys under ``identifier.law.``.
+LAW_FIELDS = {'leakage': 'leakage.kind', 'leakage_rate': 'leakage.rate',
+              'leakage_target': 'leakage.target', 'leakage_elements': 'leakage.elements',
+              'dead_zone': 'dead_zone.threshold', 'dead_zone_noise': 'dead_zone.noise',
+              'dead_zone_factor': 'dead_zone.factor', 'dead_zone_elements': 'dead_zone.elements',
+              'projection_names': 'projection.names', 'projection_min': 'projection.min',
+              'projection_max': 'projection.max', 'normalise': 'normalise.enabled',
+              'normalise_elements': 'normalise.elements'}
+#: Arguments of MonitorConfig, the same as their keys under ``identifier.monitor.``.
+MONITOR_FIELDS = ('enabled', 'window', 'rate', 'floor', 'max_corr', 'max_cond',
+                  'freeze_unexcited')
+#: Fields of MethodSettings -> scenario parameters.
+METHOD_FIELDS = {
+    'method': 'identifier.method', 'forgetting': 'identifier.rls.forgetting',
+    'trace_max': 'identifier.rls.trace_max', 'rls_p0': 'identifier.rls.p0',
+    'process_noise': 'identifier.kalman.process_noise',
+    'measurement_noise': 'identifier.kalman.measurement_noise',
+    'kalman_p0': 'identifier.kalman.p0', 'gain': 'identifier.gradient.gain',
+    'alpha': 'identifier.gradient.alpha',
 }
 
 
@@ -184,6 +216,11 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             raise _named(exc, table) from None
     limits = {key: values[f'identifier.limits.{key}'] or None for key in ('x_max', 'u_max')}
     try:
+        law = LawConfig(**{arg: values[f'identifier.law.{key}']
+                           for arg, key in LAW_FIELDS.items()})
+        monitor = MonitorConfig(**{key: values[f'identifier.monitor.{key}']
+                                   for key in MONITOR_FIELDS})
+        monitor.floors(n, m)            # n + m values, or one, or none
         return IdentifierConfig(
             C=matrix('identifier.C', (n, n), None), P=matrix('identifier.P', (n, n), None),
             Gamma=matrix('identifier.Gamma', (n, n), None),
@@ -196,6 +233,36 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             max_jump=values['identifier.limits.max_jump'],
             bound=values['identifier.guard.bound'],
             on_divergence=values['identifier.guard.reset'],
-            checkpoint_interval=values['identifier.guard.checkpoint_interval'], **limits)
+            checkpoint_interval=values['identifier.guard.checkpoint_interval'], law=law,
+            monitor=monitor, **limits)
     except ConfigError as exc:
         raise _named(exc, table) from None
+
+
+# ---------------------------------------------------------------------------- estimator
+def build_method(values: dict) -> MethodSettings:
+    """The estimator and its settings (``identifier.method``, ``identifier.rls.*``, ...).
+
+    A value missing from ``values`` (a flat dict from before these parameters) takes its
+    default.
+
+    :raises ConfigError: naming the parameter.
+    """
+    defaults = MethodSettings()
+    kwargs = {key: values.get(name, getattr(defaults, key)) for key, name in
+              METHOD_FIELDS.items()}
+    try:
+        return MethodSettings(**kwargs)
+    except ConfigError as exc:
+        raise _named(exc, METHOD_FIELDS) from None
+
+
+def build_estimator(values: dict, config: IdentifierConfig, *, A=None, B=None,
+                    samples_total: int | None = None):
+    """The one factory of the online estimator (:mod:`.estimators`): the Lyapunov
+    identifier or the method ``identifier.method`` names, with ``config`` (n, m, masks,
+    limits), the linear model ``A`` (n, n), ``B`` (n, m) and the run's length.
+
+    :raises ConfigError: naming the parameter.
+    """
+    return make_estimator(config, build_method(values), A=A, B=B, samples_total=samples_total)

@@ -9,8 +9,9 @@ dict against them as rclpy would (:func:`check_type`: a YAML ``5`` is an integer
 refused where a double is expected), so a file that loads offline also loads in a node.
 
 A parameter is **live** when the identifier node accepts a change of it while it runs (the
-gains C, P, Gamma, Lambda, the varying elements and the schedules' bands): the change is
-validated by the same builder and applied at the next sample boundary
+gains C, P, Gamma, Lambda, the varying elements, the schedules' bands, the robust laws
+``identifier.law.*`` and the monitor's settings ``identifier.monitor.*`` but ``enabled``): the
+change is validated by the same builder and applied at the next sample boundary
 (:meth:`~ebf_identifier.core.identifier.Identifier.set_config`). Everything else describes
 structure (dimensions, the plant, the program, timing) and is read-only.
 """
@@ -109,6 +110,73 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'last' (last good checkpoint of G, H) or 'initial' (G0, H0)"),
     _P('identifier.guard.checkpoint_interval', 'integer', 100, 'Samples between checkpoints '
        'of G, H for identifier.guard.reset = last'),
+    # robust modifications of the adaptive law (core.laws; Ioannou & Sun, Robust Adaptive
+    # Control, ch. 8); all off: the thesis law (eq. 30, 31). Element lists: empty = every
+    # varying element.
+    _P('identifier.law.leakage.kind', 'string', 'none', "Leakage of the update: 'none', "
+       "'sigma' (sigma-modification) or 'e1' (e1-modification, leakage scaled by |e|)",
+       live=True),
+    _P('identifier.law.leakage.rate', 'double', 0.0, 'Leakage rate: sigma, 1/s, or for e1 '
+       'nu0, 1/(s state); > 0 when the leakage is on', live=True),
+    _P('identifier.law.leakage.target', 'string', 'initial', "What G, H leak towards: "
+       "'initial' (G0, H0) or 'zero'", live=True),
+    _P('identifier.law.leakage.elements', 'string_array', [], 'Elements that leak (empty: '
+       'every varying element)', live=True),
+    _P('identifier.law.dead_zone.threshold', 'double', 0.0, 'No adaptation while e^T P e is '
+       'below it, state^2; 0: off, unless identifier.law.dead_zone.noise is given',
+       live=True),
+    _P('identifier.law.dead_zone.noise', 'double_array', [], 'Per state, the measurement '
+       'noise standard deviation (units of the states; one for all); with threshold 0 the '
+       'threshold is factor * sum_i P_ii sigma_i^2', live=True),
+    _P('identifier.law.dead_zone.factor', 'double', 4.0, 'Factor on the expected noise part '
+       'of e^T P e for the derived dead-zone threshold, > 0', live=True),
+    _P('identifier.law.dead_zone.elements', 'string_array', [], 'Elements the dead zone '
+       'applies to (empty: every varying element)', live=True),
+    _P('identifier.law.projection.names', 'string_array', [], 'Elements kept inside a box '
+       '[min, max] by parameter projection, e.g. [g21]', live=True),
+    _P('identifier.law.projection.min', 'double_array', [], 'Lower bound of each of them '
+       '(units of the element)', live=True),
+    _P('identifier.law.projection.max', 'double_array', [], 'Upper bound of each of them',
+       live=True),
+    _P('identifier.law.normalise.enabled', 'bool', False, 'Divide the update by '
+       '1 + x^T x + u^T u (the normalised gradient)', live=True),
+    _P('identifier.law.normalise.elements', 'string_array', [], 'Elements normalised (empty: '
+       'every varying element)', live=True),
+    # the identifiability monitor (core.identifiability), published on
+    # /ebf/identifier/identifiability
+    _P('identifier.monitor.enabled', 'bool', True, 'Run the identifiability monitor'),
+    _P('identifier.monitor.window', 'double', 5.0, 'Length of its sliding window, s',
+       live=True),
+    _P('identifier.monitor.rate', 'double', 2.0, 'Reports per second of sample time, Hz',
+       live=True),
+    _P('identifier.monitor.floor', 'double_array', [], 'Per regressor [x; u] (n + m values, '
+       'or one for all), the RMS at or below which it is unexcited; empty: 1e-6 each',
+       live=True),
+    _P('identifier.monitor.max_corr', 'double', 0.999, '|corr| of two regressors of one row '
+       'at or above which their elements are confounded', live=True),
+    _P('identifier.monitor.max_cond', 'double', 1e6, 'Condition number of a row\'s '
+       'correlation matrix at or above which its elements are confounded', live=True),
+    _P('identifier.monitor.freeze_unexcited', 'bool', False, 'Freeze the adaptation of the '
+       'elements the monitor reports unexcited (conditional adaptation)', live=True),
+    # the estimator (core.estimators); each method's settings, validated whichever is chosen
+    _P('identifier.method', 'string', 'lyapunov', "Estimator: 'lyapunov' (the thesis, eq. 26, "
+       "30, 31), 'rls' (recursive least squares with forgetting), 'kalman' (Kalman filter on "
+       "random-walk parameters) or 'gradient' (normalised gradient), the last three on the "
+       'discrete model x[k+1] = Phi x[k] + Gamma_d u[k]'),
+    _P('identifier.rls.forgetting', 'double', 0.995, 'RLS forgetting factor lambda, (0, 1]; '
+       'memory 1 / (1 - lambda) samples'),
+    _P('identifier.rls.trace_max', 'double', 1e6, 'RLS: bound on trace(P) against wind-up; '
+       'P is scaled back to it'),
+    _P('identifier.rls.p0', 'double', 1e3, 'RLS: initial covariance P = p0 I, > 0'),
+    _P('identifier.kalman.process_noise', 'double', 1e-8, 'Kalman: Q_theta = q I, variance '
+       'of the parameters\' random walk per sample, >= 0'),
+    _P('identifier.kalman.measurement_noise', 'double', 1e-6, 'Kalman: R, variance of the '
+       'one-step target\'s noise, > 0, state^2'),
+    _P('identifier.kalman.p0', 'double', 1e3, 'Kalman: initial covariance P = p0 I, > 0'),
+    _P('identifier.gradient.gain', 'double', 0.5, 'Normalised gradient: step gain gamma, '
+       '(0, 2)'),
+    _P('identifier.gradient.alpha', 'double', 1e-6, 'Normalised gradient: alpha > 0 in '
+       'gamma phi e / (alpha + |phi|^2), state^2'),
     # realistic sensors of the plant simulator (core.sensors); all off: the true samples
     _P('sensors.x_sigma', 'double_array', [], 'White measurement noise of each published '
        'state, standard deviation (n values, one for all, or none), units of the states'),

@@ -3,12 +3,22 @@
 Usage::
 
     ros2 run ebf_identifier identifier --ros-args --params-file config/ebf_sinusoid.yaml
+    ros2 run ebf_identifier identifier --ros-args --params-file identifier.yaml
+
+The file is a scenario, or for a system without one (a mapped system behind
+``topic_adapter``, docs/own_system.md) the ``identifier.*`` parameters alone, as
+``ebf_identifier identify --config`` takes them: n, m from C and Lambda (checked against the
+plant description), G0 and H0 given, dt the plant description's.
 
 Subscribes to ``/ebf/plant/sample``; for each sample it updates the core
 :class:`~ebf_identifier.core.identifier.Identifier` once and publishes one
 ``IdentifierEstimate`` on ``/ebf/identifier/estimate`` (so 100 Hz at dt = 0.01 s).
 ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) at 1 Hz: samples in, estimates out,
-rejected samples by reason, gaps, largest error, status.
+rejected samples by reason, gaps, largest error, status, and the identifiability verdict.
+The identifiability monitor's reports (:mod:`ebf_identifier.core.identifiability`) go to
+``/ebf/identifier/identifiability`` (``Identifiability``) at ``identifier.monitor.rate``
+(2 Hz of sample time by default): a companion topic, so that the per-sample estimate keeps
+its cost and layout.
 
 Faults (docs/failure.md):
 
@@ -72,6 +82,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
+from ebf_identifier_msgs.msg import Identifiability
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
@@ -86,6 +97,7 @@ from rcl_interfaces.msg import SetParametersResult
 from ebf_identifier import topics
 from ebf_identifier.conversions import estimate_from_msg
 from ebf_identifier.conversions import estimate_msg
+from ebf_identifier.conversions import identifiability_msg
 from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.admission import check_early
 from ebf_identifier.core.config import ConfigError
@@ -96,7 +108,7 @@ from ebf_identifier.core.schema import is_live
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter
-from ebf_identifier.nodes.params import declare_scenario
+from ebf_identifier.nodes.params import declare_identifier
 from ebf_identifier.nodes.sample_reader import SampleReader
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import JoinBuffer
@@ -121,7 +133,8 @@ class IdentifierNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('identifier', **kwargs)
-        self.scenario = declare_scenario(self)
+        # a scenario, or an identifier.* file of a mapped system (n, m from C, Lambda)
+        self.scenario = declare_identifier(self)
         d = ParameterDescriptor
         self.diag_period = declare_node_parameter(self, 'diagnostics_period', 1.0, d(
             description='s between /diagnostics messages', read_only=True), low=0.01)
@@ -170,6 +183,11 @@ class IdentifierNode(Node):
                                                   qos.STREAM)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
+        # the monitor's reports: a companion topic at its own (lower) rate, so the 100 Hz
+        # estimates keep their cost and layout (core.identifiability)
+        self.pub_identifiability = self.create_publisher(Identifiability,
+                                                         topics.IDENTIFIABILITY, qos.STREAM)
+        self._published_report = None
         if self.resume_enabled:
             self.create_subscription(IdentifierEstimate, RESUME_TOPIC, self.on_resume,
                                      qos.LATCHED)
@@ -183,7 +201,7 @@ class IdentifierNode(Node):
         self.get_logger().info(
             f'scenario {self.scenario.name}: n = {self.core.config.n}, m = '
             f'{self.core.config.m}, varying {self.core.config.varying()}, integrator '
-            f'{self.core.config.integrator}')
+            f'{self.core.config.integrator}, method {self.core.method}')
 
     def _now(self) -> float:
         """The steady clock, s."""
@@ -194,8 +212,9 @@ class IdentifierNode(Node):
         return config if self.plant_dt is None else dataclasses.replace(config, dt=self.plant_dt)
 
     def _make_core(self, config=None) -> Identifier:
-        return Identifier(self._core_config(config or self.scenario.identifier),
-                          A=self.scenario.A, B=self.scenario.B, samples_total=self.samples_total)
+        # the one factory (core.build): the estimator identifier.method names
+        return self.scenario.make_identifier(
+            self._core_config(config or self.scenario.identifier), self.samples_total)
 
     def _on_sample_info(self, msg: PlantSample, info) -> None:
         # two arguments: rclpy then passes the message info (source/receive timestamps)
@@ -277,6 +296,10 @@ class IdentifierNode(Node):
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id))
         self.estimates_out += 1
+        report = self.core.identifiability
+        if report is not None and report is not self._published_report:
+            self._published_report = report
+            self.pub_identifiability.publish(identifiability_msg(report, msg.header.frame_id))
         if self.core.divergences > self._div_reported:
             now = self._now()
             if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
@@ -305,14 +328,22 @@ class IdentifierNode(Node):
         if not dt > 0 or dt == float('inf'):
             self.get_logger().warn(f'ignoring the plant description: dt = {dt!r}')
             return
-        own = self.scenario.dt
-        if round(dt * 1e9) != round(own * 1e9):
+        own = self.scenario.dt          # None: no scenario, the plant's dt is the one
+        if own is not None and round(dt * 1e9) != round(own * 1e9):
             self.dt_mismatch = (f'simulation.dt = {own!r} s of scenario {self.scenario.name!r} '
                                 f'disagrees with the plant\'s dt = {dt!r} s '
                                 f'({topics.DESCRIPTION}); using the plant\'s')
             self.get_logger().error(self.dt_mismatch)
         else:
             self.dt_mismatch = ''
+        shape = _shape_mismatch(msg, self.core.config)
+        if shape:
+            self.dt_mismatch = shape
+            self.get_logger().error(shape)
+        elif self.scenario.dt is None and msg.scenario != self.scenario.name:
+            self.scenario = dataclasses.replace(self.scenario, name=msg.scenario)
+            self.get_logger().info(f'plant {msg.scenario}: states {list(msg.state_names)}, '
+                                   f'inputs {list(msg.input_names)}, dt = {dt} s')
         duration = float(msg.duration)
         total = int(round(duration / dt)) + 1 if 0.0 < duration < float('inf') else None
         run_id = int(msg.run_id)
@@ -386,7 +417,9 @@ class IdentifierNode(Node):
             if not description_ok:
                 self.get_logger().warn(
                     f'no plant description after {self.resume_timeout} s: using simulation.dt'
-                    f' = {self.scenario.dt} s of the scenario')
+                    f' = {self.scenario.dt} s of the scenario' if self.scenario.dt else
+                    f'no plant description after {self.resume_timeout} s: dt unknown, gaps '
+                    f'are found from the sample indices')
         if decision in (GO, TIMEOUT):
             if self.join.evicted:
                 self.get_logger().warn(f'{self.join.evicted} samples evicted from the join '
@@ -468,6 +501,13 @@ class IdentifierNode(Node):
             values.append(('last_divergence', core.last_divergence[1]))
         if self.last_problem:
             values.append(('last_rejection', self.last_problem))
+        report = self.core.identifiability
+        if report is not None:
+            values.append(('identifiability', report.verdict))
+            values += [(f'excitation_{el}', f'{v:.3g}')
+                       for el, v in zip(report.elements, report.excitation)]
+            values.append(('frozen', ' '.join(el for el, f in zip(report.elements,
+                                                                  report.frozen) if f)))
         if self.dt_mismatch:
             values += [('dt_config', f'{self.scenario.dt!r}'), ('dt_plant', f'{self.plant_dt!r}')]
         status = DiagnosticStatus(
@@ -486,6 +526,14 @@ class IdentifierNode(Node):
         """
         self.publish_diagnostics()
         self.pub_estimate.wait_for_all_acked(Duration(seconds=CLOSE_FLUSH_TIMEOUT))
+
+
+def _shape_mismatch(msg: PlantDescription, config) -> str:
+    """'' if the plant's n, m are the identifier's, else the ERROR text saying both."""
+    if (int(msg.n), int(msg.m)) == (config.n, config.m):
+        return ''
+    return (f'the plant {msg.scenario!r} has n, m = {msg.n}, {msg.m} ({topics.DESCRIPTION}); '
+            f'this identifier has {config.n}, {config.m}: its samples are rejected')
 
 
 def _sample_bytes(msg: PlantSample) -> int:
