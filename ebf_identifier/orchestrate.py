@@ -477,15 +477,22 @@ def _ended(procs, monitor, total, role):
     return ended
 
 
+#: s without a new estimate after the plant has finished before a run stops waiting for the
+#: rest (they will not come: the run is then incomplete, and says so)
+ESTIMATE_SILENCE = 5.0
+
+
 def _watch(procs, monitor, total, timeout, t_start, stop, view, ended=None) -> None:
     """Spin the monitor until the plant has finished and every estimate is in, or a stop.
 
-    :param ended: None while the plant runs, then how many estimates to wait for (at most
-        5 s more); default: the plant simulator process's exit 0, then ``total``.
+    :param ended: None while the plant runs, then how many estimates to wait for (while
+        they keep coming: until none has arrived for :data:`ESTIMATE_SILENCE` s); default:
+        the plant simulator process's exit 0, then ``total``.
     :raises RunFailed: a node failed, or the run took longer than ``timeout`` s.
     """
     ended = ended or _ended(procs, monitor, total, 'all')
     t_sim_end = None
+    seen, t_seen = -1, 0.0
     while stop.signum is None:
         monitor.spin(0.05)
         bad = procs.failed()
@@ -495,9 +502,13 @@ def _watch(procs, monitor, total, timeout, t_start, stop, view, ended=None) -> N
                             f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
         want = ended()
         if want is not None:
-            # finished: wait until every estimate has arrived (at most 5 s more)
-            t_sim_end = t_sim_end or time.monotonic()
-            if len(monitor.estimates) >= want or time.monotonic() - t_sim_end > 5.0:
+            # finished: wait until every estimate has arrived, as long as they keep coming (a
+            # loaded machine can leave this process seconds behind the identifier)
+            now = time.monotonic()
+            t_sim_end = t_sim_end or now
+            if len(monitor.estimates) != seen:
+                seen, t_seen = len(monitor.estimates), now
+            if seen >= want or now - max(t_sim_end, t_seen) > ESTIMATE_SILENCE:
                 return
         if time.monotonic() - t_start > timeout:
             raise RunFailed(f'run timed out after {timeout:.0f} s ({len(monitor.estimates)}'
