@@ -30,6 +30,8 @@ import time
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from bench_load import shutdown  # noqa: E402  (bench/ is the script's folder)
+
 DOMAIN = 59
 KINDS = ('nan', 'shape', 'huge')
 #: values in x of a ``huge`` rogue sample (8 MB)
@@ -156,16 +158,7 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
         after = mem.memory_info().rss
         rss.append(after)
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        shutdown(procs, ex, node, ctx)
     achieved = 0.0
     if flood_proc is not None:
         text = (log_dir / f'flood-{name}.log').read_text().split()

@@ -36,6 +36,22 @@ WARM_UP = 10.0
 DOMAIN = 58
 
 
+def shutdown(procs, ex, node, ctx) -> None:
+    """Terminate the processes still running (kill one that is not gone after 10 s), then
+    close the executor, the node and the rclpy context (also used by bench_flood.py)."""
+    import rclpy
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
 def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
             wait: float = 30.0) -> dict:
     """Publish samples at ``rate`` Hz for ``seconds`` once a subscriber is there."""
@@ -141,16 +157,7 @@ def measure(rate: float, seconds: float, scenario_path: str, log_dir: pathlib.Pa
             ex.spin_once(timeout_sec=0.1)
         alive = ident.poll() is None
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        shutdown(procs, ex, node, ctx)
     sent = json.loads(report.read_text())
     warm = next((r for t, r in rss if t >= WARM_UP), rss[0][1])
     return {'rate': rate, 'seconds': seconds, **sent, 'alive': alive,
