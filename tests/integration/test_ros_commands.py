@@ -60,14 +60,14 @@ def ros(live, *args, timeout=60.0, env_domain=None) -> subprocess.CompletedProce
 
 
 def listing(live, *args, shows=(), **kw) -> subprocess.CompletedProcess:
-    """A listing command, run again (at most 5 times) until its output names ``shows``.
+    """A listing command, run again (at most 20 times) until its output names ``shows``.
 
     Without a daemon each command discovers the graph anew in its ``--spin-time``; on a
     loaded machine a participant's first announcements can go unanswered for a few seconds
     (the case ros2cli's daemon exists for). A test compares a listing only once the command
     has discovered the nodes this module started.
     """
-    for _ in range(5):
+    for _ in range(20):
         result = ros(live, *args, **kw)
         assert result.returncode == 0, result.stderr
         if all(name in result.stdout for name in shows):
