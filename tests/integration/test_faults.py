@@ -299,7 +299,10 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
             assert np.array_equal(est.G.ravel(), np.array(seen[k].g)), k
             assert np.array_equal(est.y, np.array(seen[k].y)), k
             checked += 1
-    assert checked >= 0.9 * (total - first_new), (checked, total - first_new)
+    # the test may match the new identifier late (a loaded machine: seconds), but from its
+    # first estimate received on none is lost (a reliable reader deeper than the run), so
+    # every one from there to the last was checked
+    assert seen and checked == total - min(seen), (checked, min(seen), total)
     print(f'killed at estimate {killed_at}, resumed from {resumed}, first new sample '
           f'{first_new}: {missed} samples missed; {checked} estimates after the restart '
           f'reproduced bit for bit; plant simulator: '
