@@ -478,8 +478,10 @@ def _ended(procs, monitor, total, role):
 
 
 #: s without a new estimate after the plant has finished before a run stops waiting for the
-#: rest (they will not come: the run is then incomplete, and says so)
-ESTIMATE_SILENCE = 5.0
+#: rest (they will not come: the run is then incomplete, and says so). A lost datagram of a
+#: reliable topic is repaired after the writer's next heartbeat (Fast DDS: every 3 s), so a
+#: few of those on a loaded machine must fit in it
+ESTIMATE_SILENCE = 15.0
 
 
 def _watch(procs, monitor, total, timeout, t_start, stop, view, ended=None) -> None:

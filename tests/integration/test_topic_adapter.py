@@ -138,7 +138,11 @@ def test_receive_time_and_a_stale_signal_counted_as_missed(graph, procs, tmp_pat
 
     assert graph.spin_until(missed, 30.0), procs.log('topic_adapter')
     values = missed()
-    assert int(values['missed[stale: F]']) == int(values['samples_missed'])
+    # F went stale and is counted so; on a loaded machine this test's own 100 Hz timer runs
+    # late too, so p can be stale as well: the reasons add up to the samples missed
+    reasons = {k: int(v) for k, v in values.items() if k.startswith('missed[')}
+    assert reasons.get('missed[stale: F]', 0) > 0, values
+    assert sum(reasons.values()) == int(values['samples_missed']), values
     # while both came, the samples are the values sent at about the same time
     for s in got['samples']:
         assert s.u[0] <= 0.0 and abs(s.x[0] + s.u[0]) <= 6.0
