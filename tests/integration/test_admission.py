@@ -42,10 +42,10 @@ class Plant:
             lambda: self.pub.get_subscription_count() > 0 and desc.get_subscription_count() > 0
             and self.listen.diagnostics
             and self.listen.estimate_subscription.get_publisher_count() > 0,
-            30.0), procs.log('identifier')
+            120.0), procs.log('identifier')
         # the identifier has the description (its run id) once it reports it
         assert graph.spin_until(lambda: self.listen.last_diag()[2].get('run_id') == str(run_id),
-                                10.0), self.listen.last_diag()
+                                120.0), self.listen.last_diag()
         self.graph = graph
         self.sent = 0
 

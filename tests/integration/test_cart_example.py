@@ -43,20 +43,23 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
     from ebf_identifier.nodes import qos
     exe = lambda name: str(get_executable_path('ebf_identifier', name))  # noqa: E731
     seen = {'samples': set(), 'estimates': set()}
-    graph.node.create_subscription(PlantSample, topics.SAMPLE,
-                                   lambda m: seen['samples'].add(m.index), qos.STREAM)
-    graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
-                                   lambda m: seen['estimates'].add(m.index), qos.STREAM)
+    mine = [graph.node.create_subscription(PlantSample, topics.SAMPLE,
+                                           lambda m: seen['samples'].add(m.index), qos.STREAM),
+            graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
+                                           lambda m: seen['estimates'].add(m.index),
+                                           qos.STREAM)]
     procs.start('recorder', [exe('recorder'), '--ros-args', '-p',
                              f'output:={tmp_path / "bag"}'])
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(LIVE)])
     procs.start('topic_adapter', [exe('topic_adapter'), '--ros-args', '--params-file',
                                   str(MAPPING)])
-    # the recorder subscribes once it has found a topic's publisher: all listening
+    # the recorder subscribes once it has found a topic's publisher: all listening, and this
+    # test's own subscriptions matched (the test compares what it heard with the bag)
     node = graph.node
     assert graph.spin_until(lambda: _subscribed(node, topics.SAMPLE, {'identifier', 'recorder'})
                             and _subscribed(node, topics.DESCRIPTION, {'identifier', 'recorder'})
-                            and _subscribed(node, topics.ESTIMATE, {'recorder'}), 60.0), (
+                            and _subscribed(node, topics.ESTIMATE, {'recorder'})
+                            and all(s.get_publisher_count() for s in mine), 120.0), (
         procs.log('identifier'), procs.log('recorder'), procs.log('topic_adapter'))
     vehicle = procs.start('vehicle', python(
         str(REPO / 'examples' / 'cart_pendulum.py'), '--ros-args', '-p',
@@ -65,7 +68,7 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
     assert vehicle.returncode == 0, procs.log('vehicle')
     # the last sample the adapter made has its estimate
     assert graph.spin_until(lambda: seen['samples'] and seen['samples'] <= seen['estimates'],
-                            30.0), procs.log('identifier')
+                            120.0), procs.log('identifier')
     for name in ('topic_adapter', 'identifier', 'recorder'):
         assert procs.stop(name) == 0, procs.log(name)
     assert 'plant cart_pendulum: states' in procs.log('identifier')

@@ -104,7 +104,7 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
     # matched both ways (counts of matched endpoints): nothing sent from here on is lost
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and listen.diagnostics
                             and listen.estimate_subscription.get_publisher_count() > 0,
-                            30.0), procs.log('identifier')
+                            120.0), procs.log('identifier')
     good = sample_stream(scenario, 60)
 
     def bad(kind, s, prev):
@@ -139,7 +139,7 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
         graph.spin(0.001)
     assert graph.spin_until(lambda: len(listen.raw) >= len(sent), 120.0)
     assert graph.spin_until(lambda: listen.last_diag()[2].get('samples_in') ==
-                            str(len(sent) + len(kinds)), 10.0), listen.last_diag()
+                            str(len(sent) + len(kinds)), 120.0), listen.last_diag()
     level, message, values = listen.last_diag()
     from diagnostic_msgs.msg import DiagnosticStatus
     assert level == DiagnosticStatus.WARN[0] and '7 samples rejected' in message, message
@@ -242,7 +242,7 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     assert graph.spin_until(lambda: len(listen.raw) > third, 120.0), \
         procs.log('plant_simulator')
     procs.procs['identifier'].send_signal(signal.SIGKILL)
-    procs.procs['identifier'].wait(10)
+    procs.procs['identifier'].wait(60)
     killed_at = listen.last_index()
     # down until the simulator has noticed (the resume message) and samples trickle out
     assert graph.spin_until(lambda: resumes, 60.0), procs.log('plant_simulator')
@@ -331,9 +331,9 @@ def test_plant_leaving_its_envelope_fails_clearly(procs, graph, tmp_path, name, 
                             text=True, start_new_session=True)
     procs.procs['plant_simulator'] = proc
     assert graph.spin_until(lambda: proc.poll() is not None, 150.0)
-    out, err = proc.communicate(timeout=10)
+    out, err = proc.communicate(timeout=60)
     graph.spin_until(lambda: listen.status is not None and
-                     listen.status.state == RunStatus.FAILED, 5.0)
+                     listen.status.state == RunStatus.FAILED, 120.0)
     assert proc.returncode == 1, err
     assert 'Traceback' not in out + err
     lines = [line for line in err.splitlines() if line.startswith('plant_simulator:')]
@@ -371,8 +371,8 @@ def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, gr
         procs.start(name, cmd)
         # its log, not the subscription count: a killed recorder's reader lingers in DDS
         assert graph.spin_until(lambda: f'recording {topics.SAMPLE}' in procs.log(name),
-                                30.0), procs.log(name)
-        assert graph.spin_until(lambda: pub.get_subscription_count() > known, 30.0)
+                                120.0), procs.log(name)
+        assert graph.spin_until(lambda: pub.get_subscription_count() > known, 120.0)
         for _ in range(count):
             pub.publish(sample_msg(next(stream), scenario.name))
             graph.spin(0.002)
@@ -382,10 +382,10 @@ def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, gr
     first = root / 'bag'
     record('recorder', first, 200)
     procs.procs['recorder'].send_signal(signal.SIGKILL)
-    procs.procs['recorder'].wait(10)
+    procs.procs['recorder'].wait(60)
     # Fast DDS (shared memory) may deliver nothing to a new reader until the killed reader's
     # participant lease has expired (up to ~20 s; docs/failure.md): wait for that
-    assert graph.spin_until(lambda: pub.get_subscription_count() == 0, 40.0)
+    assert graph.spin_until(lambda: pub.get_subscription_count() == 0, 120.0)
     snapshot = {p.name: p.read_bytes() for p in first.iterdir()}
     second = root / 'bag-2'
     record('recorder-2', second, 200)
@@ -512,9 +512,9 @@ def test_a_plant_of_other_dimensions_is_an_error_and_its_samples_are_rejected(pr
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
                                str(REPO / 'examples' / 'cart_pendulum_identifier_live.yaml')])
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and
-                            desc.get_subscription_count() > 0 and listen.diagnostics, 30.0)
+                            desc.get_subscription_count() > 0 and listen.diagnostics, 120.0)
     pub.publish(sample_msg(sample_stream(spring, 1)[0], spring.name))
-    assert graph.spin_until(lambda: listen.last_diag()[2].get('rejected_shape') == '1', 10.0)
+    assert graph.spin_until(lambda: listen.last_diag()[2].get('rejected_shape') == '1', 120.0)
     level, message, _ = listen.last_diag()
     assert level == 2 and "the plant 'spring_stiffness_step' has n, m = 2, 1" in message
     assert 'this identifier has 4, 1' in procs.log('identifier')

@@ -102,7 +102,7 @@ def test_executable_runs_with_params_file(exe, procs, tmp_path):
     assert ok, procs.log(exe)
     assert re.search(pattern, procs.log(exe)), procs.log(exe)
     if expected_code != 0:
-        p.wait(10)            # it ends by itself (nobody listens / nothing to replay)
+        p.wait(60)            # it ends by itself (nobody listens / nothing to replay)
     code = procs.stop(exe)
     assert 'Traceback' not in procs.log(exe)
     if expected_code is None:

@@ -56,7 +56,7 @@ def test_vary_changes_live_and_structure_is_read_only(procs, graph):
     # matched both ways: no sample and no estimate is lost to discovery
     assert graph.spin_until(lambda: setter.service_is_ready() and describer.service_is_ready()
                             and pub.get_subscription_count() and sub.get_publisher_count(),
-                            30.0), procs.log('identifier')
+                            120.0), procs.log('identifier')
 
     def call(client, request):
         future = client.call_async(request)

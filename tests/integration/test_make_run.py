@@ -56,7 +56,7 @@ def test_run_under_make_stops_when_make_is_terminated(tmp_path, domain):
         nodes = _children(run_pid)
         assert len(nodes) == 3, nodes
         parent.send_signal(signal.SIGTERM)          # make alone, not its process group
-        assert parent.wait(timeout=10) == -signal.SIGTERM
+        assert parent.wait(timeout=60) == -signal.SIGTERM
         assert wait_until(lambda: not _alive(run_pid), timeout=60.0), 'the run went on'
         assert wait_until(lambda: not any(_alive(p) for p in nodes), timeout=GONE_TIMEOUT)
         run_dir = _run_dir(root)

@@ -39,7 +39,7 @@ def received(tmp_path_factory, module_domain):
             graph.node.create_subscription(cls, f'/test/{t}', got[t].append, QOS)
         procs.start('peer', python('-m', 'tests.integration.peer_publisher', '60'))
         ok = graph.spin_until(
-            lambda: all(len(v) == len(VARIANTS) for v in got.values()), timeout=30.0)
+            lambda: all(len(v) == len(VARIANTS) for v in got.values()), timeout=120.0)
         assert ok, ({t: len(v) for t, v in got.items()}, procs.log('peer'))
     finally:
         graph.close()

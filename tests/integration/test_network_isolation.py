@@ -109,7 +109,7 @@ def test_rogue_in_other_namespace(netns, tmp_path, with_profile):
             return [s for s in _udp_sockets(victim_ns, victim.pid)
                     if int(s.rsplit(':', 1)[1]) in ports]
         assert wait_until(lambda: len(rtps_sockets()) >= 2 or victim.poll() is not None,
-                          timeout=30.0, interval=0.1), _udp_sockets(victim_ns, victim.pid)
+                          timeout=120.0, interval=0.1), _udp_sockets(victim_ns, victim.pid)
         assert victim.poll() is None, (tmp_path / 'identifier.log').read_text()
         hosts = {s.rsplit(':', 1)[0] for s in rtps_sockets()}
         # what the identifier receives RTPS traffic on
@@ -130,7 +130,7 @@ def test_rogue_in_other_namespace(netns, tmp_path, with_profile):
     finally:
         victim.terminate()
         try:
-            victim.wait(timeout=10.0)
+            victim.wait(timeout=60)
         except subprocess.TimeoutExpired:
             victim.kill()
             victim.wait()

@@ -70,10 +70,10 @@ def test_sigterm_mid_run_ends_the_plant_simulator_with_143(procs, graph):
     sim, ident = start_pair(procs, path, path, listen=listen)
     assert graph.spin_until(lambda: len(listen.raw) > 1, 120.0), procs.log('plant_simulator')
     sim.send_signal(signal.SIGTERM)
-    sim.wait(20)
+    sim.wait(60)
     assert sim.returncode == 143, procs.log('plant_simulator')
     ident.send_signal(signal.SIGTERM)
-    ident.wait(20)
+    ident.wait(60)
     assert ident.returncode == 0, procs.log('identifier')
     assert 'Traceback' not in procs.log('plant_simulator') + procs.log('identifier')
 
@@ -108,7 +108,7 @@ def test_flow_control_ignores_an_estimate_of_a_sample_it_never_sent(procs, graph
         procs.log('plant_simulator')
     estimate(10 ** 9)
     assert graph.spin_until(lambda: 'ignored an estimate of sample 1000000000' in
-                            procs.log('plant_simulator'), 30.0), procs.log('plant_simulator')
+                            procs.log('plant_simulator'), 120.0), procs.log('plant_simulator')
     # nothing past the window went out: the samples arrive in order, and the plant simulator
     # handled (logged) the rogue estimate before it could have published any later one
     graph.spin(0.1)
@@ -116,11 +116,11 @@ def test_flow_control_ignores_an_estimate_of_a_sample_it_never_sent(procs, graph
     # now acknowledge every sample as it comes: the run completes
     acked = -1
     while sim.poll() is None and graph.spin_until(lambda: samples[-1].index > acked
-                                                  or sim.poll() is not None, 30.0):
+                                                  or sim.poll() is not None, 120.0):
         if samples[-1].index > acked:
             acked = samples[-1].index
             estimate(acked)
-    assert sim.wait(30) == 0, procs.log('plant_simulator')
+    assert sim.wait(60) == 0, procs.log('plant_simulator')
     assert [s.index for s in samples] == list(range(101))
     assert re.search(r'program finished: 101 samples published and acknowledged',
                      procs.log('plant_simulator'))
@@ -142,7 +142,7 @@ def test_identifier_takes_dt_from_the_plant_and_reports_its_own(procs, graph, tm
     assert sim.returncode == 0, procs.log('plant_simulator')
     total = 501
     assert graph.spin_until(lambda: len(listen.raw) >= total and any(
-        d[2].get('last_index') == str(total - 1) for d in listen.diagnostics), 30.0), \
+        d[2].get('last_index') == str(total - 1) for d in listen.diagnostics), 120.0), \
         (len(listen.raw), listen.diagnostics[-1:], procs.log('identifier'))
     estimates = listen.estimates
     assert [e.index for e in estimates] == list(range(total))

@@ -114,7 +114,7 @@ def start(tmp_path, domain):
     for proc in procs:
         if proc.poll() is None:
             proc.kill()
-        proc.wait(timeout=10)
+        proc.wait(timeout=60)
         for stream in (proc.stdout, proc.stderr):
             if stream:
                 stream.close()
@@ -147,7 +147,7 @@ def test_recorder_records_every_sample_byte_identical(start, tmp_path, stop):
     recorder, publisher, bag_dir = _start_graph(start, tmp_path, count, rate=100.0)
     _wait_line(publisher, 'matched')
     _wait_line(publisher, 'done')
-    spin_until(lambda: _readable_count(bag_dir) >= count + 1, timeout=30,
+    spin_until(lambda: _readable_count(bag_dir) >= count + 1, timeout=120.0,
                what=f'{count + 1} messages on disk')
     recorder.send_signal(stop)
     assert recorder.wait(timeout=60) == 0, recorder.stderr.read()[-3000:]

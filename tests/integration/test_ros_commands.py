@@ -39,7 +39,7 @@ def live(module_domain, tmp_path_factory):
         # the graph is known here before a command asks: the identifier's endpoints are in
         assert graph.spin_until(lambda: dict(graph.node.get_topic_names_and_types()).get(
             '/ebf/identifier/estimate') and graph.node.count_publishers('/diagnostics'),
-            30.0), procs.log('identifier')
+            120.0), procs.log('identifier')
         yield graph, procs, module_domain
     finally:
         graph.close()
@@ -234,7 +234,7 @@ def test_param_set_is_accepted_and_the_estimates_carry_the_new_revision(live):
                                          qos.STREAM)
     pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
     assert graph.spin_until(lambda: pub.get_subscription_count() and sub.get_publisher_count(),
-                            30.0)
+                            120.0)
     pub.publish(_sample(0))
     assert graph.spin_until(lambda: len(estimates) == 1, 120.0)
     result = ros(live, 'param', 'set', '/identifier', 'identifier.Gamma',

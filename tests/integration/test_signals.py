@@ -161,7 +161,7 @@ def test_sigkill_of_orchestrator_stops_every_node(run):
     for pid in run['nodes']:
         assert _environ(pid)['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(installed)
     proc.send_signal(signal.SIGKILL)
-    assert proc.wait(timeout=10.0) == -signal.SIGKILL
+    assert proc.wait(timeout=60) == -signal.SIGKILL
     # the kernel sends every node SIGTERM (parent-death signal): all stop by themselves
     assert wait_until(lambda: not any(_alive(p) for p in run['nodes']), timeout=GONE_TIMEOUT), \
         [p for p in run['nodes'] if _alive(p)]

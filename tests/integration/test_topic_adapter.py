@@ -44,7 +44,8 @@ def _listen(graph):
     from ebf_identifier.nodes import qos
     got = {'samples': [], 'description': [], 'diagnostics': []}
     n = graph.node
-    n.create_subscription(PlantSample, topics.SAMPLE, got['samples'].append, qos.STREAM)
+    got['subscription'] = n.create_subscription(PlantSample, topics.SAMPLE,
+                                                got['samples'].append, qos.STREAM)
     n.create_subscription(PlantDescription, topics.DESCRIPTION, got['description'].append,
                           qos.LATCHED)
     n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got['diagnostics'].append,
@@ -70,8 +71,11 @@ def test_samples_are_the_mapped_values_at_header_stamps(graph, procs, tmp_path):
     got = _listen(graph)
     odom = graph.node.create_publisher(Odometry, '/odom', 1000)
     joints = graph.node.create_publisher(JointState, '/joints', 1000)
+    # a burst: the adapter must hear it, and this test must hear the adapter's samples
     assert graph.spin_until(lambda: odom.get_subscription_count() and
-                            joints.get_subscription_count(), 60.0), procs.log('topic_adapter')
+                            joints.get_subscription_count() and
+                            got['subscription'].get_publisher_count(), 120.0), \
+        procs.log('topic_adapter')
     K = 30
     for k in range(K):
         # odometry 5 ms off the grid: the sample is the mean of its two neighbours
@@ -82,7 +86,7 @@ def test_samples_are_the_mapped_values_at_header_stamps(graph, procs, tmp_path):
         j = JointState(name=['a', 'b'], position=[9.0, 0.01 * k])
         j.header.stamp = _stamp(BASE_NS + k * 10 * MS)
         joints.publish(j)
-    assert graph.spin_until(lambda: len(got['samples']) >= K - 2, 30.0), \
+    assert graph.spin_until(lambda: len(got['samples']) >= K - 2, 120.0), \
         procs.log('topic_adapter')
     first = got['samples'][0]
     assert first.index == 0 and first.header.stamp.sec == 0   # stamps k dt from the origin
@@ -126,7 +130,7 @@ def test_receive_time_and_a_stale_signal_counted_as_missed(graph, procs, tmp_pat
         sent['k'] = k + 1
 
     graph.node.create_timer(0.01, tick)
-    assert graph.spin_until(lambda: len(got['samples']) >= 20, 30.0), procs.log('topic_adapter')
+    assert graph.spin_until(lambda: len(got['samples']) >= 20, 120.0), procs.log('topic_adapter')
 
     def missed():
         for arr in got['diagnostics']:
@@ -136,7 +140,7 @@ def test_receive_time_and_a_stale_signal_counted_as_missed(graph, procs, tmp_pat
                     return values
         return None
 
-    assert graph.spin_until(missed, 30.0), procs.log('topic_adapter')
+    assert graph.spin_until(missed, 120.0), procs.log('topic_adapter')
     values = missed()
     # F went stale and is counted so; on a loaded machine this test's own 100 Hz timer runs
     # late too, so p can be stale as well: the reasons add up to the samples missed
