@@ -210,8 +210,10 @@ class PlantSimulator(Node):
     # ------------------------------------------------------------------ callbacks
     def on_wait(self):
         """Wait for the subscribers, then start the pacing."""
+        # samples: readers matched to this publisher, not merely discovered ones -- a reliable
+        # reader matched before the first sample loses none of them
         state = self.gate.update(self._now(), {
-            f'on {topics.SAMPLE}': self.count_subscribers(topics.SAMPLE),
+            f'on {topics.SAMPLE}': self.pub_sample.get_subscription_count(),
             f'on {topics.ESTIMATE}': self.count_subscribers(topics.ESTIMATE)})
         if state == WAIT:
             return

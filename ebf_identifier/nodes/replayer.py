@@ -163,8 +163,9 @@ class Replayer(Node):
                 raise UserError(f'{topic_names.SAMPLE} has type '
                                 f'{infos[topic_names.SAMPLE].type}, not {SAMPLE_TYPE}')
             self._sample_cls = message_class(SAMPLE_TYPE)
-            self.create_subscription(message_class(ESTIMATE_TYPE), topic_names.ESTIMATE,
-                                     self._on_estimate, project_qos.STREAM)
+            self._estimates = self.create_subscription(
+                message_class(ESTIMATE_TYPE), topic_names.ESTIMATE, self._on_estimate,
+                project_qos.STREAM)
         self.get_logger().info(
             f'replaying {self.reader.path} ({self.mode}'
             + (f', rate {self.rate:g}' if self.mode == 'timed' else f', window {self.window}')
@@ -236,9 +237,11 @@ class Replayer(Node):
         gate = StartGate({subs: self.wait_subscribers, acks: int(self.mode == 'fast')},
                          settle=self.settle_time, timeout=self.wait_timeout)
         while True:
+            # matched endpoints, not merely discovered ones: a reliable reader matched before
+            # the first message loses none
             state = gate.update(time.monotonic(), {
-                subs: min(self.count_subscribers(t) for t in watched),
-                acks: self.count_publishers(topic_names.ESTIMATE)})
+                subs: min(self._pubs[t].get_subscription_count() for t in watched),
+                acks: (self._estimates.get_publisher_count() if self.mode == 'fast' else 0)})
             if state == GO:
                 return True
             if state == TIMEOUT:
