@@ -37,10 +37,10 @@ identifier that outlives this node identifies a restarted plant as a new run.
 The plant leaving its validity envelope (or becoming non-finite) stops the run before
 that sample is published: status FAILED with the reason, exit code 1.
 
-Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions to the
-sample topic and ``wait_for_estimate_subscribers`` to the estimate topic exist (the
-orchestrator sets them: identifier, monitor, recorder), then ``settle_time`` more seconds for
-DDS matching, or fails after ``wait_timeout``.
+Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions are
+matched to its sample publisher and ``wait_for_estimate_subscribers`` subscriptions to the
+estimate topic exist (the orchestrator sets them: identifier, monitor, recorder), then
+``settle_time`` more seconds for DDS matching, or fails after ``wait_timeout``.
 
 The rules are the ROS-free protocols of :mod:`ebf_identifier.protocols` -- the window is an
 :class:`~ebf_identifier.protocols.AckWindow` (only acknowledgements of samples this node sent
