@@ -43,7 +43,8 @@ held over it.
 Robust laws and identifiability (issue 13): with ``config.law`` on, :func:`.laws.modify`
 changes the update of eq. 30, 31 inside :meth:`Identifier.rhs` (sigma, e1, dead zone,
 projection, normalisation) and :func:`.laws.clip` keeps a projected element in its box after
-each step; with nothing on, neither is called. :attr:`Identifier.monitor`
+each step (:meth:`Identifier.project`; a clip that moved an element restarts the integrator's
+history); with nothing on, neither is called. :attr:`Identifier.monitor`
 (:mod:`.identifiability`) sees every accepted sample and leaves the estimates unchanged, unless
 ``freeze_unexcited`` freezes the elements it reports unexcited (``frozen_g``, ``frozen_h``).
 
@@ -269,6 +270,19 @@ class Identifier:
         out[sl] = self.A @ s[sl] + self.B @ u
         return out
 
+    def project(self, s) -> bool:
+        """Keep the G, H part of the state ``s`` (flat, as :meth:`rhs` takes it) in the
+        projection box, in place (:func:`.laws.clip`); whether an element was moved.
+
+        After every step of the sampled and of the joint integration; the caller restarts
+        its integrator's history when it returns True.
+        """
+        if self.config.robust_law is None:
+            return False
+        n, m = self._n, self._m
+        return clip(self.config.robust_law, s[self._sg].reshape(n, n),
+                    s[self._sh].reshape(n, m))
+
     # ------------------------------------------------------------------ samples
     def _advance(self, index, t_ns, x, u) -> Estimate:
         """Take one checked sample: integrate from the previous one, then evaluate outputs."""
@@ -406,11 +420,9 @@ class Identifier:
         # a runaway overflows quietly here; the guard right after handles it
         with np.errstate(over='ignore', invalid='ignore'):
             self._s = self._integrator.step(fun, t0, self._s, h)
-        if self.config.robust_law is not None:
-            # projection: the state never leaves its box (core.laws)
-            n, m = self._n, self._m
-            clip(self.config.robust_law, self._s[self._sg].reshape(n, n),
-                 self._s[self._sh].reshape(n, m))
+        if self.project(self._s):
+            # the clipped state is not on the path the multistep history describes
+            self._integrator.reset()
 
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m

@@ -41,10 +41,19 @@ This module adds the standard remedies of that chapter, each on a group of eleme
 
       thetadot = 0   if (theta >= hi and g > 0) or (theta <= lo and g < 0),   else g
 
-  and after every step theta is clipped into the box, so it never leaves it. With theta* in
-  the box, the update is removed only where ``theta~ g >= 0`` (theta at a bound and pointing
-  out), i.e. where the term ``theta~ thetadot / gamma`` of Vdot was >= 0, so ``Vdot`` is
-  unchanged or smaller: the Lyapunov property of eq. 15 holds, and theta is bounded by the box.
+  With theta* in the box, the update is removed only where ``theta~ g >= 0`` (theta at a
+  bound and pointing out), i.e. where the term ``theta~ thetadot / gamma`` of Vdot was >= 0,
+  so ``Vdot`` is unchanged or smaller: the Lyapunov property of eq. 15 holds, and theta is
+  bounded by the box. A step of finite length can still carry theta past a bound (the
+  derivative is zeroed only once theta is there), so after every step, of the sampled and of
+  the joint integration alike, theta is clipped into the box (:func:`clip`). The clip is the
+  projection onto a convex set that contains theta*, in the metric ``sum theta~^2 / gamma``
+  of V (a box is projected element by element in any diagonal metric), so it never increases
+  ``|theta~|``, and V with it: the property holds across the clip too. The clipped state is
+  not on the path that a multistep integrator's history (Hamming: four past values and three
+  past derivatives) describes; extrapolating that history from it drives the error up by
+  orders of magnitude, so whenever the clip moves an element the history is restarted (RK4
+  steps from the clipped state, as at the start).
 - **normalisation** (Ioannou & Sun, ch. 8.5, the normalised gradient)::
 
       thetadot = g / m^2,    m^2 = 1 + x^T x + u^T u
@@ -62,7 +71,7 @@ box is never left). :class:`LawConfig` is the validated setting (all off: the th
 :func:`make_law` resolves it against an identifier configuration into a :class:`Law`, or
 ``None`` when nothing is on, in which case the identifier evaluates exactly what it did
 without this module. The joint integration (:func:`~.simulate.run_joint`) uses the same
-right-hand side, so the same modifications, but not the clip after each step.
+right-hand side, so the same modifications, and the same clip after each step.
 """
 
 from dataclasses import dataclass
@@ -307,9 +316,19 @@ def modify(law: Law | None, frozen, Gdot, Hdot, G, H, e, Pe, x, u) -> None:
         Hdot[((H >= hi_h) & (Hdot > 0)) | ((H <= lo_h) & (Hdot < 0))] = 0.0
 
 
-def clip(law: Law | None, G, H) -> None:
-    """Keep G (n, n) and H (n, m) in the projection box, in place (after each step)."""
-    if law is not None and law.box is not None:
-        lo_g, hi_g, lo_h, hi_h = law.box
+def clip(law: Law | None, G, H) -> bool:
+    """Keep G (n, n) and H (n, m) in the projection box, in place (after each step).
+
+    :return: whether an element was outside and has been moved onto its bound; the caller
+        then restarts a multistep integrator's history (:meth:`~.integrators.Hamming.reset`),
+        whose past values and derivatives belong to the unclipped path.
+    """
+    if law is None or law.box is None:
+        return False
+    lo_g, hi_g, lo_h, hi_h = law.box
+    # NaN compares False: a non-finite value is left for the divergence guard
+    out = bool(((G < lo_g) | (G > hi_g)).any() or ((H < lo_h) | (H > hi_h)).any())
+    if out:
         np.clip(G, lo_g, hi_g, out=G)
         np.clip(H, lo_h, hi_h, out=H)
+    return out

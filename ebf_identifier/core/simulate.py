@@ -179,6 +179,9 @@ def run_joint(scenario) -> History:
         x0 = z[:n] - x_ref
         gamma, lam = ident.config.gains(x0, np.asarray(program.u(t0)) - u_ref)
         z = integ.step(lambda t, zz: joint_rhs(t, zz, gamma, lam), t0, z, h)
+        if ident.project(z[n:]):
+            # projection (core.laws): back in the box, and the multistep history restarted
+            integ.reset()
         t_ns = sample_time_ns(k, step_ns)
         x = z[:n] - x_ref
         u = np.asarray(program.u(seconds(t_ns)), dtype=float) - u_ref

@@ -9,12 +9,16 @@ run must respect; the bounds are computed from the run's own signals, not golden
 import numpy as np
 import pytest
 
+from ebf_identifier import robustness as R
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.laws import LawConfig
 from ebf_identifier.core.schema import PARAMETERS
 from ebf_identifier.core.schema import is_live
+from ebf_identifier.core.simulate import run_joint
+from ebf_identifier.core.simulate import run_sampled
+from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.errors import ConfigError
 from ebf_identifier.scenario_io import load_scenario
 
@@ -163,3 +167,72 @@ def test_law_parameters_are_live_and_a_live_change_reaches_the_core():
     ident.set_config(changed.identifier)
     est = ident.update(t, [0.1, 0.0], [0.4])
     assert est.gains_revision == 1 and ident.config.robust_law is not None
+
+
+# ---------------------------------------------------------------- projection on the EBF/STOL
+# Hamming's multistep method on the sinusoid (the thesis's integrator): a clip after a step
+# must restart its history (its past derivatives belong to the unclipped path), and the joint
+# integration must honour the box too. 20 s of the sinusoid: the box binds within seconds.
+EBF_ELEMENTS = (('g11', 0, 0), ('g22', 1, 1), ('g32', 2, 1))
+
+
+def ebf(duration=20.0, **changes):
+    return load_scenario('ebf_sinusoid').with_parameters(**{
+        'simulation.duration': duration, 'identifier.monitor.enabled': False, **changes})
+
+
+def inside(h, lo, hi):
+    return all(np.all((h.G[:, r, c] >= lo[j]) & (h.G[:, r, c] <= hi[j]))
+               for j, (_, r, c) in enumerate(EBF_ELEMENTS))
+
+
+def rms(h):
+    return float(np.sqrt((h.e ** 2).sum(axis=1).mean()))
+
+
+@pytest.fixture(scope='module')
+def ebf_plain():
+    sc = ebf()
+    samples = simulate_plant(sc)
+    return sc, samples, run_sampled(sc, samples)
+
+
+@pytest.mark.parametrize('integration', ['sampled', 'joint'])
+def test_projection_keeps_the_box_and_the_error_on_the_ebf_sinusoid(ebf_plain, integration):
+    sc, samples, plain = ebf_plain
+    # a box that binds: each element's range under the thesis law, a quarter cut off each end
+    # (G0 kept inside, as the law requires)
+    lo, hi = [], []
+    for _, r, c in EBF_ELEMENTS:
+        g = plain.G[:, r, c]
+        a, b = float(g.min()), float(g.max())
+        lo.append(min(float(g[0]), a + 0.25 * (b - a)))
+        hi.append(max(float(g[0]), b - 0.25 * (b - a)))
+    boxed = sc.with_parameters(**{
+        'identifier.law.projection.names': [n for n, _, _ in EBF_ELEMENTS],
+        'identifier.law.projection.min': lo, 'identifier.law.projection.max': hi})
+    if integration == 'sampled':
+        h = run_sampled(boxed, samples)
+    else:
+        plain, h = run_joint(sc), run_joint(boxed)
+    assert not inside(plain, lo, hi) and inside(h, lo, hi)
+    # the box excludes part of each coefficient's path, so the fit is worse, but by a
+    # bounded factor (a clip that leaves the multistep history alone: 1e8 times)
+    assert rms(h) <= 3.0 * rms(plain)
+
+
+def test_projection_under_hamming_keeps_the_noisy_ebf_error_at_the_noise_level():
+    x_sigma = 0.1 * np.array(
+        load_scenario('noisy/ebf_sinusoid_noisy').parameters['sensors.x_sigma'])
+    sc = ebf(**{'sensors.x_sigma': list(x_sigma), 'sensors.seed': 1})
+    samples = simulate_plant(sc)
+    box = R.law_settings('projection', sc, x_sigma, 1.0)
+    ident = sc.with_parameters(**box).make_identifier()
+    h = ident.run(samples['t_ns'], samples['x'], samples['u'])
+    plain = run_sampled(sc, samples)
+    lo, hi = box['identifier.law.projection.min'], box['identifier.law.projection.max']
+    assert inside(h, lo, hi)
+    assert ident.integrator_restarts > 0          # the box was reached and the clip acted
+    # e = y - x_measured cannot be below the noise; a bounded identifier keeps it about there
+    # (and never above the thesis law's, which Hamming's method lets burst on these samples)
+    assert rms(h) <= 2.0 * float(np.linalg.norm(x_sigma)) and rms(h) <= rms(plain)
