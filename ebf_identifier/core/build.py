@@ -46,7 +46,8 @@ MAX_SAMPLES = 10**8
 #: Arguments of the programs -> scenario parameters (the other way round: the keywords).
 PROGRAM_FIELDS = {'amplitude': 'program.amplitude', 't0': 'program.t0',
                   'ramp_time': 'program.ramp_time', 'period': 'program.period',
-                  'index': 'program.input', 'u_target': 'program.target'}
+                  'index': 'program.input', 'u_target': 'program.target',
+                  'cycles': 'program.cycles'}
 
 #: Fields of IdentifierConfig -> scenario parameters (schedules: :func:`_schedule_fields`).
 IDENTIFIER_FIELDS = {

@@ -7,6 +7,7 @@ Every program is a frozen, keyword-only dataclass built around the reference inp
     step        u = u_ref + amplitude                      for t >= t0, u_ref before
     ramp        u = u_ref + amplitude min(max(t, 0) / ramp_time, 1)
     sinusoid    u_i = u_ref_i + amplitude sin(2 pi t / period)   on input ``index``
+                (for ``cycles`` periods, then u_ref; cycles = 0: for ever)
     transition  u = u_ref + (u_target - u_ref) min(max(t, 0) / ramp_time, 1)
 
 Thesis programs: spring step u = 0.4 for t >= 0 (``step``, amplitude 0.4), spring ramp
@@ -185,11 +186,14 @@ class SinusoidProgram(ControlProgram):
         amplitude per input; ``index`` must then be None), input units.
     :param period: s, > 0 (eq. 48: 20 s, i.e. sin(pi t / 10)).
     :param index: the input that varies for a scalar amplitude; None means 0.
+    :param cycles: periods of the sinusoid, after which the input is held at u_ref (where
+        the sine is zero, so u stays continuous); 0: for ever.
     """
 
     amplitude: object
     period: float
     index: int | None = None
+    cycles: int = 0
 
     kind, rules = 'sinusoid', {'amplitude': 'inputs', 'period': 'positive'}
 
@@ -213,10 +217,18 @@ class SinusoidProgram(ControlProgram):
         amplitude.setflags(write=False)
         object.__setattr__(self, 'amplitude', amplitude)
         object.__setattr__(self, 'index', index)
+        if (isinstance(self.cycles, bool) or not isinstance(self.cycles, (int, np.integer))
+                or self.cycles < 0):
+            raise ConfigError(f'expected an integer >= 0, got {self.cycles!r}', field='cycles')
+        object.__setattr__(self, 'cycles', int(self.cycles))
 
     def _values(self, ts):
         # u = u_ref + amplitude sin(2 pi t / period)     (eq. 48: 0.5399 + 0.1 sin(pi t / 10))
-        return self.u_ref + np.sin(2.0 * math.pi * ts / self.period)[:, None] * self.amplitude
+        wave = np.sin(2.0 * math.pi * ts / self.period)
+        if self.cycles:
+            # held at u_ref after the last whole period
+            wave = np.where(ts < self.cycles * self.period, wave, 0.0)
+        return self.u_ref + wave[:, None] * self.amplitude
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
@@ -254,7 +266,7 @@ def make_program(kind: str, *, u_ref, **params) -> ControlProgram:
     :param kind: 'step', 'ramp', 'sinusoid', 'transition' or 'hold'.
     :param u_ref: reference input, absolute, shape (m,).
     :param params: the kind's parameters (step: amplitude, t0; ramp: amplitude, ramp_time;
-        sinusoid: amplitude, period, index; transition: u_target, ramp_time; hold: none).
+        sinusoid: amplitude, period, index, cycles; transition: u_target, ramp_time; hold: none).
     :raises ValueError: unknown kind, unknown or missing parameter (named, with the valid
         ones listed) or an invalid value.
     """

@@ -222,6 +222,8 @@ PROGRAM_PARAMETERS: dict[str, tuple[Parameter, ...]] = {
         _P('program.input', 'integer', 0, 'Zero-based index of the input that varies'),
         _P('program.amplitude', 'double_array', None, 'Amplitude (one value)'),
         _P('program.period', 'double', None, 'Period, s (eq. 48: 20 s)'),
+        _P('program.cycles', 'integer', 0, 'Periods of the sinusoid, then the input is held '
+           'at the reference; 0: for ever'),
     ),
     'transition': (
         _P('program.target', 'double_array', None, 'Absolute inputs at the end of the ramp '

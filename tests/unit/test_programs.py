@@ -26,13 +26,16 @@ U_TARGET = np.array([0.2529, -11.331, 45.0])  # the 120 ft/s target (ebf_model_n
     ('sinusoid', {'amplitude': 0.1, 'period': 20.0}, 10.0, U_REF),
     ('sinusoid', {'amplitude': 2.0, 'period': 4.0, 'index': 2}, 1.0, U_REF + [0, 0, 2.0]),
     ('sinusoid', {'amplitude': [0.1, 1.0, 0.0], 'period': 20.0}, 5.0, U_REF + [0.1, 1.0, 0]),
+    ('sinusoid', {'amplitude': 0.1, 'period': 20.0, 'cycles': 5}, 85.0, U_REF + [0.1, 0, 0]),
+    ('sinusoid', {'amplitude': 0.1, 'period': 20.0, 'cycles': 5}, 105.0, U_REF),
     ('transition', {'u_target': U_TARGET, 'ramp_time': 50.0}, 0.0, U_REF),
     ('transition', {'u_target': U_TARGET, 'ramp_time': 50.0}, 25.0, (U_REF + U_TARGET) / 2),
     ('transition', {'u_target': U_TARGET, 'ramp_time': 50.0}, 50.0, U_TARGET),
     ('transition', {'u_target': U_TARGET, 'ramp_time': 50.0}, 80.0, U_TARGET),
 ], ids=['hold', 'step-at-0', 'step-before-t0', 'step-at-t0', 'step-vector', 'ramp-before',
         'ramp-quarter', 'ramp-after', 'ramp-vector', 'eq48-t5', 'eq48-t15', 'eq48-t10',
-        'sinusoid-index', 'sinusoid-vector', 'transition-start', 'transition-mid',
+        'sinusoid-index', 'sinusoid-vector', 'sinusoid-last-cycle', 'sinusoid-held',
+        'transition-start', 'transition-mid',
         'transition-end', 'transition-held'])
 def test_program_values(kind, params, t, expected):
     program = make_program(kind, u_ref=U_REF, **params)
@@ -90,11 +93,13 @@ def test_continuity_at_ramp_time(kind, params):
     ('sinusoid', {'amplitude': 0.1, 'period': -2.0}, r'period'),
     ('sinusoid', {'amplitude': 0.1, 'period': 2.0, 'index': 3}, r'index.*0\.\.2'),
     ('sinusoid', {'amplitude': [0.1, 0, 0], 'period': 2.0, 'index': 0}, r'index.*None'),
+    ('sinusoid', {'amplitude': 0.1, 'period': 2.0, 'cycles': -1}, r'cycles.*>= 0, got -1'),
     ('transition', {'u_target': [1.0], 'ramp_time': 50.0}, r'u_target: expected 3 values '
                                                            r'\(one per input\), got 1'),
     ('step', {'amplitude': float('nan')}, r'amplitude.*finite'),
 ], ids=['unknown-kind', 'unknown-param', 'missing-param', 'hold-param', 'ramp-time',
-        'amplitude-shape', 'period', 'index-range', 'index-with-vector', 'target-shape',
+        'amplitude-shape', 'period', 'index-range', 'index-with-vector', 'cycles',
+        'target-shape',
         'nan'])
 def test_make_program_rejects(kind, params, match):
     with pytest.raises(ValueError, match=match):
