@@ -37,7 +37,8 @@ test-integration: setup
 reproduce: setup
 	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
 
-## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (~10 min).
+## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (2 processes,
+## 5 to 30 min: about 10 min of CPU time per process).
 robustness: setup
 	@$(ENV) python -m ebf_identifier robustness --out $(OUT)/robustness --doc docs/robustness.md
 
