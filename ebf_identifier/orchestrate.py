@@ -323,7 +323,6 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     roles.check_role(role)
     if discovery is None:
         discovery = Discovery('localhost' if localhost_only else 'subnet')
-    localhost_only = discovery.loopback_only
     remote = roles.parse_wait_for(None if wait_for is None else ','.join(wait_for), role, mode)
     record = record and role in ('all', 'recorder')
     path = find_scenario(scenario_path).resolve()
@@ -339,15 +338,7 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
     run_dir = _new_run_dir(pathlib.Path(out_root).absolute(),
                            scenario.name if role == 'all' else f'{scenario.name}-{role}')
     shutil.copyfile(path, run_dir / 'scenario.yaml')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
-    discovery.apply(env)
-    discovery.apply(os.environ)
-    _choose_fastdds_profile(env, localhost_only)
-    # the monitor (this process) reads it too, when its participant is created
-    if 'FASTRTPS_DEFAULT_PROFILES_FILE' in env:
-        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = env['FASTRTPS_DEFAULT_PROFILES_FILE']
-    else:
-        os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
+    env = node_environment(domain_id, discovery)
     params = ['--ros-args', '--params-file', str(path)]
     procs = NodeProcesses(env, run_dir / 'logs', STOP_TIMEOUT)
     bag = run_dir / scenario.name if record else None
@@ -416,6 +407,23 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                      estimate_times=np.array(monitor.estimate_times), stopped_by=stop.signum,
                      samples_total=scenario.samples_total, collected=len(data['index']),
                      role=role, role_summary=summary)
+
+
+def node_environment(domain_id: int, discovery: Discovery) -> dict:
+    """The environment of a run's nodes: domain, discovery, Fast DDS profile.
+
+    The discovery settings and the profile are also set in this process's environment: the
+    monitor reads them when its participant is created.
+    """
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
+    discovery.apply(env)
+    discovery.apply(os.environ)
+    _choose_fastdds_profile(env, discovery.loopback_only)
+    if 'FASTRTPS_DEFAULT_PROFILES_FILE' in env:
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = env['FASTRTPS_DEFAULT_PROFILES_FILE']
+    else:
+        os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
+    return env
 
 
 def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,

@@ -110,10 +110,13 @@ def decode(reader: BagReader, msg: Any, position: int, cls: type,
                        f'{lines[0] if lines else type(exc).__name__}') from None
 
 
-def history_from_bag(bag: 'os.PathLike[str] | str | BagReader') -> BagHistory:
+def history_from_bag(bag: 'os.PathLike[str] | str | BagReader',
+                     namespace: str = '') -> BagHistory:
     """The run recorded in a bag (``/ebf/plant/sample`` and ``/ebf/identifier/estimate``).
 
     :param bag: a bag directory, an ``.mcap`` file or an open :class:`BagReader`.
+    :param namespace: the nodes' namespace (a fleet member's, ``'/fleet/p1'``: its
+        ``/fleet/p1/ebf/plant/sample`` ...); ``''``: the root namespace.
     :raises BagError: (one line, naming the bag) unreadable, types not installed, no sample
         with an estimate, or a message whose lengths disagree.
     """
@@ -121,10 +124,12 @@ def history_from_bag(bag: 'os.PathLike[str] | str | BagReader') -> BagHistory:
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
     reader = bag if isinstance(bag, BagReader) else BagReader(bag)
-    reader.require_types([topics.SAMPLE, topics.ESTIMATE])
+    sample_topic = topics.in_namespace(topics.SAMPLE, namespace)
+    estimate_topic = topics.in_namespace(topics.ESTIMATE, namespace)
+    reader.require_types([sample_topic, estimate_topic])
     samples, estimates = [], []
-    for msg in reader.messages([topics.SAMPLE, topics.ESTIMATE]):
-        if msg.topic == topics.SAMPLE:
+    for msg in reader.messages([sample_topic, estimate_topic]):
+        if msg.topic == sample_topic:
             samples.append(decode(reader, msg, len(samples), PlantSample, deserialize_message))
         else:
             estimates.append(decode(reader, msg, len(estimates), IdentifierEstimate,

@@ -9,6 +9,9 @@ results, exit 143).
 Across hosts (docs/distributed.md): ``--role`` starts one part of the graph
 (:mod:`ebf_identifier.roles`), ``--discovery`` and ``--peers`` say where the nodes look for
 each other (:mod:`ebf_identifier.discovery`), ``--wait-for`` what the plant role waits for.
+A fleet on one machine: ``--fleet N`` runs N plant/identifier pairs in the namespaces
+``/fleet/p1`` .. ``/fleet/pN``, each its own variation of the scenario, with one recorder
+(:mod:`ebf_identifier.fleet`).
 """
 
 import os
@@ -57,6 +60,10 @@ def add_arguments(parser):
     parser.add_argument('--wait-for', default=None, metavar='ROLE,ROLE',
                         help='--role plant: the roles run on other hosts, which the plant '
                              'waits for before its first sample (default identifier,recorder)')
+    parser.add_argument('--fleet', type=int, default=None, metavar='N',
+                        help='N plant/identifier pairs side by side, in the namespaces '
+                             '/fleet/p1 .. /fleet/pN, each its own variation of the scenario, '
+                             'one recorder for all; a summary row per member')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
     parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_ADDRESS, default=None,
@@ -84,6 +91,8 @@ def main(args) -> int:
         raise UserError(f'--no-record: only with --role all (the recorder role is what '
                         f'records), got --role {args.role}')
     wait_for = None if args.wait_for is None else tuple(args.wait_for.split(','))
+    if args.fleet is not None:
+        return _fleet(args, discovery)
     try:
         result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                               domain_id=args.domain_id, record=not args.no_record,
@@ -116,6 +125,40 @@ def main(args) -> int:
             out = report.write_report(result.results, result.run_dir / 'report')
             _print(f'report:     {out}')
     return 0
+
+
+def _fleet(args, discovery) -> int:
+    """``run --fleet N``: run, print the summary with a row per member (also written to
+    ``summary.txt``); exit 1 if a member's data are not whole, 128 + signal after a signal.
+
+    :raises UserError: an option that a fleet does not take, naming it.
+    """
+    from ebf_identifier.fleet import format_fleet
+    from ebf_identifier.fleet import run_fleet
+    for given, option in ((args.role != 'all', f'--role {args.role}'),
+                          (args.wait_for is not None, '--wait-for'),
+                          (args.foxglove is not None, '--foxglove')):
+        if given:
+            raise UserError(f'--fleet: not with {option} (a fleet runs every role on this '
+                            f'machine, without the Foxglove bridge)')
+    try:
+        result = run_fleet(args.scenario, args.fleet, mode=args.mode, out_root=args.out,
+                           domain_id=args.domain_id, record=not args.no_record,
+                           discovery=discovery, timeout=args.timeout, echo=_print)
+    except RunFailed as exc:
+        raise RunFailed(one_line_failure(str(exc))) from None
+    lines = [format_fleet(result), f'run folder: {result.run_dir}']
+    if result.bag is not None:
+        lines.append(f'bag:        {result.bag}   (inspect: python -m ebf_identifier info '
+                     f'{result.bag})')
+    lines.append('results:    ' + ', '.join(f'{m.name}/results.npz' for m in result.members
+                                            if m.results is not None))
+    with atomic_write(result.run_dir / 'summary.txt') as fh:
+        fh.write('\n'.join(lines) + '\n')
+    _print('\n' + '\n'.join(lines))
+    if result.stopped_by is not None:
+        return 128 + result.stopped_by
+    return 0 if result.ok else 1
 
 
 def _discovery(args) -> Discovery:

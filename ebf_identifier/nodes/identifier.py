@@ -179,20 +179,20 @@ class IdentifierNode(Node):
         self._lag_max_run = 0.0
         self._lag_sum = 0.0
         self._lag_n = 0
-        self.pub_estimate = self.create_publisher(IdentifierEstimate, topics.ESTIMATE,
-                                                  qos.STREAM)
+        self.pub_estimate = self.create_publisher(
+            IdentifierEstimate, topics.relative(topics.ESTIMATE), qos.STREAM)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
         # the monitor's reports: a companion topic at its own (lower) rate, so the 100 Hz
         # estimates keep their cost and layout (core.identifiability)
-        self.pub_identifiability = self.create_publisher(Identifiability,
-                                                         topics.IDENTIFIABILITY, qos.STREAM)
+        self.pub_identifiability = self.create_publisher(
+            Identifiability, topics.relative(topics.IDENTIFIABILITY), qos.STREAM)
         self._published_report = None
         if self.resume_enabled:
-            self.create_subscription(IdentifierEstimate, RESUME_TOPIC, self.on_resume,
-                                     qos.LATCHED)
-        self.create_subscription(PlantDescription, topics.DESCRIPTION, self.on_description,
-                                 qos.LATCHED)
+            self.create_subscription(IdentifierEstimate, topics.relative(RESUME_TOPIC),
+                                     self.on_resume, qos.LATCHED)
+        self.create_subscription(PlantDescription, topics.relative(topics.DESCRIPTION),
+                                 self.on_description, qos.LATCHED)
         self.sample_reader = SampleReader(self, self._on_sample_info, self._on_sample_rejected,
                                           self._expected)
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -281,7 +281,8 @@ class IdentifierNode(Node):
 
     def _description_pending(self) -> bool:
         """A plant description is offered and has not come yet."""
-        return self.plant_dt is None and self.count_publishers(topics.DESCRIPTION) > 0
+        return (self.plant_dt is None
+                and self.count_publishers(topics.relative(topics.DESCRIPTION)) > 0)
 
     def _process(self, msg: PlantSample):
         try:
@@ -511,7 +512,9 @@ class IdentifierNode(Node):
         if self.dt_mismatch:
             values += [('dt_config', f'{self.scenario.dt!r}'), ('dt_plant', f'{self.plant_dt!r}')]
         status = DiagnosticStatus(
-            level=level, name=f'{self.get_name()}: identifier', message=message,
+            # the node's name with its namespace ('fleet/p1/identifier'; root: 'identifier')
+            level=level, name=f'{self.get_fully_qualified_name().lstrip("/")}: identifier',
+            message=message,
             hardware_id=self.scenario.name,
             values=[KeyValue(key=k, value=str(v)) for k, v in values])
         arr = DiagnosticArray(status=[status])

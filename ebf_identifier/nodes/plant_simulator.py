@@ -129,10 +129,14 @@ class PlantSimulator(Node):
         self.sensors = self.scenario.make_sensors()
         self._sensor_rng = self.sensors.generator()
         self.dropped = 0
-        self.pub_sample = self.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
-        self.pub_desc = self.create_publisher(PlantDescription, topics.DESCRIPTION, qos.LATCHED)
-        self.pub_status = self.create_publisher(RunStatus, topics.STATUS, qos.LATCHED)
-        self.pub_resume = self.create_publisher(IdentifierEstimate, RESUME_TOPIC, qos.LATCHED)
+        # relative names: a namespace (a fleet member's) applies to them (ebf_identifier.topics)
+        rel = topics.relative
+        self.pub_sample = self.create_publisher(PlantSample, rel(topics.SAMPLE), qos.STREAM)
+        self.pub_desc = self.create_publisher(PlantDescription, rel(topics.DESCRIPTION),
+                                              qos.LATCHED)
+        self.pub_status = self.create_publisher(RunStatus, rel(topics.STATUS), qos.LATCHED)
+        self.pub_resume = self.create_publisher(IdentifierEstimate, rel(RESUME_TOPIC),
+                                                qos.LATCHED)
         #: this start's run id, in the description and every sample (a restart is a new run)
         self.run_id = new_run_id()
         self.pub_desc.publish(description_msg(self.scenario, self.sim.plant, self.run_id))
@@ -155,8 +159,8 @@ class PlantSimulator(Node):
         self._t_start = None
         self._tick = None
         if fast:
-            self.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.on_estimate,
-                                     qos.STREAM)
+            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
+                                     self.on_estimate, qos.STREAM)
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
         self.get_logger().info(
@@ -211,8 +215,8 @@ class PlantSimulator(Node):
     def on_wait(self):
         """Wait for the subscribers, then start the pacing."""
         state = self.gate.update(self._now(), {
-            f'on {topics.SAMPLE}': self.count_subscribers(topics.SAMPLE),
-            f'on {topics.ESTIMATE}': self.count_subscribers(topics.ESTIMATE)})
+            f'on {topics.SAMPLE}': self.count_subscribers(topics.relative(topics.SAMPLE)),
+            f'on {topics.ESTIMATE}': self.count_subscribers(topics.relative(topics.ESTIMATE))})
         if state == WAIT:
             return
         self._wait_timer.cancel()
@@ -231,8 +235,8 @@ class PlantSimulator(Node):
         if self.mode == 'realtime':
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
-            self.create_subscription(IdentifierEstimate, topics.ESTIMATE, self.on_estimate,
-                                     qos.STREAM)
+            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
+                                     self.on_estimate, qos.STREAM)
             self._tick = self.create_timer(self.scenario.dt, self.on_tick, clock=self._steady)
             self._watchdog = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
             self.on_tick()

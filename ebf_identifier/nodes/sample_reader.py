@@ -47,8 +47,8 @@ class SampleReader:
 
     def __init__(self, node, on_sample, on_rejected, expect):
         self._on_sample, self._on_rejected, self._expect = on_sample, on_rejected, expect
-        self.subscription = node.create_subscription(PlantSample, topics.SAMPLE, self._on_raw,
-                                                     qos.STREAM, raw=True)
+        self.subscription = node.create_subscription(
+            PlantSample, topics.relative(topics.SAMPLE), self._on_raw, qos.STREAM, raw=True)
 
     def _on_raw(self, data: bytes, info: dict) -> None:
         self._one(data, info)

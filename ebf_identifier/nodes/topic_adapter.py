@@ -110,9 +110,10 @@ class TopicAdapterNode(Node):
         self.described = False
         #: this start of the adapter (PlantDescription.run_id, PlantSample.run_id)
         self.run_id = new_run_id()
-        self.pub_sample = self.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
-        self.pub_description = self.create_publisher(PlantDescription, topics.DESCRIPTION,
-                                                     qos.LATCHED)
+        self.pub_sample = self.create_publisher(PlantSample, topics.relative(topics.SAMPLE),
+                                                qos.STREAM)
+        self.pub_description = self.create_publisher(
+            PlantDescription, topics.relative(topics.DESCRIPTION), qos.LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
         profile = qos_profile(reliability, 'volatile', 100)
