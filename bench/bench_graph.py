@@ -9,8 +9,14 @@
    the orchestrator.
 3. Resident memory of each node against the bare relay (a bare rclpy node).
 
-Goals (issue): p50 latency within 1.5x of the relay's; fast-mode throughput at least half the
-relay's. Run: ``tools/env.sh python bench/bench_graph.py``.
+4. The 100 s flight (``ebf_sinusoid``) with the recorder, fast mode, from the orchestrator:
+   the flight (first to last estimate) and the whole run (start-up and stop included).
+
+Goals, each printed as a ratio measured in this run: p50 latency at most 1.3x the relay's and
+p99 at most 1.2x; whole-graph fast-mode throughput at least 0.6x the relay's; the 100 s
+flight with the recorder in under 6 s (issue 17; the earlier goals were p50 within 1.5x and
+the identifier node's throughput at least 0.5x). Run: ``tools/env.sh python
+bench/bench_graph.py``; where the identifier's time goes: ``bench/profile_identifier.py``.
 """
 
 import os
@@ -139,14 +145,23 @@ def main():
                           record=False, echo=lambda *a: None)
     times = result.estimate_times
     g_rate = (len(times) - 1) / (times[-1] - times[0])
+    recorded = run_scenario('ebf_sinusoid', mode='fast', out_root=tmp / 'runs',
+                            domain_id=DOMAIN, record=True, echo=lambda *a: None)
+    flight = recorded.estimate_times[-1] - recorded.estimate_times[0]
     print('realtime latency at 100 Hz, sample publication -> answer publication (ms)')
     print(f'  bare relay   p50 {r50:6.3f}  p99 {r99:6.3f}  ({rn} samples)')
     print(f'  identifier   p50 {i50:6.3f}  p99 {i99:6.3f}  ({inn} samples)')
-    print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.5), p99 {i99 / r99:.2f}')
+    print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.3), '
+          f'p99 {i99 / r99:.2f} (goal <= 1.2)')
     print('fast mode throughput (samples/s, 8 in flight)')
     print(f'  bare relay                 {r_rate:8.0f}')
-    print(f'  identifier node            {i_rate:8.0f}   ratio {i_rate / r_rate:.2f} (goal >= 0.5)')
-    print(f'  whole graph (orchestrator) {g_rate:8.0f}   ratio {g_rate / r_rate:.2f}')
+    print(f'  identifier node            {i_rate:8.0f}   ratio {i_rate / r_rate:.2f}')
+    print(f'  whole graph (orchestrator) {g_rate:8.0f}   ratio {g_rate / r_rate:.2f} '
+          f'(goal >= 0.6)')
+    print(f'the 100 s flight with the recorder, fast mode ({recorded.estimates} estimates)')
+    print(f'  flight (first to last estimate) {flight:6.2f} s   ratio to the goal of 6 s '
+          f'{flight / 6.0:.2f} (goal < 1)')
+    print(f'  whole run (start-up, stop)      {recorded.elapsed:6.2f} s')
     print('resident memory (MiB)')
     base = mem['bare relay (bare rclpy node)']
     for name, mb in mem.items():

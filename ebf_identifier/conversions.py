@@ -55,7 +55,9 @@ def ns_from_stamp(stamp) -> int:
 
 
 def _f64(values) -> array.array:
-    return array.array('d', np.asarray(values, dtype=float).ravel().tolist())
+    # from the bytes: array's one copy (a list would box every value first; the estimate's
+    # ~15 arrays per sample made this a third of estimate_msg, bench/profile_identifier.py)
+    return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
 def new_run_id() -> int:
@@ -102,10 +104,16 @@ def sample_from_msg(msg: PlantSample, n: int | None = None,
         x=np.array(msg.x, dtype=float), u=np.array(msg.u, dtype=float))
 
 
-def estimate_msg(est: Estimate, frame_id: str) -> IdentifierEstimate:
+def estimate_msg(est: Estimate, frame_id: str,
+                 out: IdentifierEstimate | None = None) -> IdentifierEstimate:
     """A core :class:`~ebf_identifier.core.estimate.Estimate` as a message (its stamp
-    from ``est.t_ns``)."""
-    msg = IdentifierEstimate()
+    from ``est.t_ns``).
+
+    :param out: a message to fill instead of a new one: every field is set, so a publisher
+        may fill one message for every estimate (``publish`` copies it before it returns),
+        without building ~25 default fields per sample.
+    """
+    msg = IdentifierEstimate() if out is None else out
     msg.header.frame_id = frame_id
     msg.n, msg.m = est.n, est.m
     for spec in FIELDS:

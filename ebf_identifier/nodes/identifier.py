@@ -181,6 +181,7 @@ class IdentifierNode(Node):
         self._lag_n = 0
         self.pub_estimate = self.create_publisher(
             IdentifierEstimate, topics.relative(topics.ESTIMATE), qos.STREAM)
+        self._estimate_out = IdentifierEstimate()
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
         # the monitor's reports: a companion topic at its own (lower) rate, so the 100 Hz
@@ -295,7 +296,8 @@ class IdentifierNode(Node):
             return
         self.last_index = sample.index
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
-        self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id))
+        # one message filled for every estimate: publish() has copied it when it returns
+        self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id, self._estimate_out))
         self.estimates_out += 1
         report = self.core.identifiability
         if report is not None and report is not self._published_report:

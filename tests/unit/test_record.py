@@ -247,3 +247,24 @@ def test_crafted_bag_is_refused_in_one_line_naming_the_field(short, tmp_path):
     with pytest.raises(BagError, match=r'bag: estimate 17: gamma_gains has 1 values; '
                                        r'n = 2, m = 1 need 4$'):
         history_from_bag(bag)
+
+
+def test_an_estimate_filled_into_a_used_message_is_the_fresh_message_byte_for_byte():
+    """The identifier fills one message for every estimate: nothing of the one before stays,
+    and the float64 arrays keep every bit (including -0.0 and a NaN's payload). Fields, not
+    serialized bytes: Fast CDR leaves its alignment padding as the buffer had it."""
+    from tests.integration.graph import message_fields    # arrays as their bytes
+    scenario = load_scenario('ebf_sinusoid')
+    core = scenario.make_identifier()
+    s = simulate_plant(scenario.with_parameters(**{'simulation.duration': 0.05}))
+    ests = [core.update(s['t_ns'][k], s['x'][k], s['u'][k], index=k) for k in range(6)]
+    G, e = ests[5].G.copy(), ests[5].e.copy()
+    G[0, 0], e[1] = -0.0, np.frombuffer(np.uint64(0x7ff8dead00000001).tobytes())[0]
+    ests[5] = odd = dataclasses.replace(ests[5], G=G, e=e)
+    used = estimate_msg(ests[0], 'other frame')
+    for est in ests[1:]:
+        fresh = estimate_msg(est, 'frame')
+        assert estimate_msg(est, 'frame', used) is used
+        assert message_fields(used) == message_fields(fresh)
+    assert np.frombuffer(used.g)[0].tobytes() == np.float64(-0.0).tobytes()
+    assert np.frombuffer(used.e)[1].tobytes() == odd.e[1].tobytes()
