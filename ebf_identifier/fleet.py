@@ -433,6 +433,11 @@ def _latencies(member, bag, dt: float) -> None:
         member.lateness_p99 = float(np.percentile(late, 99))
 
 
+def _ms(value: float) -> str:
+    """A latency column: ms, or '-' when unknown (no bag)."""
+    return f'{value:7.2f}' if np.isfinite(value) else f'{"-":>7}'
+
+
 def format_fleet(result: FleetResult) -> str:
     """The fleet's summary: one row per member, then the totals."""
     members = result.members
@@ -448,8 +453,10 @@ def format_fleet(result: FleetResult) -> str:
         rms = {r['state']: r['rms_id'] for r in m.errors}
         lines.append(
             f'  {m.name:7} {m.namespace:11} {m.amplitude:5.2f} {m.seed:4d} {published:>7} '
-            f'{m.estimates:9d} {m.missed:6d} {m.latency_p50:7.2f} {m.latency_p99:7.2f} '
+            f'{m.estimates:9d} {m.missed:6d} {_ms(m.latency_p50)} {_ms(m.latency_p99)} '
             + ' '.join(f'{rms[s]:11.3e}' if s in rms else f'{"-":>11}' for s in states))
+    if result.bag is None:
+        lines.append('  (no bag: no latency; the samples and estimates are the monitor\'s)')
     lines += ['', f'{sum(m.estimates for m in members)} estimates in {result.elapsed:.1f} s '
               f'({result.throughput:.0f} estimates/s, all members together)']
     lines += [f'{m.name}: {m.problem}' for m in members if m.problem]
