@@ -22,6 +22,7 @@ under any flood. A benchmark, not a test: it prints, and exits 0.
 import argparse
 import os
 import pathlib
+import struct
 import subprocess
 import sys
 import tempfile
@@ -36,6 +37,8 @@ DOMAIN = 59
 KINDS = ('nan', 'shape', 'huge')
 #: values in x of a ``huge`` rogue sample (8 MB)
 HUGE = 10**6
+#: offset of the index in the CDR of a sample whose frame_id is ''
+_INDEX_AT = 20
 
 
 def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
@@ -48,6 +51,7 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
 
     from ebf_identifier import topics
     from ebf_identifier.conversions import stamp_from_ns
+    from ebf_identifier.core.cdr_check import serialize
     from ebf_identifier.nodes import qos
 
     rclpy.init()
@@ -55,9 +59,10 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     desc = []
     node.create_subscription(PlantDescription, topics.DESCRIPTION, desc.append, qos.LATCHED)
     pub = node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
-    msg = PlantSample()
+    msg, raw = PlantSample(), None
     if kind == 'huge':     # before the plant: no description, no run id; x_abs of length 2
-        msg.x, msg.u, msg.x_abs, msg.u_abs = np.zeros(HUGE), [0.0], [0.0, 0.0], [0.0]
+        # raw CDR: beyond PlantSample.MAX_STATES, which the message class cannot serialize
+        raw = bytearray(serialize(0, 0, '', np.zeros(HUGE), [0.0], [0.0, 0.0], [0.0]))
     else:
         deadline = time.monotonic() + wait
         while not desc and time.monotonic() < deadline:
@@ -71,9 +76,13 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     sent, t0 = 0, time.monotonic()
     while (now := time.monotonic()) - t0 < seconds:
         while sent < (now - t0) * rate:
-            msg.index = sent
-            msg.header.stamp = stamp_from_ns(sent)
-            pub.publish(msg)
+            if raw is not None:
+                struct.pack_into('<Q', raw, _INDEX_AT, sent)   # frame_id '': index at 20
+                pub.publish(bytes(raw))
+            else:
+                msg.index = sent
+                msg.header.stamp = stamp_from_ns(sent)
+                pub.publish(msg)
             sent += 1
         time.sleep(0.0005)
     print(f'flood: {sent} {kind} samples in {time.monotonic() - t0:.2f} s', flush=True)

@@ -21,6 +21,7 @@ from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import RunStatus
+from ebf_identifier_msgs.msg import SampleHeader
 import numpy as np
 
 from ebf_identifier.core.admission import SampleRejected
@@ -31,12 +32,18 @@ from ebf_identifier.core.identifiability import regressor_names
 from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.errors import UserError
 
-__all__ = ['MessageError', 'description_msg', 'estimate_from_msg', 'estimate_msg',
+__all__ = ['MAX_FRAME_ID', 'MAX_INPUTS', 'MAX_STATES', 'MessageError', 'check_sample_bounds',
+           'description_msg', 'estimate_from_msg', 'estimate_msg',
            'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
            'status_msg']
 
 #: the stamp is the header's, not a field of its own
 _STAMP = 'header.stamp'
+#: PlantSample's bounds (msg_defs/msg/PlantSample.msg, SampleHeader.msg): most states n,
+#: inputs m and bytes of frame_id (UTF-8) a sample can carry
+MAX_STATES = PlantSample.MAX_STATES
+MAX_INPUTS = PlantSample.MAX_INPUTS
+MAX_FRAME_ID = SampleHeader.MAX_FRAME_ID
 
 
 class MessageError(UserError, ValueError):
@@ -64,9 +71,32 @@ def new_run_id() -> int:
     return int.from_bytes(os.urandom(8), 'little') or 1
 
 
+def check_sample_bounds(n: int, m: int, frame_id: str = '', what: str = 'a sample') -> None:
+    """Refuse dimensions or a name that a ``PlantSample`` cannot carry (its bounds,
+    :data:`MAX_STATES`, :data:`MAX_INPUTS`, :data:`MAX_FRAME_ID`; docs/failure.md, "Floods").
+
+    :param what: what has these dimensions, for the message (e.g. ``'scenario spring'``).
+    :raises MessageError: one line naming the value and the bound.
+    """
+    if n > MAX_STATES or m > MAX_INPUTS:
+        raise MessageError(f'{what}: n = {n} states and m = {m} inputs, but a PlantSample '
+                           f'carries at most {MAX_STATES} and {MAX_INPUTS} '
+                           '(PlantSample.MAX_STATES, MAX_INPUTS)')
+    size = len(frame_id.encode())
+    if size > MAX_FRAME_ID:
+        raise MessageError(f'{what}: name {frame_id[:40]!r}... has {size} bytes, but a '
+                           f'PlantSample carries at most {MAX_FRAME_ID} '
+                           '(SampleHeader.MAX_FRAME_ID)')
+
+
 def sample_msg(sample, frame_id: str, run_id: int = 0) -> PlantSample:
     """A core :class:`~ebf_identifier.core.simulate.PlantSample` as a message of run
-    ``run_id`` (0: unspecified)."""
+    ``run_id`` (0: unspecified).
+
+    :raises MessageError: beyond the bounds of the message (:func:`check_sample_bounds`).
+    """
+    check_sample_bounds(len(sample.x), len(sample.u), frame_id,
+                        f'sample {int(sample.index)}')
     msg = PlantSample()
     msg.header.stamp = stamp_from_ns(sample.t_ns)
     msg.header.frame_id = frame_id

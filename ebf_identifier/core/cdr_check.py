@@ -34,7 +34,7 @@ import numpy as np
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
 
-__all__ = ['SampleBytes', 'parse', 'precheck']
+__all__ = ['SampleBytes', 'parse', 'precheck', 'serialize']
 
 #: Encapsulation identifiers (the first two bytes) of classic CDR, by byte order.
 _ENCAPSULATION = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -139,3 +139,32 @@ def precheck(data, n: int, m: int, current_run: int = 0) -> None:
         buf, order, index, _, run_id, (x, u, x_abs, u_abs) = layout
         check_early(index, _view(buf, order, x), _view(buf, order, u), n, m, run_id=run_id,
                     current_run=current_run, x_abs_len=x_abs[1], u_abs_len=u_abs[1])
+
+
+def serialize(index: int, t_ns: int, frame_id: str, x, u, x_abs=None, u_abs=None,
+              run_id: int = 0) -> bytes:
+    """The classic CDR (little endian) of a ``PlantSample``, laid out as :func:`parse` reads
+    it, with arrays of any length: what a publisher of another (or no) definition of the
+    type can send, such as a sample beyond the bounds of ``PlantSample.msg``, which its
+    Python message class refuses to hold. Publish it with ``publisher.publish(bytes)``.
+
+    :param x_abs, u_abs: default: ``x``, ``u``.
+    """
+    out = bytearray(b'\x00\x01\x00\x00')
+    name = frame_id.encode() + b'\x00'
+    out += _STAMP['<'].pack(t_ns // 1_000_000_000, t_ns % 1_000_000_000, len(name)) + name
+
+    def align(k):
+        out.extend(b'\x00' * (-(len(out) - _HEADER) % k))
+    align(8)
+    out += _U64['<'].pack(index)
+    for values in (x, u, x if x_abs is None else x_abs, u if u_abs is None else u_abs):
+        values = np.asarray(values, dtype='<f8').ravel()
+        align(4)
+        out += _U32['<'].pack(values.size)
+        if values.size:
+            align(8)
+            out += values.tobytes()
+    align(8)
+    out += _U64['<'].pack(run_id)
+    return bytes(out)

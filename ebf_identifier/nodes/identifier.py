@@ -95,6 +95,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import estimate_from_msg
 from ebf_identifier.conversions import estimate_msg
 from ebf_identifier.conversions import identifiability_msg
@@ -109,6 +110,7 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_identifier
+from ebf_identifier.nodes.sample_memory import bound_sample_memory
 from ebf_identifier.nodes.sample_reader import SampleReader
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import JoinBuffer
@@ -117,6 +119,8 @@ from ebf_identifier.protocols import TIMEOUT
 #: The last estimate of a run, latched, for a restarted identifier (held by the plant
 #: simulator, which outlives the identifier).
 RESUME_TOPIC = topics.RESUME
+#: what main() did to bound the sample reader in memory (logged by the node), or None
+_MEMORY_NOTE = None
 #: Samples, and bytes of their arrays, held while a joining identifier waits to start.
 _BUFFER_MAX = 1000
 _BUFFER_MAX_BYTES = 1 << 20
@@ -162,6 +166,8 @@ class IdentifierNode(Node):
         self.plant_dt = None
         self.dt_mismatch = ''
         self.core = self._make_core()
+        check_sample_bounds(self.core.config.n, self.core.config.m,
+                            what=f'scenario {self.scenario.name}')
         self.samples_in = 0
         self.estimates_out = 0
         self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
@@ -202,6 +208,8 @@ class IdentifierNode(Node):
             f'scenario {self.scenario.name}: n = {self.core.config.n}, m = '
             f'{self.core.config.m}, varying {self.core.config.varying()}, integrator '
             f'{self.core.config.integrator}, method {self.core.method}')
+        if _MEMORY_NOTE:
+            self.get_logger().info(_MEMORY_NOTE)
 
     def _now(self) -> float:
         """The steady clock, s."""
@@ -542,7 +550,13 @@ def _sample_bytes(msg: PlantSample) -> int:
 
 
 def main(args=None):
-    """Run the identifier until stopped (exit 0); exit 2 with one line for a bad config."""
+    """Run the identifier until stopped (exit 0); exit 2 with one line for a bad config.
+
+    Its reader of samples is bounded in memory first (:mod:`~ebf_identifier.nodes.sample_memory`:
+    Fast DDS settings read when ROS starts, so before ``rclpy.init``).
+    """
+    global _MEMORY_NOTE
+    _MEMORY_NOTE = bound_sample_memory()
     return lifecycle.main(IdentifierNode, args, prog='identifier')
 
 

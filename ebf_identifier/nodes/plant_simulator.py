@@ -65,6 +65,7 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import description_msg
 from ebf_identifier.conversions import new_run_id
 from ebf_identifier.conversions import sample_msg
@@ -125,6 +126,8 @@ class PlantSimulator(Node):
                         'the window', read_only=True), low=0.01)
 
         self.sim = PlantSimulation(self.scenario)
+        check_sample_bounds(self.sim.plant.n, self.sim.plant.m, self.scenario.name,
+                            f'scenario {self.scenario.name}')
         # realistic sensors (scenario sensors.*): the published copy only, seeded
         self.sensors = self.scenario.make_sensors()
         self._sensor_rng = self.sensors.generator()

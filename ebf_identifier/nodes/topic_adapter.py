@@ -41,6 +41,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import new_run_id
 from ebf_identifier.conversions import sample_msg
 from ebf_identifier.core.mapping import mapping_parameters_for
@@ -97,6 +98,8 @@ class TopicAdapterNode(Node):
     def __init__(self, **kwargs):
         super().__init__('topic_adapter', **kwargs)
         self.mapping = declare_mapping(self)
+        check_sample_bounds(self.mapping.n, self.mapping.m, self.mapping.name,
+                            f'mapping {self.mapping.name}')
         d = ParameterDescriptor
         reliability = declare_node_parameter(self, 'reliability', 'best_effort', d(
             description="QoS of the subscriptions: 'best_effort' (matches every publisher) or "

@@ -1,8 +1,9 @@
 """Deterministic messages of every project type, built alike in the test and its peer process.
 
 For each type: ``empty`` (default fields, every array empty), ``small`` (a realistic one)
-and ``large`` (every array 10,000 elements long, values that exercise the encoding: signed
-zero, subnormals, huge and tiny magnitudes, infinities).
+and ``large`` (every array 10,000 elements long, or as long as its bound allows, e.g.
+PlantSample's 64 states: values that exercise the encoding: signed zero, subnormals, huge and
+tiny magnitudes, infinities).
 """
 
 import array
@@ -46,6 +47,8 @@ def build(type_name: str, variant: str):
             continue
         if ftype == 'sequence<double>':
             setattr(msg, name, _doubles(size, seed + k))
+        elif ftype.startswith('sequence<double, '):         # bounded: float64[<=N]
+            setattr(msg, name, _doubles(min(size, int(ftype[17:-1])), seed + k))
         elif ftype == 'sequence<string>':
             setattr(msg, name, _strings(size if variant == 'large' else 3, seed + k))
         elif ftype == 'string':

@@ -20,6 +20,7 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
 from ebf_identifier.core.cdr_check import parse
 from ebf_identifier.core.cdr_check import precheck
+from ebf_identifier.core.cdr_check import serialize
 from ebf_identifier.scenario_io import load_scenario
 from tests.unit.test_hostile_inputs import SAMPLES
 from tests.unit.test_hostile_inputs import _stamp
@@ -56,6 +57,17 @@ def _message(spec: dict, dt_ns: int, case: dict) -> PlantSample:
     return msg
 
 
+def _serialized(msg: PlantSample) -> bytes:
+    """The rmw's bytes of ``msg``; beyond PlantSample's bounds (which the rmw refuses to
+    serialize), :func:`~ebf_identifier.core.cdr_check.serialize`'s: what a publisher of the
+    unbounded definition sends."""
+    if max(len(msg.x), len(msg.x_abs)) <= PlantSample.MAX_STATES and \
+            max(len(msg.u), len(msg.u_abs)) <= PlantSample.MAX_INPUTS:
+        return serialize_message(msg)
+    return serialize(msg.index, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
+                     msg.header.frame_id, msg.x, msg.u, msg.x_abs, msg.u_abs, msg.run_id)
+
+
 def _verdict(call) -> tuple | None:
     try:
         call()
@@ -80,7 +92,7 @@ def test_byte_check_gives_the_full_paths_verdict(case):
     n, m, dt_ns = core.config.n, core.config.m, round(scenario.dt * 1e9)
     for spec in SAMPLES['good'][:case['before']]:
         core.update(_stamp(spec, dt_ns), spec['x'], spec['u'], index=spec['index'])
-    data = serialize_message(_message(case['sample'], dt_ns, case))
+    data = _serialized(_message(case['sample'], dt_ns, case))
     early = _verdict(lambda: precheck(data, n, m, RUN))
     full = _verdict(lambda: _full_path(data, core, n, m, RUN))
     if full is not None and full[0] in ('shape', 'non_finite', 'foreign_run'):
@@ -155,9 +167,7 @@ def test_other_encapsulations_are_left_to_the_full_path():
 
 
 def test_a_megabyte_x_is_refused_without_a_copy():
-    msg = PlantSample()
-    msg.x = np.zeros(1 << 17)
-    data = serialize_message(msg)
+    data = serialize(0, 0, '', np.zeros(1 << 17), [])    # beyond PlantSample.MAX_STATES
     s = parse(data)
     assert s.x.size == 1 << 17 and not s.x.flags.owndata and not s.x.flags.writeable
     with pytest.raises(SampleRejected, match='got 131072 and 0') as info:
