@@ -121,12 +121,20 @@ def test_stale_start_sample_of_another_run_is_not_the_start(procs, graph):
 
 
 def test_every_sample_of_a_small_flood_is_in_exactly_one_counter(procs, graph):
-    """Good samples among NaN, wrong-length (1e5 floats), foreign-run and far-future ones:
-    the counters in /diagnostics add up to the number sent, and no good sample is lost."""
+    """Good samples among NaN, wrong-length (64 floats, PlantSample.MAX_STATES),
+    foreign-run and far-future ones: the counters in /diagnostics add up to the number sent,
+    and no good sample is lost. Samples beyond the type's bounds (x of 1e5 floats, raw CDR as
+    a publisher of an unbounded definition sends them) are refused by Fast DDS in the
+    identifier's reader (nodes/sample_memory.py): never received, so in no counter (with
+    rmw_fastrtps' default memory policy they would be received, as ``rejected_shape``, and
+    ``samples_in`` would pass the number sent), and each is logged by Fast DDS."""
+    from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.core.cdr_check import serialize
     plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
     good = sample_stream(plant.scenario, 50)
-    big = [0.0] * 100_000
+    wrong = [0.0] * PlantSample.MAX_STATES
     rogue = {'non_finite': 0, 'shape': 0, 'foreign_run': 0, 'implausible_jump': 0}
+    oversize = 0
     for k, s in enumerate(good):
         for _ in range(5):
             m = plant.msg(s)
@@ -134,9 +142,13 @@ def test_every_sample_of_a_small_flood_is_in_exactly_one_counter(procs, graph):
             plant.publish(m)
             rogue['non_finite'] += 1
         m = plant.msg(s)
-        m.x = big
+        m.x = wrong
         plant.publish(m)
         rogue['shape'] += 1
+        if k % 5 == 0:
+            plant.pub.publish(serialize(s.index, s.t_ns, plant.scenario.name,
+                                        np.zeros(100_000), s.u, run_id=plant.run_id))
+            oversize += 1
         plant.publish(plant.msg(s, run_id=STALE_RUN))
         rogue['foreign_run'] += 1
         if k % 10 == 5:
@@ -155,6 +167,9 @@ def test_every_sample_of_a_small_flood_is_in_exactly_one_counter(procs, graph):
     for reason, count in rogue.items():
         assert values[f'rejected_{reason}'] == str(count), (reason, values)
     assert values['estimates_out'] == '50'
+    refused = 'is larger than the history payload size'     # Fast DDS 2.14's words
+    assert graph.spin_until(lambda: procs.log('identifier').count(refused) >= oversize,
+                            120.0), procs.log('identifier')[-2000:]
 
 
 def test_plant_simulator_restarted_under_a_running_identifier_is_identified(

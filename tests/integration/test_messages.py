@@ -56,9 +56,11 @@ def test_message_arrives_unchanged(received, type_name, variant):
     assert fields_equal(msgs[0], expected) == []
     assert msgs[0] == expected
     if variant == 'large':
-        arrays = [n for n, t in expected.get_fields_and_field_types().items()
-                  if t.startswith('sequence')]
-        assert all(len(getattr(msgs[0], n)) == 10_000 for n in arrays)
+        arrays = {n: t for n, t in expected.get_fields_and_field_types().items()
+                  if t.startswith('sequence')}
+        # 10,000 elements, or the bound of a bounded sequence (sequence<double, 64>)
+        assert all(len(getattr(msgs[0], n)) == (int(t[:-1].split(', ')[1]) if ', ' in t
+                                                 else 10_000) for n, t in arrays.items())
         assert arrays or type_name == 'RunStatus'      # RunStatus has no array field
     if variant == 'empty':
         assert all(len(getattr(msgs[0], n)) == 0
