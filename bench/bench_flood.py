@@ -5,14 +5,18 @@
 
 A real plant simulator (realtime, 100 Hz: ebf_sinusoid shortened to ``--seconds``) feeds the
 identifier node; beside it a flood process publishes rogue samples on the same topic at
-1, 5 and 10 kHz: ``nan`` (x of NaN) or ``shape`` (x of 1000 values). The rogue samples
-carry the plant's run id (read from its latched description), so they reach the checks an
-attacker on the graph would reach. A last case, ``huge``: x of 1e6 values (8 MB a sample)
-at ``--huge-rate``, from ``--lead`` s *before* the plant starts (so before the first good
-sample and before any description; run id 0) until 2 s after it ends. Baseline, measured in
-the same run: the same without a flood. Printed per case: the flood rate achieved, good
-samples lost (samples of the run without an estimate, per cent; ``missed``: of those, the
-ones the identifier never received, its ``samples_missed``), the identifier's RSS idle
+1, 5 and 10 kHz: ``nan`` (x of NaN) or ``shape`` (x of 64 values, ``PlantSample.MAX_STATES``:
+the biggest wrong length the identifier's reader lets through). The rogue samples carry the
+plant's run id (read from its latched description), so they reach the checks an attacker on
+the graph would reach. A last case, ``huge``: x of 1e6 values (8 MB a sample, raw CDR beyond
+the type's bounds, as a publisher of an unbounded definition sends it) at ``--huge-rate``,
+from ``--lead`` s *before* the plant starts (so before the first good sample and before any
+description; run id 0) until 2 s after it ends: Fast DDS refuses it in the identifier's
+reader (``nodes/sample_memory.py``), so the node never sees it. Baseline, measured in the
+same run: the same without a flood. Printed per case: the flood rate achieved, good samples
+lost (samples of the run without an estimate, per cent; ``missed``: of those, the ones the
+identifier never received, its ``samples_missed``), the samples the node rejected
+(``rejected``, every ``rejected_<reason>`` of its diagnostics), the identifier's RSS idle
 (before any flood), its peak before the plant starts (``pre``), its peak while it runs, its
 RSS 2 s after the flood has ended (``after``: does the memory return?), and the peak's
 growth over idle. Goals (issue 11): no good sample lost at 5 kHz, RSS within 16 MiB of idle
@@ -70,7 +74,7 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
         d = desc[-1]
         msg.run_id = d.run_id
         msg.header.frame_id = d.scenario
-        msg.x = [math.nan] * d.n if kind == 'nan' else [0.0] * 1000
+        msg.x = [math.nan] * d.n if kind == 'nan' else [0.0] * PlantSample.MAX_STATES
         msg.u = [0.0] * d.m
         msg.x_abs, msg.u_abs = list(msg.x), list(msg.u)
     sent, t0 = 0, time.monotonic()
@@ -175,6 +179,9 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
     got = len(seen & set(range(total)))
     return {'kind': kind, 'rate': rate, 'achieved': achieved, 'lost': total - got,
             'missed': int(diag.get('samples_missed', -1)),
+            'rejected': sum(int(v) for k, v in diag.items() if k.startswith('rejected_')),
+            'reasons': {k[9:]: int(v) for k, v in diag.items()
+                        if k.startswith('rejected_') and v.isdigit() and int(v)},
             'unaccounted': int(diag.get('unaccounted', -1)), 'total': total, 'idle': idle,
             'pre': max(pre, default=idle), 'peak': max(rss + pre), 'after': after}
 
@@ -194,6 +201,7 @@ def main(argv=None) -> int:
                         help='Hz of the huge (8 MB) rogue samples (0: no such case)')
     parser.add_argument('--lead', type=float, default=3.0,
                         help='s the huge flood runs before the plant starts')
+    parser.add_argument('--logs', help='folder to keep the processes\' logs in (default: none)')
     args = parser.parse_args(argv)
     if args.command == 'flood':
         flood(args.kind, args.rate, args.seconds)
@@ -205,6 +213,9 @@ def main(argv=None) -> int:
     mib = 2.0 ** 20
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
+        if args.logs:                      # the processes' logs kept there
+            tmp = pathlib.Path(args.logs)
+            tmp.mkdir(parents=True, exist_ok=True)
         path = tmp / 'ebf_sinusoid_short.yaml'
         path.write_text(yaml.safe_dump(doc))
         total = int(round(args.seconds / params['simulation']['dt'])) + 1
@@ -212,14 +223,20 @@ def main(argv=None) -> int:
                                         if k in args.kinds]
         if args.huge_rate and 'huge' in args.kinds:
             cases.append(('huge', args.huge_rate, args.lead))
+        print('bench_flood.py ' + ' '.join(argv if argv is not None else sys.argv[1:]))
         print(f'{"flood":>6} {"rate":>7} {"achieved":>9} {"lost":>11} {"missed":>6} '
+              f'{"rejected":>8} '
               f'{"RSS idle":>9} {"pre":>8} {"peak":>8} {"after":>8} {"growth":>8}')
         for kind, rate, lead in cases:
             r = measure(kind, rate, str(path), total, args.seconds, tmp, lead)
             print(f'{kind:>6} {rate:7.0f} {r["achieved"]:9.0f} '
                   f'{r["lost"]:5d} {100 * r["lost"] / r["total"]:4.1f}% {r["missed"]:6d} '
+                  f'{r["rejected"]:8d} '
                   f'{r["idle"] / mib:8.1f}M {r["pre"] / mib:7.1f}M {r["peak"] / mib:7.1f}M '
                   f'{r["after"] / mib:7.1f}M {(r["peak"] - r["idle"]) / mib:7.1f}M', flush=True)
+            if r['reasons']:
+                print('       rejected: ' + ', '.join(f'{k} {v}' for k, v in r['reasons'].items()),
+                      flush=True)
             if r['unaccounted'] not in (0, -1):
                 print(f'       the identifier\'s counters do not add up: {r["unaccounted"]} '
                       'samples unaccounted', flush=True)

@@ -18,11 +18,18 @@ conversion of the bytes into a Python message (measured with cProfile in the nod
   does), so one wait-set rebuild serves a burst; then the executor runs timers and the other
   subscriptions again.
 
+- the reader's history is :data:`READER_DEPTH` deep (the writers' 1000, four times): what
+  a flood of 5 kHz fills while the node gets no CPU for 0.8 s, where 1000 (0.2 s) lost good
+  samples on a busy machine. Its memory is bounded, as every buffer of the reader has
+  ``PlantSample``'s maximum serialized size (:mod:`~ebf_identifier.nodes.sample_memory`):
+  at most about 4000 x 2.4 KB = 9.3 MiB, when it is full.
+
 Bytes that do not decode as a ``PlantSample`` are refused as ``'shape'`` (a typed
 subscription would raise out of the executor).
 """
 
 from ebf_identifier_msgs.msg import PlantSample
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
 from ebf_identifier import topics
@@ -30,11 +37,15 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.cdr_check import precheck
 from ebf_identifier.nodes import qos
 
-__all__ = ['DRAIN_MAX', 'SampleReader']
+__all__ = ['DRAIN_MAX', 'READER_DEPTH', 'SampleReader']
 
 #: Samples taken in one wakeup of the executor at most (then timers and other callbacks run;
 #: 500 samples take a few ms even when they are all good ones).
 DRAIN_MAX = 500
+#: Depth of the reader's history (KEEP_LAST; reliable, volatile as the writers' qos.STREAM).
+READER_DEPTH = 4 * qos.STREAM_DEPTH
+_READER = QoSProfile(history=qos.STREAM.history, depth=READER_DEPTH,
+                     reliability=qos.STREAM.reliability, durability=qos.STREAM.durability)
 
 
 class SampleReader:
@@ -48,7 +59,7 @@ class SampleReader:
     def __init__(self, node, on_sample, on_rejected, expect):
         self._on_sample, self._on_rejected, self._expect = on_sample, on_rejected, expect
         self.subscription = node.create_subscription(PlantSample, topics.SAMPLE, self._on_raw,
-                                                     qos.STREAM, raw=True)
+                                                     _READER, raw=True)
 
     def _on_raw(self, data: bytes, info: dict) -> None:
         self._one(data, info)
