@@ -228,3 +228,32 @@ def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
         run_scenario(str(path), mode='fast', out_root=tmp_path / 'runs', domain_id=domain,
                      record=False)
     assert list((tmp_path / 'runs').glob('*/results.npz'))
+
+
+def test_identifier_memory_stays_bounded_under_samples_beyond_the_type(procs, graph):
+    """30 samples of 8 MB (x of 1e6 values, raw CDR as a publisher of an unbounded definition
+    sends them) before any description: the identifier's resident memory grows by less than
+    32 MiB, as its reader refuses each at its first fragment (nodes/sample_memory.py). With
+    rmw_fastrtps' defaults (``RMW_FASTRTPS_USE_QOS_FROM_XML=0``) it received them all and
+    kept their buffers: hundreds of MiB (docs/failure.md, "Floods")."""
+    import psutil
+    from ebf_identifier_msgs.msg import PlantSample
+    from rclpy.duration import Duration
+    from ebf_identifier.core.cdr_check import serialize
+    from ebf_identifier.nodes import qos
+    path = REPO / 'config' / 'spring_stiffness_step.yaml'
+    ident = procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
+                                       str(path), '-p', 'diagnostics_period:=0.2'])
+    listen = Listener(graph)
+    pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and listen.diagnostics,
+                            120.0), procs.log('identifier')
+    mem = psutil.Process(ident.pid)
+    before = mem.memory_info().rss
+    for k in range(30):
+        pub.publish(serialize(k, 0, '', np.zeros(10**6), [0.0]))
+        graph.spin(0.001)
+    # acknowledged: received into the reader's history, or refused there as irrelevant
+    assert pub.wait_for_all_acked(Duration(seconds=120)), procs.log('identifier')[-2000:]
+    growth = (mem.memory_info().rss - before) / 2**20
+    assert growth < 32, f'the identifier grew by {growth:.0f} MiB'
