@@ -1,6 +1,6 @@
 """Flood benchmark: good samples lost, and identifier memory, under a flood of rogue samples.
 
-    tools/env.sh python bench/bench_flood.py                  # ~2.5 min
+    tools/env.sh python bench/bench_flood.py                  # ~5 min (2 busy cores)
     tools/env.sh python bench/bench_flood.py --seconds 6 --rates 1000 5000 --huge-rate 0
 
 A real plant simulator (realtime, 100 Hz: ebf_sinusoid shortened to ``--seconds``) feeds the
