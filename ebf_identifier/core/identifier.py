@@ -97,7 +97,29 @@ from ebf_identifier.core.laws import clip
 from ebf_identifier.core.laws import modify
 
 __all__ = ['Estimate', 'History', 'Identifier', 'REJECT_REASONS', 'SampleRejected',
-           'percent_error']
+           'divergence_reason', 'percent_error']
+
+
+def divergence_reason(s, n: int, m: int, bound: float) -> str:
+    """Why the state ``s = [y, vec(G), vec(H), x_linear]`` tripped the divergence guard:
+    the first non-finite element, or the first one of y, G, H beyond ``bound``."""
+    nn, nm = n * n, n * m
+    parts = (('y', slice(0, n), (n,)), ('G', slice(n, n + nn), (n, n)),
+             ('H', slice(n + nn, n + nn + nm), (n, m)),
+             ('x_linear', slice(n + nn + nm, 2 * n + nn + nm), (n,)))
+    for name, sl, shape in parts:
+        part = s[sl]
+        bad = np.flatnonzero(~np.isfinite(part))
+        if bad.size:
+            where = np.unravel_index(int(bad[0]), shape)
+            return f'{name}{list(map(int, where))} is not finite'
+        if name != 'x_linear':
+            big = np.flatnonzero(np.abs(part) > bound)
+            if big.size:
+                where = np.unravel_index(int(big[0]), shape)
+                return (f'|{name}{list(map(int, where))}| = {abs(part[big[0]]):.3g} > bound '
+                        f'{bound:.3g}')
+    return 'state out of bounds'
 
 
 class Identifier:
@@ -371,21 +393,7 @@ class Identifier:
         self._integrator.reset()
 
     def _divergence_reason(self, s) -> str:
-        n, m = self._n, self._m
-        for name, sl, shape in (('y', self._sy, (n,)), ('G', self._sg, (n, n)),
-                                ('H', self._sh, (n, m)), ('x_linear', self._sl, (n,))):
-            part = s[sl]
-            bad = np.flatnonzero(~np.isfinite(part))
-            if bad.size:
-                where = np.unravel_index(int(bad[0]), shape)
-                return f'{name}{list(map(int, where))} is not finite'
-            if name != 'x_linear':
-                big = np.flatnonzero(np.abs(part) > self.config.bound)
-                if big.size:
-                    where = np.unravel_index(int(big[0]), shape)
-                    return (f'|{name}{list(map(int, where))}| = {abs(part[big[0]]):.3g} > bound '
-                            f'{self.config.bound:.3g}')
-        return 'state out of bounds'
+        return divergence_reason(s, self._n, self._m, self.config.bound)
 
     def _step(self, t0, x0, u0, h, x, u) -> None:
         """Integrate the identifier ODE from the previous sample to this one."""
