@@ -299,6 +299,9 @@ class Ensemble:
         self.last_divergence: list = [None] * self.K
         self._S = None
         self._gains = None
+        # x_linear of every member the same (it depends on A, B, u and restarts only)
+        self._xl_common = True
+        self._min_bound = 0.0 if self._p is None else float(self._p.bound.min())
         self._ck = np.zeros((L, 2, nn + nm))
         self._nck = np.zeros(L, dtype=int)
         self._ck_index = np.zeros(L, dtype=int)
@@ -333,6 +336,7 @@ class Ensemble:
         L = len(self._lyap)
         self._ys: list = []
         self._fs: list = []
+        self._free: list = []       # buffers (L, D) for the full-stack steps
         self._pc = None
         self._has_pc = np.zeros(L, dtype=bool)
         self._hl = np.zeros(L, dtype=int)        # points of history per member (0..4)
@@ -345,29 +349,36 @@ class Ensemble:
         return self._last is not None
 
     # ------------------------------------------------------------------ the model
-    def _rhs(self, p: _Members, S, x, u, gam, lam):
+    def _rhs(self, p: _Members, S, x, u, gam, lam, out=None):
         """Eq. 26, 30, 31 and the linear model for the stacked states ``S`` (k, D) of the
         members ``p``: the identifier's :meth:`~.identifier.Identifier.rhs`, member by
-        member the same operations."""
+        member the same operations (into ``out`` when given)."""
         n, m = self._n, self._m
         k = S.shape[0]
         e = S[:, :n] - x
         Pe = np.matmul(p.P, e[:, :, None])[:, :, 0]
-        out = np.empty_like(S)
+        if out is None:
+            out = np.empty_like(S)
         G = S[:, self._sg].reshape(k, n, n)
         H = S[:, self._sh].reshape(k, n, m)
         # ydot = C (y - x) + G x + H u                       (26)
         out[:, :n] = np.matmul(p.C, e[:, :, None])[:, :, 0] + np.matmul(G, x) + np.matmul(H, u)
         # Gdot = -Gamma (*) (P e x^T); Hdot = -Lambda (*) (P e u^T)      (30, 31)
-        Gd = gam * (Pe[:, :, None] * -x)
-        Hd = lam * (Pe[:, :, None] * -u)
+        Gd = out[:, self._sg].reshape(k, n, n)
+        Hd = out[:, self._sh].reshape(k, n, m)
+        np.multiply(Pe[:, :, None], -x, out=Gd)
+        np.multiply(gam, Gd, out=Gd)
+        np.multiply(Pe[:, :, None], -u, out=Hd)
+        np.multiply(lam, Hd, out=Hd)
         if p.norm is not None or p.dead is not None or p.leak is not None or p.box is not None:
             self._modify(p, Gd, Hd, G, H, e, Pe, x, u)
-        out[:, self._sg] = Gd.reshape(k, n * n)
-        out[:, self._sh] = Hd.reshape(k, n * m)
         # linear model: x_lin_dot = A x_lin + B u
         xl = S[:, self._sl]
-        out[:, self._sl] = np.matmul(p.A, xl[:, :, None])[:, :, 0] + np.matmul(p.B, u)
+        if p.A.ndim == 2 and p.B.ndim == 2 and self._xl_common:
+            # every member's x_linear is the same (no guard has restarted one at x): once
+            out[:, self._sl] = p.A @ xl[0] + p.B @ u
+        else:
+            out[:, self._sl] = np.matmul(p.A, xl[:, :, None])[:, :, 0] + np.matmul(p.B, u)
         return out
 
     @staticmethod
@@ -422,7 +433,7 @@ class Ensemble:
         gam_all, lam_all = self._gains
         dx, du = x - x0, u - u0
 
-        def fun(tau, S, p=None, sel=None):
+        def fun(tau, S, p=None, sel=None, out=None):
             a = (tau - t0) / h
             if a <= 1e-9:
                 xa, ua = x0, u0
@@ -431,7 +442,7 @@ class Ensemble:
             else:
                 xa, ua = x0 + a * dx, u0 + a * du
             if sel is None:
-                return self._rhs(self._p, S, xa, ua, gam_all, lam_all)
+                return self._rhs(self._p, S, xa, ua, gam_all, lam_all, out=out)
             return self._rhs(p, S, xa, ua, gam_all[sel], lam_all[sel])
         return fun
 
@@ -443,6 +454,64 @@ class Ensemble:
         k3 = fun(t + 0.5 * h, y + (0.5 * h) * k2, **kw)
         k4 = fun(t + h, y + h * k3, **kw)
         return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    # The full-stack steps below write into buffers of shape (L, D) taken from a pool and
+    # given back when no longer needed: a chain of temporaries of that size costs a fresh
+    # allocation (and its page faults) per operation, several times the arithmetic.
+    def _buf(self):
+        return self._free.pop() if self._free else np.empty((len(self._lyap), self._D))
+
+    def _rk4_full(self, fun, t, y, h):
+        """:meth:`_rk4` for every member, the same operations into buffers."""
+        buf = self._buf
+        k1 = fun(t, y, out=buf())
+        a = buf()
+        np.add(y, np.multiply(0.5 * h, k1, out=a), out=a)
+        k2 = fun(t + 0.5 * h, a, out=buf())
+        np.add(y, np.multiply(0.5 * h, k2, out=a), out=a)
+        k3 = fun(t + 0.5 * h, a, out=buf())
+        np.add(y, np.multiply(h, k3, out=a), out=a)
+        k4 = fun(t + h, a, out=buf())
+        # y + (h/6) (((k1 + 2 k2) + 2 k3) + k4)
+        np.add(k1, np.multiply(2.0, k2, out=k2), out=k1)
+        np.add(k1, np.multiply(2.0, k3, out=k3), out=k1)
+        np.add(k1, k4, out=k1)
+        out = buf()
+        np.add(y, np.multiply(h / 6.0, k1, out=k1), out=out)
+        self._free += [k1, k2, k3, k4, a]
+        return out
+
+    def _pmc_full(self, fun, t, h):
+        """:meth:`_pmc` for every member (all with a complete history), into buffers."""
+        buf = self._buf
+        y_n3, y_n2, _, y_n = self._ys[-4:]
+        f_n2, f_n1, f_n = self._fs[-3:]
+        p, tmp = buf(), buf()
+        # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
+        np.subtract(np.multiply(2.0, f_n, out=p), f_n1, out=p)
+        np.add(p, np.multiply(2.0, f_n2, out=tmp), out=p)
+        np.add(y_n3, np.multiply(4.0 * h / 3.0, p, out=p), out=p)
+        has = self._has_pc
+        mod = p
+        if self._pc is not None and has.any():
+            mod = buf()
+            np.subtract(p, np.multiply(112.0 / 121.0, np.subtract(
+                self._pc[0], self._pc[1], out=mod), out=mod), out=mod)
+            if not has.all():
+                mod[~has] = p[~has]
+        f_m = fun(t + h, mod, out=buf())
+        c = buf()
+        # c = (9 y_n - y_{n-2}) / 8 + 3h/8 (f(m) + 2 f_n - f_{n-1})
+        np.divide(np.subtract(np.multiply(9.0, y_n, out=c), y_n2, out=c), 8.0, out=c)
+        np.subtract(np.add(f_m, np.multiply(2.0, f_n, out=tmp), out=tmp), f_n1, out=tmp)
+        np.add(c, np.multiply(3.0 * h / 8.0, tmp, out=tmp), out=c)
+        y = buf()
+        # y = c + 9/121 (p - c)
+        np.add(c, np.multiply(9.0 / 121.0, np.subtract(p, c, out=y), out=y), out=y)
+        self._free += [tmp, f_m] + ([mod] if mod is not p else [])
+        if self._pc is not None:
+            self._free += list(self._pc)
+        return p, c, y
 
     def _on(self, fun, sel, what, t, S):
         """``what(fun, t, S[sel])`` for the members ``sel`` (a slice: all of them)."""
@@ -458,7 +527,7 @@ class Ensemble:
         L = S.shape[0]
         with np.errstate(over='ignore', invalid='ignore'):
             if not self._hamming:
-                self._S = self._rk4(fun, t0, S, h)
+                self._S = self._rk4_full(fun, t0, S, h)
             else:
                 self._S = self._hamming_step(fun, t0, S, h, L)
         box = self._p.box
@@ -480,7 +549,7 @@ class Ensemble:
         if not same or not self._ys:
             self._clear_history()
             self._ys = [S]
-            self._fs = [fun(t, S)]
+            self._fs = [fun(t, S, out=self._buf())]
             self._hl[:] = 1
         else:
             fresh = np.flatnonzero(self._hl == 0)
@@ -494,26 +563,30 @@ class Ensemble:
                 self._has_pc[fresh] = False
         start = self._hl < 4
         if start.all():
-            y_next = self._rk4(fun, t, S, h)
+            y_next = self._rk4_full(fun, t, S, h)
+        elif not start.any():
+            p, c, y_next = self._pmc_full(fun, t, h)
+            self._pc = (p, c)
+            self._has_pc[:] = True
         else:
-            ham = slice(None) if not start.any() else np.flatnonzero(~start)
+            ham = np.flatnonzero(~start)
             p, c, y_h = self._pmc(fun, t, h, ham)
-            if isinstance(ham, slice):
-                y_next = y_h
-                self._pc = (p, c)
-            else:
-                y_next = np.empty_like(S)
-                y_next[ham] = y_h
-                rk = np.flatnonzero(start)
-                y_next[rk] = self._on(fun, rk, lambda f, tt, y: self._rk4(f, tt, y, h), t, S)
-                pp = np.zeros_like(S) if self._pc is None else self._pc[0].copy()
-                cc = np.zeros_like(S) if self._pc is None else self._pc[1].copy()
-                pp[ham], cc[ham] = p, c
-                self._pc = (pp, cc)
+            y_next = np.empty_like(S)
+            y_next[ham] = y_h
+            rk = np.flatnonzero(start)
+            y_next[rk] = self._on(fun, rk, lambda f, tt, y: self._rk4(f, tt, y, h), t, S)
+            pp = np.zeros_like(S) if self._pc is None else self._pc[0].copy()
+            cc = np.zeros_like(S) if self._pc is None else self._pc[1].copy()
+            pp[ham], cc[ham] = p, c
+            self._pc = (pp, cc)
             self._has_pc[~start] = True
         self._h, self._t_end = h, t + h
-        self._ys = (self._ys + [y_next])[-4:]
-        self._fs = (self._fs + [fun(t + h, y_next)])[-3:]
+        self._ys.append(y_next)
+        self._fs.append(fun(t + h, y_next, out=self._buf()))
+        if len(self._ys) > 4:
+            self._free.append(self._ys.pop(0))
+        if len(self._fs) > 3:
+            self._free.append(self._fs.pop(0))
         self._hl = np.minimum(self._hl + 1, 4)
         return y_next
 
@@ -543,8 +616,15 @@ class Ensemble:
         p, S = self._p, self._S
         sl = self._sl
         with np.errstate(invalid='ignore'):
-            ok = (np.abs(S[:, :sl.start]).max(axis=1) <= p.bound) & np.isfinite(
-                S[:, sl]).all(axis=1)
+            # one reduction when every member is inside the smallest bound (NaN fails it)
+            scratch = self._buf()
+            inside = np.abs(S, out=scratch).max() <= self._min_bound
+            self._free.append(scratch)
+            if inside:
+                ok = np.ones(S.shape[0], dtype=bool)
+            else:
+                ok = (np.abs(S[:, :sl.start]).max(axis=1) <= p.bound) & np.isfinite(
+                    S[:, sl]).all(axis=1)
         if ok.all():
             due = index - self._ck_index >= p.interval
             if due.any():
@@ -570,6 +650,8 @@ class Ensemble:
             S[j, self._sy] = x
             S[j, self._sg.start:self._sh.stop] = gh
             S[j, sl] = xl if good else x
+            # its history restarts alone, so its x_linear leaves the others'
+            self._xl_common = False
             self._ck_index[j] = index
         self._S = S
         self._hl[bad] = 0
