@@ -160,9 +160,13 @@ def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, conf
     :param samples_total: samples in the run, from the plant's description (None: unknown).
     :raises SampleRejected: with the reason and the sample named.
     """
-    check_early(index, x, u, config.n, config.m,
-                what='a dimension change mid-run: ' if last is not None else '')
-    if not ((np.abs(x) <= config.x_max).all() and (np.abs(u) <= config.u_max).all()):
+    # the common case in one test: the right lengths, and |x| <= x_max, |u| <= u_max, which
+    # also fails for NaN and infinity (the limits are finite); otherwise check in order
+    fine = (x.shape == (config.n,) and u.shape == (config.m,)
+            and (np.abs(x) <= config.x_max).all() and (np.abs(u) <= config.u_max).all())
+    if not fine:
+        check_early(index, x, u, config.n, config.m,
+                    what='a dimension change mid-run: ' if last is not None else '')
         bad_x = np.flatnonzero(np.abs(x) > config.x_max)
         if bad_x.size:
             i = int(bad_x[0])

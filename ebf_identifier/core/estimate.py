@@ -121,6 +121,15 @@ class Estimate:
         """Sample time, s (from :attr:`t_ns`)."""
         return seconds(self.t_ns)
 
+    @classmethod
+    def trusted(cls, **values) -> 'Estimate':
+        """The estimate of ``values`` (every field, by name), for the identifier's hot path:
+        the same object as ``Estimate(**values)`` without the generated ``__init__``'s
+        frozen per-field assignments (about 20 of them, a few microseconds per sample)."""
+        est = object.__new__(cls)
+        est.__dict__.update(values)
+        return est
+
     #: numbers of states and of inputs, from the shape of H (n, m)
     n = property(lambda self: self.H.shape[0], doc='Number of states.')
     m = property(lambda self: self.H.shape[1], doc='Number of inputs.')

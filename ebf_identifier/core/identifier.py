@@ -149,6 +149,8 @@ class Identifier:
         self._sg = slice(n, n + nn)
         self._sh = slice(n + nn, n + nn + nm)
         self._sl = slice(n + nn + nm, 2 * n + nn + nm)
+        # the elements of y and x_linear in s, for the outputs
+        self._yl = np.r_[0:n, n + nn + nm:2 * n + nn + nm]
         self._integrator = make_integrator(config.integrator, config.integrator_tolerance)
         # step-control counts of integrators replaced by a run-time change
         self._control_base = (0, 0)
@@ -423,28 +425,31 @@ class Identifier:
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
-        y = s[self._sy].copy()
-        xl = s[self._sl].copy()
-        e = y - x
-        el = xl - x
+        # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy (the
+        # estimate's arrays are views of these fresh arrays, never of the state)
+        yl = s[self._yl].reshape(2, n)
+        err = yl - x
+        gh = s[self._sg.start:self._sh.stop].copy()
+        e = err[0]
         np.maximum(self._peak, np.abs(x), out=self._peak)
         denom = np.maximum(self._peak, self.config.error_floor)
-        pe = percent_error(np.stack((e, el)), x)
+        pe = percent_error(err, x)
+        ne = 100.0 * err / denom
         halvings, doublings = self.step_control()
         frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
                                                                1.0 - self._frozen[1])
-        return Estimate(
+        return Estimate.trusted(
             index=index, t_ns=t_ns,
-            G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
-            y=y, e=e, x_linear=xl, e_linear=el,
+            G=gh[:n * n].reshape(n, n), H=gh[n * n:].reshape(n, m),
+            y=yl[0], e=e, x_linear=yl[1], e_linear=err[1],
             percent_error=pe[0], percent_error_linear=pe[1],
-            normalized_error=100.0 * e / denom, normalized_error_linear=100.0 * el / denom,
+            normalized_error=ne[0], normalized_error_linear=ne[1],
             lyapunov=float(e @ self.config.P @ e),
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed,
             step_halvings=halvings, step_doublings=doublings,
-            frozen_g=frozen[0], frozen_h=frozen[1])
+            frozen_g=frozen[0], frozen_h=frozen[1], method=self.method)
 
     def update(self, t_ns: int, x, u, index: int | None = None) -> Estimate:
         """Take one sample and return the estimate at its time.

@@ -46,8 +46,6 @@ elements vary (their values do not enter). Joint integration (:func:`~.simulate.
 is the Lyapunov ODE's and is refused.
 """
 
-from dataclasses import replace
-
 import numpy as np
 
 from ebf_identifier.core.clock import seconds
@@ -205,6 +203,3 @@ class DiscreteEstimator(Identifier):
         s[self._sh] = np.where(self._masks[1], Hn, H).ravel()
         s[self._sl] = self._linear_step(int(round(h * 1e9)), s[self._sl], u0)
         self._s = s
-
-    def _outputs(self, index, t_ns, x, gamma, lam):
-        return replace(super()._outputs(index, t_ns, x, gamma, lam), method=self.method)
