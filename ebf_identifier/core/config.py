@@ -174,6 +174,7 @@ class IdentifierConfig:
     gamma_base: np.ndarray = field(init=False, repr=False)
     lambda_base: np.ndarray = field(init=False, repr=False)
     _table: tuple = field(init=False, repr=False, compare=False)
+    _gain_cache: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         C = _array(self.C, 'C')
@@ -291,6 +292,7 @@ class IdentifierConfig:
             table.append((is_g, r, c, kind == 'x', j, sch.lower, sch.values,
                           float((mask_G if is_g else mask_H)[r, c])))
         set_(self, '_table', tuple(table))
+        set_(self, '_gain_cache', {})
         floor = np.full(n, 1e-6) if self.error_floor is None else _array(
             self.error_floor, 'error_floor').ravel()
         if floor.shape != (n,) or not np.all(np.isfinite(floor)) or np.any(floor <= 0):
@@ -396,13 +398,24 @@ class IdentifierConfig:
         """Gamma and Lambda in force for perturbations ``x``, ``u`` (schedules, vary mask)."""
         if not self._table:
             return self.gamma_base, self.lambda_base
+        bisect_right = bisect.bisect_right
+        xs, us = x.tolist(), u.tolist()
+        # the band of |x_j| (or |u_j|) of each schedule: the last lower bound <= the magnitude
+        bands = tuple(bisect_right(lower, abs(xs[j]) if is_x else abs(us[j])) - 1
+                      for _, _, _, is_x, j, lower, _, _ in self._table)
+        cached = self._gain_cache.get(bands)
+        if cached is not None:
+            return cached
         gamma = self.gamma_base.copy()
         lam = self.lambda_base.copy()
-        bisect_right = bisect.bisect_right
-        for is_g, r, c, is_x, j, lower, values, mask in self._table:
-            # the band of |x_j| (or |u_j|): the last lower bound <= the magnitude
-            i = bisect_right(lower, abs(x[j]) if is_x else abs(u[j])) - 1
+        for (is_g, r, c, _, _, _, values, mask), i in zip(self._table, bands):
             (gamma if is_g else lam)[r, c] = values[i if i > 0 else 0] * mask
+        # read-only: the same arrays are returned for the same bands (at most 256 kept)
+        gamma.setflags(write=False)
+        lam.setflags(write=False)
+        if len(self._gain_cache) >= 256:
+            self._gain_cache.clear()
+        self._gain_cache[bands] = (gamma, lam)
         return gamma, lam
 
 

@@ -92,6 +92,9 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.identifiability import Monitor
+from ebf_identifier.core.compiled import enabled_by_environment
+from ebf_identifier.core.compiled import kernels
+from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import make_integrator
 from ebf_identifier.core.laws import clip
 from ebf_identifier.core.laws import modify
@@ -130,14 +133,21 @@ class Identifier:
     :param B: linear-model input matrix (n, m); defaults to ``config.H0``.
     :param samples_total: samples in the run (the plant's description: duration / dt + 1);
         a sample beyond it is rejected. None: unknown, unbounded.
+    :param compiled: use the compiled kernels of :mod:`.compiled` (numba) for the thesis law;
+        None: as ``EBF_COMPILED`` says (off unless ``1``). The numpy code is the reference.
+    :raises ImportError: ``compiled=True`` without numba.
     """
 
     #: the estimator (:mod:`.estimators`): this one is the thesis's
     method = 'lyapunov'
 
     def __init__(self, config: IdentifierConfig, *, A=None, B=None,
-                 samples_total: int | None = None):
+                 samples_total: int | None = None, compiled: bool | None = None):
         self.config = config
+        if compiled is None:
+            compiled = enabled_by_environment()
+        #: the compiled kernels (:mod:`.compiled`), or None: numpy
+        self.kernels = kernels() if compiled else None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -273,8 +283,11 @@ class Identifier:
         :param x: state perturbation (n,); ``u``: input perturbation (m,).
         :param gamma: gains Gamma (n, n); ``lam``: gains Lambda (n, m).
         """
-        n, m = self._n, self._m
         cfg = self.config
+        if self.kernels is not None and cfg.robust_law is None and self._frozen is None:
+            return self.kernels.rhs(s, x, u, gamma, lam, cfg.C, cfg.P, self.A, self.B,
+                                    np.empty_like(s))
+        n, m = self._n, self._m
         sg, sh, sl = self._sg, self._sh, self._sl
         e = s[:n] - x
         Pe = cfg.P @ e
@@ -371,7 +384,9 @@ class Identifier:
         s = self._s
         cfg = self.config
         # one pass: NaN compares False, so "not <= bound" also catches non-finite values
-        if np.abs(s[:self._sl.start]).max() <= cfg.bound and np.isfinite(s[self._sl]).all():
+        if (self.kernels.inside(s, self._sl.start, cfg.bound) if self.kernels is not None
+                else np.abs(s[:self._sl.start]).max() <= cfg.bound
+                and np.isfinite(s[self._sl]).all()):
             if index - self._checkpoint_index >= cfg.checkpoint_interval:
                 self._checkpoints = (self._checkpoints + [
                     (s[self._sg].copy(), s[self._sh].copy())])[-2:]
@@ -415,36 +430,63 @@ class Identifier:
             return rhs(s, x0 + a * dx, u0 + a * du, gamma, lam)
         # a runaway overflows quietly here; the guard right after handles it
         with np.errstate(over='ignore', invalid='ignore'):
-            self._s = self._integrator.step(fun, t0, self._s, h)
+            if (self.kernels is not None and isinstance(self._integrator, Hamming)
+                    and self.config.robust_law is None and self._frozen is None):
+                self._s = self._integrator.step(fun, t0, self._s, h,
+                                                pmc=self._compiled_pmc(x, u, gamma, lam))
+            else:
+                self._s = self._integrator.step(fun, t0, self._s, h)
         if self.config.robust_law is not None:
             # projection: the state never leaves its box (core.laws)
             n, m = self._n, self._m
             clip(self.config.robust_law, self._s[self._sg].reshape(n, n),
                  self._s[self._sh].reshape(n, m))
 
+    def _compiled_pmc(self, x, u, gamma, lam):
+        """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
+        evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
+        cfg = self.config
+
+        def pmc(fun, t, h, ys, fs, pc):
+            work = np.empty((5, ys[-1].size))
+            p, mod, f_m, c, y = work
+            self.kernels.pmc(ys[0], ys[1], ys[3], fs[0], fs[1], fs[2],
+                             p if pc is None else pc[0], p if pc is None else pc[1],
+                             pc is not None, h, x, u, gamma, lam, cfg.C, cfg.P, self.A, self.B,
+                             p, mod, f_m, c, y)
+            return p, c, y
+        return pmc
+
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
-        # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy (the
-        # estimate's arrays are views of these fresh arrays, never of the state)
-        yl = s[self._yl].reshape(2, n)
-        err = yl - x
         gh = s[self._sg.start:self._sh.stop].copy()
-        e = err[0]
-        np.maximum(self._peak, np.abs(x), out=self._peak)
-        denom = np.maximum(self._peak, self.config.error_floor)
-        pe = percent_error(err, x)
-        ne = 100.0 * err / denom
+        if self.kernels is not None:
+            vec = np.empty((8, n))
+            lyapunov = self.kernels.outputs(s, x, self._peak, self.config.error_floor,
+                                            self.config.P, n, self._sl.start, vec)
+            yl, err, pe, ne = vec[0:2], vec[2:4], vec[4:6], vec[6:8]
+        else:
+            # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy
+            # (the estimate's arrays are views of these fresh arrays, never of the state)
+            yl = s[self._yl].reshape(2, n)
+            err = yl - x
+            e = err[0]
+            np.maximum(self._peak, np.abs(x), out=self._peak)
+            denom = np.maximum(self._peak, self.config.error_floor)
+            pe = percent_error(err, x)
+            ne = 100.0 * err / denom
+            lyapunov = float(e @ self.config.P @ e)
         halvings, doublings = self.step_control()
         frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
                                                                1.0 - self._frozen[1])
         return Estimate.trusted(
             index=index, t_ns=t_ns,
             G=gh[:n * n].reshape(n, n), H=gh[n * n:].reshape(n, m),
-            y=yl[0], e=e, x_linear=yl[1], e_linear=err[1],
+            y=yl[0], e=err[0], x_linear=yl[1], e_linear=err[1],
             percent_error=pe[0], percent_error_linear=pe[1],
             normalized_error=ne[0], normalized_error_linear=ne[1],
-            lyapunov=float(e @ self.config.P @ e),
+            lyapunov=lyapunov,
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed,

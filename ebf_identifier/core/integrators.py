@@ -139,7 +139,7 @@ class Hamming:
         same_y = y is self._ys[-1] or np.array_equal(y, self._ys[-1])
         return same_h and same_t and same_y
 
-    def step(self, fun: Fun, t: float, y: np.ndarray, h: float) -> np.ndarray:
+    def step(self, fun: Fun, t: float, y: np.ndarray, h: float, pmc=None) -> np.ndarray:
         """Advance ``y`` from ``t`` to ``t + h``.
 
         :param fun: right-hand side ``fun(t, y) -> ydot``.
@@ -147,6 +147,8 @@ class Hamming:
         :param y: state at ``t``; when it is not the value this method returned last, the
             history is restarted (someone changed the state in between).
         :param h: step size; a different step size restarts the history.
+        :param pmc: a replacement of :func:`hamming_pmc` with its signature and results
+            (a compiled one, :mod:`.compiled`); None: :func:`hamming_pmc`.
         :return: state at ``t + h``.
         """
         if not self._continues(t, y, h):
@@ -158,7 +160,7 @@ class Hamming:
         if len(self._ys) < 4:
             y_next = rk4_step(fun, t, y, h)
         else:
-            y_next = self._hamming(fun, t, h)
+            y_next = self._hamming(fun, t, h, pmc)
         self._h = h
         self._t_end = t + h
         self._ys.append(y_next)
@@ -169,8 +171,8 @@ class Hamming:
             del self._fs[0]
         return y_next
 
-    def _hamming(self, fun: Fun, t: float, h: float) -> np.ndarray:
-        p, c, y_next = hamming_pmc(fun, t, h, self._ys, self._fs, self._pc)
+    def _hamming(self, fun: Fun, t: float, h: float, pmc=None) -> np.ndarray:
+        p, c, y_next = (pmc or hamming_pmc)(fun, t, h, self._ys, self._fs, self._pc)
         self._pc = (p, c)
         return y_next
 
