@@ -48,6 +48,7 @@ Use::
 
 import bisect
 from dataclasses import dataclass
+import functools
 from typing import Sequence
 
 import numpy as np
@@ -125,6 +126,47 @@ class EnsembleResult:
     def K(self) -> int:
         """Number of members."""
         return self.G.shape[0]
+
+
+def _reference_mv(M, v):
+    """Row by row ``M[k] @ v[k]`` (or ``M[k] @ v`` for one shared vector): the single path."""
+    return np.array([M[k] @ (v if v.ndim == 1 else v[k]) for k in range(len(M))])
+
+
+@functools.lru_cache(maxsize=None)
+def _fast_products(r: int, c: int) -> tuple[bool, bool]:
+    """Whether, for (r, c) matrices, ``einsum('kij,kj->ki')`` and a flat (k r, c) @ (c,)
+    product give what ``M[k] @ v`` gives bit for bit.
+
+    They are several times faster than ``np.matmul`` on a stack of small matrices, but they
+    sum in the order of other kernels, which agrees with the single product for some shapes
+    and not others (it depends on numpy's and the BLAS's kernels, not on the values); so
+    each is checked once per shape on random stacks and used only where it agrees.
+    """
+    rng = np.random.default_rng(0)
+    per, flat = True, True
+    for K in (257, 1024):
+        M = rng.standard_normal((K, r, c))
+        v = rng.standard_normal((K, c))
+        w = rng.standard_normal(c)
+        per &= np.array_equal(np.einsum('kij,kj->ki', M, v), _reference_mv(M, v))
+        flat &= np.array_equal((M.reshape(K * r, c) @ w).reshape(K, r), _reference_mv(M, w))
+    return bool(per), bool(flat)
+
+
+def _mv(M, v, fast):
+    """``M[k] @ v[k]`` per member (M (k, r, c), v (k, c)), as the single path rounds it."""
+    if fast:
+        return np.einsum('kij,kj->ki', M, v)
+    return np.matmul(M, v[:, :, None])[:, :, 0]
+
+
+def _mv_shared(M, v, fast):
+    """``M[k] @ v`` per member with one vector v (c,), as the single path rounds it."""
+    if fast:
+        k, r, c = M.shape
+        return (M.reshape(k * r, c) @ v).reshape(k, r)
+    return np.matmul(M, v)
 
 
 def _equal(a, b) -> bool:
@@ -264,6 +306,9 @@ class Ensemble:
         self._sy, self._sg = slice(0, n), slice(n, n + nn)
         self._sh, self._sl = slice(n + nn, n + nn + nm), slice(n + nn + nm, 2 * n + nn + nm)
         self._D = 2 * n + nn + nm
+        # the faster stacked products where they round as the single path (_fast_products)
+        self._fast_n = _fast_products(n, n)
+        self._fast_m = _fast_products(n, m)
         self._common = c0
         self._dt_ns = None if c0.dt is None else dt_ns(c0.dt)
         self._hamming = c0.integrator == 'hamming'
@@ -356,21 +401,25 @@ class Ensemble:
         n, m = self._n, self._m
         k = S.shape[0]
         e = S[:, :n] - x
-        Pe = np.matmul(p.P, e[:, :, None])[:, :, 0]
+        fn, fs = self._fast_n
+        Pe = _mv(p.P, e, fn)
         if out is None:
             out = np.empty_like(S)
         G = S[:, self._sg].reshape(k, n, n)
         H = S[:, self._sh].reshape(k, n, m)
         # ydot = C (y - x) + G x + H u                       (26)
-        out[:, :n] = np.matmul(p.C, e[:, :, None])[:, :, 0] + np.matmul(G, x) + np.matmul(H, u)
+        out[:, :n] = _mv(p.C, e, fn) + _mv_shared(G, x, fs) + _mv_shared(H, u, self._fast_m[1])
         # Gdot = -Gamma (*) (P e x^T); Hdot = -Lambda (*) (P e u^T)      (30, 31)
-        Gd = out[:, self._sg].reshape(k, n, n)
-        Hd = out[:, self._sh].reshape(k, n, m)
-        np.multiply(Pe[:, :, None], -x, out=Gd)
-        np.multiply(gam, Gd, out=Gd)
-        np.multiply(Pe[:, :, None], -u, out=Hd)
-        np.multiply(lam, Hd, out=Hd)
+        # the outer products as rows of n n (n m) elements: (P e)_i repeated against -x tiled,
+        # the same products as (P e)_i (-x_j), in loops long enough to be fast
+        Gd = out[:, self._sg]
+        Hd = out[:, self._sh]
+        np.multiply(np.repeat(Pe, n, axis=1), np.tile(-x, n), out=Gd)
+        np.multiply(gam.reshape(k, n * n), Gd, out=Gd)
+        np.multiply(np.repeat(Pe, m, axis=1), np.tile(-u, n), out=Hd)
+        np.multiply(lam.reshape(k, n * m), Hd, out=Hd)
         if p.norm is not None or p.dead is not None or p.leak is not None or p.box is not None:
+            Gd, Hd = Gd.reshape(k, n, n), Hd.reshape(k, n, m)
             self._modify(p, Gd, Hd, G, H, e, Pe, x, u)
         # linear model: x_lin_dot = A x_lin + B u
         xl = S[:, self._sl]

@@ -4,7 +4,8 @@ Property-based over random gain sets, initial values, C, P and integrators: each
 estimates (e, y, x_linear, G, H at every sample) are bit-identical to those of a single
 :class:`~ebf_identifier.core.identifier.Identifier` run on the same samples, because the
 ensemble does the same floating-point operations on a stack of members. A member that
-diverges is reset alone: the others are exactly what they are without it.
+diverges is reset alone: the others are exactly what they are without it. The singles run
+the numpy reference path (``compiled=False``), whatever ``EBF_COMPILED`` says.
 """
 
 import numpy as np
@@ -52,7 +53,7 @@ def base_config(n=2, m=1, **kw):
 
 def assert_members_are_singles(ens_configs, t_ns, X, U, res, A=None, B=None):
     for k, cfg in enumerate(ens_configs):
-        single = Identifier(cfg, A=A, B=B)
+        single = Identifier(cfg, A=A, B=B, compiled=False)
         hist = single.run(t_ns, X, U)
         for f in FIELDS:
             assert np.array_equal(res.history[f][k], getattr(hist, f)), (k, f)
@@ -174,7 +175,7 @@ def test_a_rejected_sample_changes_no_member_and_gaps_are_the_singles():
     res = ens.run(t_ns[keep], X[keep], U[keep], index=keep, keep=FIELDS)
     assert ens.gaps == 2 and ens.gap_restarts == 1
     for k, cfg in enumerate(ens.configs):
-        single = Identifier(cfg)
+        single = Identifier(cfg, compiled=False)
         single.run(t_ns[:50], X[:50], U[:50])
         hist = single.run(t_ns[keep], X[keep], U[keep], index=keep)
         for f in FIELDS:
