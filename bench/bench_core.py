@@ -1,15 +1,18 @@
-"""Benchmark of the numpy core against scipy's solve_ivp (RK45) on the same ODE.
+"""Benchmark of the numpy core (and its optional compiled kernels) against scipy's solve_ivp.
 
 Prints ratios against baselines measured in the same run (the machines are shared and noisy,
-so only ratios mean something):
+so only ratios mean something; the load average is printed):
 
 1. the sampled update for n = 4, m = 3 (the EBF/STOL identifier): median microseconds per
-   sample of ``Identifier.update`` (Hamming) against solve_ivp(RK45) integrating the same
-   identifier ODE across the same sample intervals, at a tolerance that reaches the same
-   accuracy (goal: under 20 us per sample);
+   sample of ``Identifier.update`` (Hamming), on the numpy reference path and with the
+   compiled kernels (``compiled=True``, numba; skipped without it), against the goal of
+   20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
+   sample intervals at a tolerance that reaches the same accuracy;
 2. a whole 100 s EBF/STOL joint run (plant + identifier + linear model, one ODE) with the
-   project's fixed-step Hamming against solve_ivp(RK45) at the tolerance that reaches the
-   same accuracy.
+   project's fixed-step Hamming (numpy, and compiled) against solve_ivp(RK45) at the
+   tolerance that reaches the same accuracy, with the same right-hand side (the numpy
+   identifier's; and the compiled one's for the compiled run: same function, other
+   integrator).
 
 Accuracy is measured against DOP853 at rtol 1e-12 on the same ODE. To make "the same ODE"
 exact, the gain schedules are frozen here (they switch gains at step boundaries, which an
@@ -19,14 +22,27 @@ at the value of the band its signal reaches at its peak in this run.
 Run: ``tools/env.sh python bench/bench_core.py``.
 """
 
+import os
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import simulate_plant
+from ebf_identifier.scenario_io import load_scenario
+
+GOAL_US = 20.0
+
+
+def compiled_available() -> bool:
+    try:
+        from ebf_identifier.core.compiled import kernels
+        kernels()
+        return True
+    except ImportError:
+        return False
 
 
 def scenario(duration):
@@ -47,23 +63,31 @@ def max_err(a, b):
     return float(np.max(np.abs(a - b) / (np.abs(b).max(axis=0) + 1e-300)))
 
 
-def bench_sampled(duration=20.0):
-    sc = scenario(duration)
-    s = simulate_plant(sc)
-    t, X, U = s['t_ns'], s['x'], s['u']
-    ident = sc.make_identifier()
-    per = []
-    states = []
+def per_sample_update(sc, t, X, U, compiled):
+    """Median us per sample of Identifier.update, and the states it produced."""
+    ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=compiled)
+    if compiled:
+        # the kernels' first call compiles them or loads them from numba's cache: not timed
+        Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=True).run(t[:8], X[:8], U[:8])
+    per, states = [], []
     for k in range(len(t)):
         t0 = time.perf_counter()
         est = ident.update(t[k], X[k], U[k])
         per.append(time.perf_counter() - t0)
         states.append(np.concatenate([est.y, est.G.ravel(), est.H.ravel()]))
-    ours = np.array(states)
-    ours_us = float(np.median(per) * 1e6)
+    return float(np.median(per) * 1e6), np.array(states)
+
+
+def bench_sampled(duration=20.0, compiled=False):
+    sc = scenario(duration)
+    s = simulate_plant(sc)
+    t, X, U = s['t_ns'], s['x'], s['u']
+    ours_us, ours = {}, {}
+    for c in (False, True) if compiled else (False,):
+        ours_us[c], ours[c] = per_sample_update(sc, t, X, U, c)
 
     # the same ODE for scipy: identifier RHS with x, u linear between samples
-    ref_ident = sc.make_identifier()
+    ref_ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=False)
     gamma, lam = ref_ident.config.gains(X[0], U[0])
     n, m = 4, 3
     z0 = np.concatenate([X[0], ref_ident.config.G0.ravel(), ref_ident.config.H0.ravel(), X[0]])
@@ -75,14 +99,15 @@ def bench_sampled(duration=20.0):
         w = a - k
         x = X[k] + w * (X[k + 1] - X[k])
         u = U[k] + w * (U[k + 1] - U[k])
-        return ref_ident._rhs(z, x, u, gamma, lam)
+        return ref_ident.rhs(z, x, u, gamma, lam)
 
     def solve(method, rtol, atol):
-        sol = solve_ivp(rhs, (0.0, t[-1]), z0, method=method, t_eval=t, rtol=rtol, atol=atol)
+        sol = solve_ivp(rhs, (0.0, t[-1] / 1e9), z0, method=method, t_eval=t / 1e9, rtol=rtol,
+                        atol=atol)
         return sol.y.T[:, :n + n * n + n * m]
 
     ref = solve('DOP853', 1e-12, 1e-14)
-    our_err = max_err(ours, ref)
+    our_err = max_err(ours[False], ref)
     chosen = None
     for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
         if max_err(solve('RK45', rtol, rtol * 1e-3), ref) <= our_err:
@@ -91,65 +116,79 @@ def bench_sampled(duration=20.0):
     t0 = time.perf_counter()
     solve('RK45', chosen or 1e-11, (chosen or 1e-11) * 1e-3)
     rk45_us = (time.perf_counter() - t0) / len(t) * 1e6
-    return ours_us, rk45_us, our_err, chosen
+    diff = max_err(ours[True], ours[False]) if True in ours else None
+    return ours_us, rk45_us, our_err, chosen, diff
 
 
-def bench_joint(duration=100.0):
+def bench_joint(duration=100.0, compiled=False):
     sc = scenario(duration)
-    t0 = time.perf_counter()
-    hist = run_joint(sc)
-    ours_s = time.perf_counter() - t0
-    ident = sc.make_identifier()
-    plant = sc.make_plant()
-    program = sc.make_program(plant)
-    gamma, lam = ident.config.gains(np.zeros(4), np.zeros(3))
-    x_ref, u_ref = plant.x_ref, plant.u_ref
-    n = 4
+    out = {}
+    for c in (False, True) if compiled else (False,):
+        os.environ['EBF_COMPILED'] = '1' if c else '0'
+        if c:
+            run_joint(sc.with_parameters(**{'simulation.duration': 0.1}))    # compile or load
+        t0 = time.perf_counter()
+        hist = run_joint(sc)
+        ours_s = time.perf_counter() - t0
+        ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=c)
+        plant = sc.make_plant()
+        program = sc.make_program(plant)
+        gamma, lam = ident.config.gains(np.zeros(4), np.zeros(3))
+        x_ref, u_ref = plant.x_ref, plant.u_ref
+        n = 4
 
-    def rhs(tau, z):
-        u_abs = program.u(tau)
-        out = np.empty_like(z)
-        out[:n] = plant.f(tau, z[:n], u_abs)
-        out[n:] = ident._rhs(z[n:], z[:n] - x_ref, u_abs - u_ref, gamma, lam)
-        return out
+        def rhs(tau, z):
+            u_abs = program.u(tau)
+            dz = np.empty_like(z)
+            dz[:n] = plant.f(tau, z[:n], u_abs)
+            dz[n:] = ident.rhs(z[n:], z[:n] - x_ref, u_abs - u_ref, gamma, lam)
+            return dz
 
-    z0 = np.concatenate([x_ref, np.zeros(4), ident.config.G0.ravel(), ident.config.H0.ravel(),
-                         np.zeros(4)])
-    t_eval = hist.t
+        z0 = np.concatenate([x_ref, np.zeros(4), ident.config.G0.ravel(),
+                             ident.config.H0.ravel(), np.zeros(4)])
+        t_eval = hist.t
 
-    def solve(method, rtol, atol):
-        sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval, rtol=rtol,
-                        atol=atol)
-        return sol.y.T
+        def solve(method, rtol, atol):
+            sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval,
+                            rtol=rtol, atol=atol)
+            return sol.y.T
 
-    ours = np.concatenate([hist.x + x_ref, hist.y, hist.G.reshape(len(t_eval), -1),
-                           hist.H.reshape(len(t_eval), -1)], axis=1)
-    ref = solve('DOP853', 1e-12, 1e-14)[:, :ours.shape[1]]
-    our_err = max_err(ours, ref)
-    chosen = None
-    for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
-        if max_err(solve('RK45', rtol, rtol * 1e-3)[:, :ours.shape[1]], ref) <= our_err:
-            chosen = rtol
-            break
-    t0 = time.perf_counter()
-    solve('RK45', chosen or 1e-10, (chosen or 1e-10) * 1e-3)
-    rk45_s = time.perf_counter() - t0
-    return ours_s, rk45_s, our_err, chosen
+        ours = np.concatenate([hist.x + x_ref, hist.y, hist.G.reshape(len(t_eval), -1),
+                               hist.H.reshape(len(t_eval), -1)], axis=1)
+        ref = solve('DOP853', 1e-12, 1e-14)[:, :ours.shape[1]]
+        our_err = max_err(ours, ref)
+        chosen = None
+        for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+            if max_err(solve('RK45', rtol, rtol * 1e-3)[:, :ours.shape[1]], ref) <= our_err:
+                chosen = rtol
+                break
+        t0 = time.perf_counter()
+        solve('RK45', chosen or 1e-10, (chosen or 1e-10) * 1e-3)
+        out[c] = ours_s, time.perf_counter() - t0, our_err, chosen
+    os.environ.pop('EBF_COMPILED', None)
+    return out
 
 
 def main():
-    ours_us, rk45_us, err, rtol = bench_sampled()
+    compiled = compiled_available()
+    print(f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; compiled kernels '
+          f'(numba): {"yes" if compiled else "not installed"}')
+    ours_us, rk45_us, err, rtol, diff = bench_sampled(compiled=compiled)
     print('sampled update, EBF/STOL n = 4, m = 3 (Hamming, dt = 0.01 s, 20 s of samples)')
-    print(f'  Identifier.update  median {ours_us:8.1f} us/sample   (goal < 20 us)')
-    print(f'  solve_ivp RK45     mean   {rk45_us:8.1f} us/sample   at rtol {rtol} '
+    for c, us in ours_us.items():
+        name = 'compiled' if c else 'numpy'
+        print(f'  Identifier.update ({name:8s}) median {us:7.1f} us/sample   goal {GOAL_US:.0f} us:'
+              f' goal / ours {GOAL_US / us:5.2f}   RK45 / ours {rk45_us / us:6.2f}')
+    print(f'  solve_ivp RK45               mean   {rk45_us:7.1f} us/sample   at rtol {rtol} '
           f'(same accuracy: max rel. error {err:.1e} vs DOP853 1e-12)')
-    print(f'  ratio RK45 / ours: {rk45_us / ours_us:.2f}')
-    ours_s, rk45_s, err, rtol = bench_joint()
+    if diff is not None:
+        print(f'  compiled against numpy: max difference {diff:.1e} of each quantity\'s range')
     print('joint 100 s EBF/STOL run (plant + identifier + linear model, one ODE)')
-    print(f'  run_joint Hamming  {ours_s:8.2f} s')
-    print(f'  solve_ivp RK45     {rk45_s:8.2f} s   at rtol {rtol} (same accuracy: max rel. '
-          f'error {err:.1e})')
-    print(f'  ratio RK45 / ours: {rk45_s / ours_s:.2f}')
+    for c, (ours_s, rk45_s, err, rtol) in bench_joint(compiled=compiled).items():
+        name = 'compiled' if c else 'numpy'
+        print(f'  run_joint Hamming ({name:8s}) {ours_s:7.2f} s   solve_ivp RK45 (same rhs) '
+              f'{rk45_s:7.2f} s at rtol {rtol} (same accuracy: max rel. error {err:.1e})   '
+              f'RK45 / ours {rk45_s / ours_s:5.2f}')
 
 
 if __name__ == '__main__':

@@ -35,11 +35,15 @@ def enabled_by_environment() -> bool:
     return os.environ.get('EBF_COMPILED', '0') == '1'
 
 
-def _rhs(s, x, u, gamma, lam, C, P, A, B, out):
+# numba's dispatcher is fast for up to six arguments and several times slower beyond (some
+# microseconds a call): the kernels take their inputs packed, ``xu = [x, u]``,
+# ``gl = [Gamma | Lambda]`` (n, n + m) and ``mats = [C | P | A | B]`` (n, 3 n + m).
+
+def _rhs(s, xu, gl, mats, out):
     """The identifier ODE (eq. 26, 30, 31) and the linear model into ``out``: what
     :meth:`~.identifier.Identifier.rhs` computes without a robust law."""
-    n = x.shape[0]
-    m = u.shape[0]
+    n = gl.shape[0]
+    m = gl.shape[1] - n
     ig = n
     ih = n + n * n
     il = n + n * n + n * m
@@ -49,54 +53,60 @@ def _rhs(s, x, u, gamma, lam, C, P, A, B, out):
         pe = 0.0
         gx = 0.0
         for j in range(n):
-            ej = s[j] - x[j]
-            ce += C[i, j] * ej
-            pe += P[i, j] * ej
-            gx += s[ig + i * n + j] * x[j]
+            ej = s[j] - xu[j]
+            ce += mats[i, j] * ej
+            pe += mats[i, n + j] * ej
+            gx += s[ig + i * n + j] * xu[j]
         hu = 0.0
         for j in range(m):
-            hu += s[ih + i * m + j] * u[j]
+            hu += s[ih + i * m + j] * xu[n + j]
         out[i] = ce + gx + hu
         # Gdot_ij = Gamma_ij ((P e)_i (-x_j)); Hdot_ij = Lambda_ij ((P e)_i (-u_j))   (30, 31)
         for j in range(n):
-            out[ig + i * n + j] = gamma[i, j] * (pe * -x[j])
+            out[ig + i * n + j] = gl[i, j] * (pe * -xu[j])
         for j in range(m):
-            out[ih + i * m + j] = lam[i, j] * (pe * -u[j])
+            out[ih + i * m + j] = gl[i, n + j] * (pe * -xu[n + j])
         # x_lin_dot = A x_lin + B u
         ax = 0.0
         for j in range(n):
-            ax += A[i, j] * s[il + j]
+            ax += mats[i, 2 * n + j] * s[il + j]
         bu = 0.0
         for j in range(m):
-            bu += B[i, j] * u[j]
+            bu += mats[i, 3 * n + j] * xu[n + j]
         out[il + i] = ax + bu
     return out
 
 
-def _pmc(y_n3, y_n2, y_n, f_n2, f_n1, f_n, pc_p, pc_c, has_pc, h, x, u, gamma, lam, C, P, A,
-         B, p, mod, f_m, c, y):
+def _pmc(hist, h, xu, gl, mats, work):
     """One Hamming step (:func:`~.integrators.hamming_pmc`) whose corrector evaluates the
-    right-hand side at the sample ``x``, ``u`` at the end of the step; into ``p``, ``c``,
-    ``y`` (``mod``, ``f_m``: work arrays)."""
-    N = y_n.shape[0]
+    right-hand side at the sample ``xu`` at the end of the step.
+
+    :param hist: rows y_{n-3}, y_{n-2}, y_n, f_{n-2}, f_{n-1}, f_n, p_n, c_n (zeros for the
+        first Hamming step: then m = p - 0 = p exactly).
+    :param work: rows p, m, f(m), c, y_{n+1} (out).
+    """
+    N = hist.shape[1]
     k43 = 4.0 * h / 3.0
     k38 = 3.0 * h / 8.0
     for i in range(N):
         # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
-        p[i] = y_n3[i] + k43 * (2.0 * f_n[i] - f_n1[i] + 2.0 * f_n2[i])
+        work[0, i] = hist[0, i] + k43 * (2.0 * hist[5, i] - hist[4, i] + 2.0 * hist[3, i])
         # m = p - 112/121 (p_n - c_n)
-        mod[i] = p[i] - (112.0 / 121.0) * (pc_p[i] - pc_c[i]) if has_pc else p[i]
-    _rhs(mod, x, u, gamma, lam, C, P, A, B, f_m)
+        work[1, i] = work[0, i] - (112.0 / 121.0) * (hist[6, i] - hist[7, i])
+    _rhs(work[1], xu, gl, mats, work[2])
     for i in range(N):
         # c = (9 y_n - y_{n-2}) / 8 + 3h/8 (f(m) + 2 f_n - f_{n-1});  y = c + 9/121 (p - c)
-        c[i] = (9.0 * y_n[i] - y_n2[i]) / 8.0 + k38 * (f_m[i] + 2.0 * f_n[i] - f_n1[i])
-        y[i] = c[i] + (9.0 / 121.0) * (p[i] - c[i])
+        work[3, i] = ((9.0 * hist[2, i] - hist[1, i]) / 8.0
+                      + k38 * (work[2, i] + 2.0 * hist[5, i] - hist[4, i]))
+        work[4, i] = work[3, i] + (9.0 / 121.0) * (work[0, i] - work[3, i])
 
 
-def _outputs(s, x, peak, floor, P, n, il, out):
+def _outputs(s, x, peak, floor, P, out):
     """The estimate's vectors into ``out`` (8, n): y, x_linear, e, e_linear, their percent
     errors (eq. 49, NaN where not finite) and normalised errors; ``peak`` updated with
     ``|x|``. Returns ``e^T P e``."""
+    n = x.shape[0]
+    il = s.shape[0] - n
     for i in range(n):
         y = s[i]
         xl = s[il + i]
@@ -140,9 +150,9 @@ def _inside(s, head, bound):
 
 @functools.lru_cache(maxsize=1)
 def kernels():
-    """The compiled kernels ``rhs(s, x, u, gamma, lam, C, P, A, B, out)``, ``pmc(...)``,
-    ``outputs(...)`` and ``inside(...)`` (numba imported and the kernels compiled or loaded
-    from its cache on the first call).
+    """The compiled kernels ``rhs(s, xu, gl, mats, out)``, ``pmc(hist, h, xu, gl, mats,
+    work)``, ``outputs(s, x, peak, floor, P, out)`` and ``inside(s, head, bound)`` (numba
+    imported and the kernels compiled or loaded from its cache on the first call).
 
     :raises ImportError: numba is not installed.
     """

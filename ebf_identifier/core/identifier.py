@@ -148,6 +148,7 @@ class Identifier:
             compiled = enabled_by_environment()
         #: the compiled kernels (:mod:`.compiled`), or None: numpy
         self.kernels = kernels() if compiled else None
+        self._gains_packed = self._matrices_packed = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -285,8 +286,8 @@ class Identifier:
         """
         cfg = self.config
         if self.kernels is not None and cfg.robust_law is None and self._frozen is None:
-            return self.kernels.rhs(s, x, u, gamma, lam, cfg.C, cfg.P, self.A, self.B,
-                                    np.empty_like(s))
+            return self.kernels.rhs(s, np.concatenate((x, u)), self._packed_gains(gamma, lam),
+                                    self._packed_matrices(), np.empty_like(s))
         n, m = self._n, self._m
         sg, sh, sl = self._sg, self._sh, self._sl
         e = s[:n] - x
@@ -436,25 +437,49 @@ class Identifier:
                                                 pmc=self._compiled_pmc(x, u, gamma, lam))
             else:
                 self._s = self._integrator.step(fun, t0, self._s, h)
+        self._clip()
+
+    def _clip(self) -> None:
+        """Keep projected elements in their box after a step (the robust law's projection)."""
         if self.config.robust_law is not None:
             # projection: the state never leaves its box (core.laws)
             n, m = self._n, self._m
             clip(self.config.robust_law, self._s[self._sg].reshape(n, n),
                  self._s[self._sh].reshape(n, m))
 
+    def _packed_gains(self, gamma, lam) -> np.ndarray:
+        """``[Gamma | Lambda]`` for the kernels, kept while the same arrays come back (the
+        configuration returns the same arrays for the same schedule bands)."""
+        key = self._gains_packed
+        if key is None or key[0] is not gamma or key[1] is not lam:
+            key = self._gains_packed = (gamma, lam, np.hstack((gamma, lam)))
+        return key[2]
+
+    def _packed_matrices(self) -> np.ndarray:
+        """``[C | P | A | B]`` for the kernels, made again when the configuration changes."""
+        key = self._matrices_packed
+        if key is None or key[0] is not self.config:
+            cfg = self.config
+            key = self._matrices_packed = (cfg, np.hstack((cfg.C, cfg.P, self.A, self.B)))
+        return key[1]
+
     def _compiled_pmc(self, x, u, gamma, lam):
         """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
         evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
-        cfg = self.config
+        xu = np.concatenate((x, u))
+        gl, mats = self._packed_gains(gamma, lam), self._packed_matrices()
 
         def pmc(fun, t, h, ys, fs, pc):
+            hist = np.empty((8, ys[-1].size))
+            hist[0], hist[1], hist[2] = ys[0], ys[1], ys[3]
+            hist[3], hist[4], hist[5] = fs
+            if pc is None:
+                hist[6:] = 0.0
+            else:
+                hist[6], hist[7] = pc
             work = np.empty((5, ys[-1].size))
-            p, mod, f_m, c, y = work
-            self.kernels.pmc(ys[0], ys[1], ys[3], fs[0], fs[1], fs[2],
-                             p if pc is None else pc[0], p if pc is None else pc[1],
-                             pc is not None, h, x, u, gamma, lam, cfg.C, cfg.P, self.A, self.B,
-                             p, mod, f_m, c, y)
-            return p, c, y
+            self.kernels.pmc(hist, h, xu, gl, mats, work)
+            return work[0], work[3], work[4]
         return pmc
 
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
@@ -464,7 +489,7 @@ class Identifier:
         if self.kernels is not None:
             vec = np.empty((8, n))
             lyapunov = self.kernels.outputs(s, x, self._peak, self.config.error_floor,
-                                            self.config.P, n, self._sl.start, vec)
+                                            self.config.P, vec)
             yl, err, pe, ne = vec[0:2], vec[2:4], vec[4:6], vec[6:8]
         else:
             # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy

@@ -184,8 +184,10 @@ def run_joint(scenario) -> History:
         u = np.asarray(program.u(seconds(t_ns)), dtype=float) - u_ref
         est = ident.load_state(z[n:], t_ns, x, u, index=k)
         # the joint integrator's step control, not the (unused) identifier's
-        ests.append(replace(est, step_halvings=getattr(integ, 'halvings', 0),
-                            step_doublings=getattr(integ, 'doublings', 0)))
+        control = (getattr(integ, 'halvings', 0), getattr(integ, 'doublings', 0))
+        if control != (est.step_halvings, est.step_doublings):
+            est = replace(est, step_halvings=control[0], step_doublings=control[1])
+        ests.append(est)
         xs.append(x)
         us.append(u)
     return history_from_estimates(ests, np.array(xs), np.array(us))

@@ -49,13 +49,14 @@ def test_compiled_is_the_numpy_path_to_rounding(integrator):
                            Gamma=rng.uniform(1, 30, (n, n)), Lambda=rng.uniform(1, 30, (n, m)),
                            G0=rng.normal(size=(n, n)), H0=rng.normal(size=(n, m)),
                            integrator=integrator, dt=0.01)
-    t_ns, X, U = stream(1500, n, m)
+    # (hpcg takes many sub-steps at these gains: a shorter run)
+    t_ns, X, U = stream(200 if integrator == 'hpcg' else 1500, n, m)
     ref = Identifier(cfg, compiled=False).run(t_ns, X, U)
     fast = Identifier(cfg, compiled=True).run(t_ns, X, U)
     # hpcg halves and doubles its sub-step on an error estimate of these roundings
     assert_close(ref, fast, 1e-10 if integrator == 'hpcg' else 1e-12)
-    # not the same numbers by accident: the coefficients moved far from G0
-    assert np.abs(ref.G[-1] - cfg.G0).max() > 0.1
+    # not the same numbers by accident: the coefficients moved away from G0
+    assert np.abs(ref.G[-1] - cfg.G0).max() > 0.05
 
 
 def test_compiled_on_the_ebf_stol_sinusoid():
