@@ -184,11 +184,15 @@ def main():
     if diff is not None:
         print(f'  compiled against numpy: max difference {diff:.1e} of each quantity\'s range')
     print('joint 100 s EBF/STOL run (plant + identifier + linear model, one ODE)')
-    for c, (ours_s, rk45_s, err, rtol) in bench_joint(compiled=compiled).items():
+    joint = bench_joint(compiled=compiled)
+    for c, (ours_s, rk45_s, err, rtol) in joint.items():
         name = 'compiled' if c else 'numpy'
         print(f'  run_joint Hamming ({name:8s}) {ours_s:7.2f} s   solve_ivp RK45 (same rhs) '
               f'{rk45_s:7.2f} s at rtol {rtol} (same accuracy: max rel. error {err:.1e})   '
               f'RK45 / ours {rk45_s / ours_s:5.2f}')
+    if True in joint:
+        print(f'  compiled run_joint against solve_ivp on the numpy reference ODE: RK45 / ours '
+              f'{joint[False][1] / joint[True][0]:5.2f}')
 
 
 if __name__ == '__main__':
