@@ -14,6 +14,10 @@ so only ratios mean something; the load average is printed):
    identifier's; and the compiled one's for the compiled run: same function, other
    integrator).
 
+Whole runs are timed in process CPU time (``time.process_time``), which a busy shared
+machine distorts less than wall time; the per-sample update is the median of wall times of
+single calls.
+
 Accuracy is measured against DOP853 at rtol 1e-12 on the same ODE. To make "the same ODE"
 exact, the gain schedules are frozen here (they switch gains at step boundaries, which an
 adaptive solver would not see at the same instants): each scheduled gain of Table 2 is fixed
@@ -113,9 +117,9 @@ def bench_sampled(duration=20.0, compiled=False):
         if max_err(solve('RK45', rtol, rtol * 1e-3), ref) <= our_err:
             chosen = rtol
             break
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     solve('RK45', chosen or 1e-11, (chosen or 1e-11) * 1e-3)
-    rk45_us = (time.perf_counter() - t0) / len(t) * 1e6
+    rk45_us = (time.process_time() - t0) / len(t) * 1e6
     diff = max_err(ours[True], ours[False]) if True in ours else None
     return ours_us, rk45_us, our_err, chosen, diff
 
@@ -127,9 +131,9 @@ def bench_joint(duration=100.0, compiled=False):
         os.environ['EBF_COMPILED'] = '1' if c else '0'
         if c:
             run_joint(sc.with_parameters(**{'simulation.duration': 0.1}))    # compile or load
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         hist = run_joint(sc)
-        ours_s = time.perf_counter() - t0
+        ours_s = time.process_time() - t0
         ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=c)
         plant = sc.make_plant()
         program = sc.make_program(plant)
@@ -162,9 +166,9 @@ def bench_joint(duration=100.0, compiled=False):
             if max_err(solve('RK45', rtol, rtol * 1e-3)[:, :ours.shape[1]], ref) <= our_err:
                 chosen = rtol
                 break
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         solve('RK45', chosen or 1e-10, (chosen or 1e-10) * 1e-3)
-        out[c] = ours_s, time.perf_counter() - t0, our_err, chosen
+        out[c] = ours_s, time.process_time() - t0, our_err, chosen
     os.environ.pop('EBF_COMPILED', None)
     return out
 
@@ -179,7 +183,7 @@ def main():
         name = 'compiled' if c else 'numpy'
         print(f'  Identifier.update ({name:8s}) median {us:7.1f} us/sample   goal {GOAL_US:.0f} us:'
               f' goal / ours {GOAL_US / us:5.2f}   RK45 / ours {rk45_us / us:6.2f}')
-    print(f'  solve_ivp RK45               mean   {rk45_us:7.1f} us/sample   at rtol {rtol} '
+    print(f'  solve_ivp RK45               cpu    {rk45_us:7.1f} us/sample   at rtol {rtol} '
           f'(same accuracy: max rel. error {err:.1e} vs DOP853 1e-12)')
     if diff is not None:
         print(f'  compiled against numpy: max difference {diff:.1e} of each quantity\'s range')
@@ -187,7 +191,7 @@ def main():
     joint = bench_joint(compiled=compiled)
     for c, (ours_s, rk45_s, err, rtol) in joint.items():
         name = 'compiled' if c else 'numpy'
-        print(f'  run_joint Hamming ({name:8s}) {ours_s:7.2f} s   solve_ivp RK45 (same rhs) '
+        print(f'  run_joint Hamming ({name:8s}) cpu {ours_s:7.2f} s   solve_ivp RK45 (same rhs) '
               f'{rk45_s:7.2f} s at rtol {rtol} (same accuracy: max rel. error {err:.1e})   '
               f'RK45 / ours {rk45_s / ours_s:5.2f}')
     if True in joint:

@@ -60,6 +60,7 @@ from ebf_identifier.core.admission import Timeline
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
+from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.identifier import divergence_reason
 from ebf_identifier.errors import ConfigError
 
@@ -315,14 +316,9 @@ class Ensemble:
         # the Lyapunov members are vectorised; the discrete ones are single estimators
         lyap = [k for k in range(self.K) if methods[k] is None or methods[k].method == 'lyapunov']
         self._lyap = np.array(lyap, dtype=int)
-        self._discrete = []
-        if len(lyap) < self.K:
-            from ebf_identifier.core.estimators import make_estimator
-            for k in range(self.K):
-                if k not in set(lyap):
-                    self._discrete.append((k, make_estimator(
-                        configs[k], methods[k], A=self._member(A, k, 'A'),
-                        B=self._member(B, k, 'B'), samples_total=samples_total)))
+        self._discrete = [(k, make_estimator(configs[k], methods[k], A=self._member(A, k),
+                                             B=self._member(B, k), samples_total=samples_total))
+                          for k in sorted(set(range(self.K)) - set(lyap))]
         self._p = None
         if lyap:
             lc = [configs[k] for k in lyap]
@@ -371,7 +367,7 @@ class Ensemble:
         raise ConfigError(f'expected shape {shape} or {(self.K,) + shape}, got {M.shape}',
                           field=name)
 
-    def _member(self, M, k, name):
+    def _member(self, M, k):
         if M is None:
             return None
         M = np.asarray(M, dtype=float)
