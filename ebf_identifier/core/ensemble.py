@@ -38,6 +38,10 @@ exactly those of the single estimator, but their cost is that of K single update
 step is a matrix exponential and logarithm per member and sample; vectorising it is the
 next step, through a batched ``expm``).
 
+(Over 800 lines: the identifier's sample rules, RK4 and Hamming with a history per member,
+the laws and the guard on a stack share one state, which is clearest in one class, as in
+:mod:`.identifier`.)
+
 Use::
 
     ens = Ensemble.from_overrides(scenario.identifier, [{'Gamma': g} for g in gammas],
