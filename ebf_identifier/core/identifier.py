@@ -93,12 +93,37 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.identifiability import Monitor
+from ebf_identifier.core.compiled import enabled_by_environment
+from ebf_identifier.core.compiled import kernels
+from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import make_integrator
 from ebf_identifier.core.laws import clip
 from ebf_identifier.core.laws import modify
 
 __all__ = ['Estimate', 'History', 'Identifier', 'REJECT_REASONS', 'SampleRejected',
-           'percent_error']
+           'divergence_reason', 'percent_error']
+
+
+def divergence_reason(s, n: int, m: int, bound: float) -> str:
+    """Why the state ``s = [y, vec(G), vec(H), x_linear]`` tripped the divergence guard:
+    the first non-finite element, or the first one of y, G, H beyond ``bound``."""
+    nn, nm = n * n, n * m
+    parts = (('y', slice(0, n), (n,)), ('G', slice(n, n + nn), (n, n)),
+             ('H', slice(n + nn, n + nn + nm), (n, m)),
+             ('x_linear', slice(n + nn + nm, 2 * n + nn + nm), (n,)))
+    for name, sl, shape in parts:
+        part = s[sl]
+        bad = np.flatnonzero(~np.isfinite(part))
+        if bad.size:
+            where = np.unravel_index(int(bad[0]), shape)
+            return f'{name}{list(map(int, where))} is not finite'
+        if name != 'x_linear':
+            big = np.flatnonzero(np.abs(part) > bound)
+            if big.size:
+                where = np.unravel_index(int(big[0]), shape)
+                return (f'|{name}{list(map(int, where))}| = {abs(part[big[0]]):.3g} > bound '
+                        f'{bound:.3g}')
+    return 'state out of bounds'
 
 
 class Identifier:
@@ -109,14 +134,22 @@ class Identifier:
     :param B: linear-model input matrix (n, m); defaults to ``config.H0``.
     :param samples_total: samples in the run (the plant's description: duration / dt + 1);
         a sample beyond it is rejected. None: unknown, unbounded.
+    :param compiled: use the compiled kernels of :mod:`.compiled` (numba) for the thesis law;
+        None: as ``EBF_COMPILED`` says (off unless ``1``). The numpy code is the reference.
+    :raises ImportError: ``compiled=True`` without numba.
     """
 
     #: the estimator (:mod:`.estimators`): this one is the thesis's
     method = 'lyapunov'
 
     def __init__(self, config: IdentifierConfig, *, A=None, B=None,
-                 samples_total: int | None = None):
+                 samples_total: int | None = None, compiled: bool | None = None):
         self.config = config
+        if compiled is None:
+            compiled = enabled_by_environment()
+        #: the compiled kernels (:mod:`.compiled`), or None: numpy
+        self.kernels = kernels() if compiled else None
+        self._gains_packed = self._matrices_packed = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -128,6 +161,8 @@ class Identifier:
         self._sg = slice(n, n + nn)
         self._sh = slice(n + nn, n + nn + nm)
         self._sl = slice(n + nn + nm, 2 * n + nn + nm)
+        # the elements of y and x_linear in s, for the outputs
+        self._yl = np.r_[0:n, n + nn + nm:2 * n + nn + nm]
         self._integrator = make_integrator(config.integrator, config.integrator_tolerance)
         # step-control counts of integrators replaced by a run-time change
         self._control_base = (0, 0)
@@ -250,8 +285,11 @@ class Identifier:
         :param x: state perturbation (n,); ``u``: input perturbation (m,).
         :param gamma: gains Gamma (n, n); ``lam``: gains Lambda (n, m).
         """
-        n, m = self._n, self._m
         cfg = self.config
+        if self.kernels is not None and cfg.robust_law is None and self._frozen is None:
+            return self.kernels.rhs(s, np.concatenate((x, u)), self._packed_gains(gamma, lam),
+                                    self._packed_matrices(), np.empty_like(s))
+        n, m = self._n, self._m
         sg, sh, sl = self._sg, self._sh, self._sl
         e = s[:n] - x
         Pe = cfg.P @ e
@@ -361,7 +399,9 @@ class Identifier:
         s = self._s
         cfg = self.config
         # one pass: NaN compares False, so "not <= bound" also catches non-finite values
-        if np.abs(s[:self._sl.start]).max() <= cfg.bound and np.isfinite(s[self._sl]).all():
+        if (self.kernels.inside(s, self._sl.start, cfg.bound) if self.kernels is not None
+                else np.abs(s[:self._sl.start]).max() <= cfg.bound
+                and np.isfinite(s[self._sl]).all()):
             if index - self._checkpoint_index >= cfg.checkpoint_interval:
                 self._checkpoints = (self._checkpoints + [
                     (s[self._sg].copy(), s[self._sh].copy())])[-2:]
@@ -385,21 +425,7 @@ class Identifier:
         self._integrator.reset()
 
     def _divergence_reason(self, s) -> str:
-        n, m = self._n, self._m
-        for name, sl, shape in (('y', self._sy, (n,)), ('G', self._sg, (n, n)),
-                                ('H', self._sh, (n, m)), ('x_linear', self._sl, (n,))):
-            part = s[sl]
-            bad = np.flatnonzero(~np.isfinite(part))
-            if bad.size:
-                where = np.unravel_index(int(bad[0]), shape)
-                return f'{name}{list(map(int, where))} is not finite'
-            if name != 'x_linear':
-                big = np.flatnonzero(np.abs(part) > self.config.bound)
-                if big.size:
-                    where = np.unravel_index(int(big[0]), shape)
-                    return (f'|{name}{list(map(int, where))}| = {abs(part[big[0]]):.3g} > bound '
-                            f'{self.config.bound:.3g}')
-        return 'state out of bounds'
+        return divergence_reason(s, self._n, self._m, self.config.bound)
 
     def _step(self, t0, x0, u0, h, x, u) -> None:
         """Integrate the identifier ODE from the previous sample to this one."""
@@ -419,36 +445,86 @@ class Identifier:
             return rhs(s, x0 + a * dx, u0 + a * du, gamma, lam)
         # a runaway overflows quietly here; the guard right after handles it
         with np.errstate(over='ignore', invalid='ignore'):
-            self._s = self._integrator.step(fun, t0, self._s, h)
+            if (self.kernels is not None and isinstance(self._integrator, Hamming)
+                    and self.config.robust_law is None and self._frozen is None):
+                self._s = self._integrator.step(fun, t0, self._s, h,
+                                                pmc=self._compiled_pmc(x, u, gamma, lam))
+            else:
+                self._s = self._integrator.step(fun, t0, self._s, h)
         if self.project(self._s):
             # the clipped state is not on the path the multistep history describes
             self._integrator.reset()
 
+    def _packed_gains(self, gamma, lam) -> np.ndarray:
+        """``[Gamma | Lambda]`` for the kernels, kept while the same arrays come back (the
+        configuration returns the same arrays for the same schedule bands)."""
+        key = self._gains_packed
+        if key is None or key[0] is not gamma or key[1] is not lam:
+            key = self._gains_packed = (gamma, lam, np.hstack((gamma, lam)))
+        return key[2]
+
+    def _packed_matrices(self) -> np.ndarray:
+        """``[C | P | A | B]`` for the kernels, made again when the configuration changes."""
+        key = self._matrices_packed
+        if key is None or key[0] is not self.config:
+            cfg = self.config
+            key = self._matrices_packed = (cfg, np.hstack((cfg.C, cfg.P, self.A, self.B)))
+        return key[1]
+
+    def _compiled_pmc(self, x, u, gamma, lam):
+        """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
+        evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
+        xu = np.concatenate((x, u))
+        gl, mats = self._packed_gains(gamma, lam), self._packed_matrices()
+
+        def pmc(fun, t, h, ys, fs, pc):
+            hist = np.empty((8, ys[-1].size))
+            hist[0], hist[1], hist[2] = ys[0], ys[1], ys[3]
+            hist[3], hist[4], hist[5] = fs
+            if pc is None:
+                hist[6:] = 0.0
+            else:
+                hist[6], hist[7] = pc
+            work = np.empty((5, ys[-1].size))
+            self.kernels.pmc(hist, h, xu, gl, mats, work)
+            return work[0], work[3], work[4]
+        return pmc
+
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
-        y = s[self._sy].copy()
-        xl = s[self._sl].copy()
-        e = y - x
-        el = xl - x
-        np.maximum(self._peak, np.abs(x), out=self._peak)
-        denom = np.maximum(self._peak, self.config.error_floor)
-        pe = percent_error(np.stack((e, el)), x)
+        gh = s[self._sg.start:self._sh.stop].copy()
+        if self.kernels is not None:
+            vec = np.empty((8, n))
+            lyapunov = self.kernels.outputs(s, x, self._peak, self.config.error_floor,
+                                            self.config.P, vec)
+            yl, err, pe, ne = vec[0:2], vec[2:4], vec[4:6], vec[6:8]
+        else:
+            # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy
+            # (the estimate's arrays are views of these fresh arrays, never of the state)
+            yl = s[self._yl].reshape(2, n)
+            err = yl - x
+            e = err[0]
+            np.maximum(self._peak, np.abs(x), out=self._peak)
+            denom = np.maximum(self._peak, self.config.error_floor)
+            pe = percent_error(err, x)
+            ne = 100.0 * err / denom
+            lyapunov = float(e @ self.config.P @ e)
         halvings, doublings = self.step_control()
         frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
                                                                1.0 - self._frozen[1])
-        return Estimate(
+        return Estimate.trusted(
             index=index, t_ns=t_ns,
-            G=s[self._sg].reshape(n, n).copy(), H=s[self._sh].reshape(n, m).copy(),
-            y=y, e=e, x_linear=xl, e_linear=el,
+            G=gh[:n * n].reshape(n, n), H=gh[n * n:].reshape(n, m),
+            y=yl[0], e=err[0], x_linear=yl[1], e_linear=err[1],
             percent_error=pe[0], percent_error_linear=pe[1],
-            normalized_error=100.0 * e / denom, normalized_error_linear=100.0 * el / denom,
-            lyapunov=float(e @ self.config.P @ e),
+            normalized_error=ne[0], normalized_error_linear=ne[1],
+            lyapunov=lyapunov,
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
             gains_revision=self.gains_revision, samples_missed=self.samples_missed,
             step_halvings=halvings, step_doublings=doublings,
-            frozen_g=frozen[0], frozen_h=frozen[1])
+            frozen_g=frozen[0], frozen_h=frozen[1], method=self.method)
 
     def update(self, t_ns: int, x, u, index: int | None = None) -> Estimate:
         """Take one sample and return the estimate at its time.
