@@ -1,0 +1,176 @@
+"""The tuner and the sweep: CMA-ES finds a known optimum, a seed reproduces a search, the
+batch evaluator runs the same path as ``offline``, and the commands write what they say."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ebf_identifier.commands.sweep import parse_grid
+from ebf_identifier.core.simulate import run_sampled
+from ebf_identifier.errors import UserError
+from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.tuning.batch import MemberResult
+from ebf_identifier.tuning.batch import evaluate_batch
+from ebf_identifier.tuning.batch import run_member
+from ebf_identifier.tuning.problem import load_source
+from ebf_identifier.tuning.problem import without_schedules
+from ebf_identifier.tuning.runners import InProcess
+from ebf_identifier.tuning.search import GainSpace
+from ebf_identifier.tuning.search import cma_search
+
+SPRING = 'spring_stiffness_G0_zero_step'
+SHORT = {'simulation.duration': 10.0}        # 501 samples: a member in a few tens of ms
+
+
+@pytest.fixture(scope='module')
+def short_source():
+    return load_source(SPRING, changes=SHORT)
+
+
+def _space(src, **kw):
+    return GainSpace(elements=('g21', 'g22'), base=src.parameters, **kw)
+
+
+def _quadratic(space, optimum: dict):
+    """A synthetic batch evaluator: the squared log-distance of each member's gains (and c)
+    from ``optimum``, so the optimum is known exactly."""
+    n = space.n
+
+    def evaluate(members):
+        out = []
+        for mem in members:
+            gamma = np.array(mem['identifier.Gamma']).reshape(n, n)
+            got = {'g21': gamma[1, 0], 'g22': gamma[1, 1]}
+            if 'identifier.C' in mem:
+                got['C'] = mem['identifier.C'][0]
+            f = sum((math.log10(abs(got[k])) - math.log10(abs(v))) ** 2
+                    for k, v in optimum.items())
+            out.append(MemberResult(member=mem, objective=f))
+        return out
+    return evaluate
+
+
+@pytest.mark.parametrize('tune_c', [False, True], ids=['gains', 'gains+C'])
+def test_cma_search_finds_the_known_optimum(short_source, tune_c):
+    optimum = {'g21': 37.0, 'g22': 850.0} | ({'C': -7.5} if tune_c else {})
+    space = _space(short_source, tune_c=tune_c)
+    result = cma_search(_quadratic(space, optimum), space, budget=400, seed=5)
+    values, best = result.best
+    for k, v in optimum.items():
+        assert values[k] == pytest.approx(v, rel=0.02), (k, values)
+    assert result.evaluations <= 400
+    # searched on a log scale within the bounds: every member's gains inside them
+    for _, v, _ in result.evaluated():
+        assert all(1e-2 <= v[k] <= 1e4 for k in ('g21', 'g22'))
+        if tune_c:
+            assert 0.5 <= -v['C'] <= 200.0
+
+
+def test_cma_search_of_one_gain(short_source):
+    """One coordinate (cma refuses one dimension; the search pads a second, ignored)."""
+    space = GainSpace(elements=('g21',), base=short_source.parameters)
+    n = space.n
+
+    def evaluate(members):
+        return [MemberResult(member=m, objective=(math.log10(
+            np.reshape(m['identifier.Gamma'], (n, n))[1, 0]) - 2.5) ** 2) for m in members]
+    values, _ = cma_search(evaluate, space, budget=120, seed=2).best
+    assert values == {'g21': pytest.approx(10 ** 2.5, rel=0.02)}
+
+
+def test_the_batch_evaluator_runs_the_offline_path(short_source):
+    """A member's history is the one ``offline`` computes for the same scenario."""
+    problem = short_source.problem(1.0)
+    member = {'identifier.Gamma': [0.0, 0.0, 300.0, 30.0]}
+    history, positions, varying, divergences = run_member(problem, member)
+    scenario = load_scenario(SPRING).with_parameters(**SHORT, **member)
+    reference = run_sampled(scenario)
+    np.testing.assert_array_equal(history.G, reference.G)
+    np.testing.assert_array_equal(history.e, reference.e)
+    assert list(positions) == list(range(len(reference.t_ns)))
+    assert varying == ['g21', 'g22'] and divergences == 0
+
+
+def test_better_gains_score_better_and_refused_gains_are_marked(short_source):
+    """With G0 = 0, gains of 0.01 leave g21, g22 far from the Jacobian; 300 brings them
+    near it: the truth objective says so. A member the core refuses is inf, with the reason."""
+    problem = short_source.problem(1.0, objective='coef_jacobian')
+    slow, fast, bad = evaluate_batch(problem, [
+        {'identifier.Gamma': [0.0, 0.0, 0.01, 0.01]},
+        {'identifier.Gamma': [0.0, 0.0, 300.0, 300.0]},
+        {'identifier.C': [5.0, 0.0, 0.0, 5.0]}])
+    assert fast.objective < 0.5 * slow.objective
+    assert slow.scores['coef_jacobian'] > 50.0
+    assert bad.objective == math.inf and 'identifier.C' in bad.error
+
+
+def test_a_seed_reproduces_the_search_and_another_seed_does_not(short_source):
+    space = _space(short_source)
+    problem = short_source.problem(0.5)
+    runner = InProcess()
+
+    def search(seed):
+        r = cma_search(lambda ms: runner.map([problem], [ms])[0], space, budget=12, seed=seed)
+        return [(v, res.objective) for _, v, res in r.evaluated()]
+    first = search(3)
+    assert search(3) == first
+    assert search(4) != first
+
+
+def test_seed_and_budget_are_checked(short_source):
+    space = _space(short_source)
+    with pytest.raises(UserError, match=r'--seed 0: expected an integer >= 1'):
+        cma_search(lambda ms: [], space, budget=10, seed=0)
+    with pytest.raises(UserError, match=r'--budget 0'):
+        cma_search(lambda ms: [], space, budget=0, seed=1)
+
+
+def test_tuned_elements_lose_their_schedules():
+    flat = dict(load_scenario('ebf_sinusoid').parameters)
+    out = without_schedules(flat, ['g11', 'h12'])
+    assert 'gamma_11' not in out['identifier.schedules']
+    assert 'lambda_12' not in out['identifier.schedules']
+    assert 'gamma_12' in out['identifier.schedules']
+    assert not any(k.startswith('identifier.schedule.gamma_11.') for k in out)
+    assert any(k.startswith('identifier.schedule.gamma_12.') for k in out)
+
+
+@pytest.mark.parametrize('item, match', [
+    ('g21', r"expected NAME=V1,V2"), ('g21=a,b', r'expected NAME=V1,V2'),
+    ('g21=0,10', r'expected positive gains, got \[0.0\]'),
+    ('C=-5,5', r'expected negative \(C = c I, c < 0\), got \[5.0\]')])
+def test_a_bad_grid_is_one_line(item, match):
+    with pytest.raises(UserError, match=match):
+        parse_grid([item])
+
+
+def test_tune_writes_a_fragment_that_loads_with_the_tuned_gains(tmp_path):
+    from ebf_identifier.cli import main
+    from ebf_identifier.scenario_io import parse_parameter_file
+    rc = main(['tune', SPRING, '--set', 'simulation.duration=6.0', '--budget', '8',
+               '--popsize', '4', '--seed', '2', '--tune-c', '--out', str(tmp_path)])
+    assert rc == 0
+    out = tmp_path / f'{SPRING}-tune'
+    frag = parse_parameter_file(out / 'tuned.yaml')
+    tuned = load_scenario(out / 'tuned_scenario.yaml')
+    np.testing.assert_array_equal(tuned.identifier.Gamma.ravel(), frag['identifier.Gamma'])
+    np.testing.assert_array_equal(tuned.identifier.C.ravel(), frag['identifier.C'])
+    assert frag['identifier.vary'] == ['g21', 'g22']
+    report = (out / 'report.md').read_text()
+    assert '## Held out' in report and 'tuned' in report
+    for png in ('landscape.png', 'convergence.png'):
+        assert (out / png).stat().st_size > 1000
+    assert len((out / 'evaluations.csv').read_text().splitlines()) == 1 + 8
+
+
+def test_sweep_covers_the_grid_of_every_source(tmp_path):
+    from ebf_identifier.cli import main
+    rc = main(['sweep', SPRING, 'spring_stiffness_step', '--set', 'simulation.duration=6.0',
+               '--grid', 'g21=10,1000', '--grid', 'C=-20,-50', '--batch-size', '3',
+               '--out', str(tmp_path)])
+    assert rc == 0
+    rows = (tmp_path / 'sweep' / 'sweep.csv').read_text().splitlines()
+    assert len(rows) == 1 + 2 * 4
+    assert rows[0].startswith('source,g21,C,objective')
+    assert {r.split(',')[0] for r in rows[1:]} == {SPRING, 'spring_stiffness_step'}
