@@ -26,6 +26,9 @@ def add_arguments(parser):
                              "('C=-5,-20,-50'); repeatable, the grid is their product")
     parser.add_argument('--objective', choices=sorted(OBJECTIVES), default='free_run',
                         help='the score the table is sorted by (default free_run)')
+    parser.add_argument('--claims', action='store_true',
+                        help="also judge the thesis's claims about each scenario "
+                             '(config/claims/thesis.yaml, as reproduce does) on every member')
     parser.add_argument('--batch-size', type=int, default=None,
                         help='members per batch, one task each (default: a whole grid per '
                              'source)')
@@ -126,7 +129,8 @@ def main(args) -> int:
     out = fresh_dir(output_dir(args.out, '--out') / 'sweep')
     t0 = time.perf_counter()
     with make_runner(args.scheduler) as runner:
-        results = runner.map(problems, batches, metrics='all')
+        results = runner.map(problems, batches,
+                             metrics=('all', 'claims') if args.claims else 'all')
         where = runner.where
     elapsed = time.perf_counter() - t0
     by_source = [[] for _ in labels]
@@ -135,7 +139,7 @@ def main(args) -> int:
     keys = sorted({k for rs in by_source for r in rs for k in r.scores})
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(['source'] + names + ['objective'] + keys + ['error'])
+    w.writerow(['source'] + names + ['objective'] + keys + ['error', 'notes'])
     md = [f'# Sweep: {len(labels)} source(s) x {len(labels[0][1])} grid points, objective '
           f'{args.objective}', '',
           f'{len(batches)} batches, {where}, {elapsed:.1f} s. Grid: '
@@ -145,9 +149,12 @@ def main(args) -> int:
         rows = []
         for combo, r in zip(combos, rs):
             w.writerow([name] + [repr(v) for v in combo] + [repr(r.objective)]
-                       + [repr(r.scores.get(k, '')) for k in keys] + [r.error or ''])
+                       + [repr(r.scores.get(k, '')) for k in keys]
+                       + [r.error or '', ' | '.join(r.notes)])
             label = ', '.join(f'{n} = {v:g}' for n, v in zip(names, combo))
-            rows.append((label, r.scores | {'objective': r.objective}))
+            extra = {'judged': ' '.join(note.split(':')[0] for note in r.notes)} \
+                if r.notes else {}
+            rows.append((label, r.scores | {'objective': r.objective} | extra))
         best = min(range(len(rs)), key=lambda i: rs[i].objective)
         md += [f'## {name}', '', f'Best: {rows[best][0]} ({args.objective} '
                f'{rs[best].objective:.4g} %).', ''] + score_table(rows) + ['']

@@ -27,6 +27,7 @@ from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.tuning.objectives import objective_value
 from ebf_identifier.tuning.objectives import scores
+from ebf_identifier.tuning.objectives import thesis_claims
 
 __all__ = ['MemberResult', 'evaluate_batch', 'run_member']
 
@@ -40,12 +41,15 @@ class MemberResult:
         refused.
     :ivar scores: every score computed (:mod:`.objectives`), % (``divergences``: a count).
     :ivar error: why the core refused the member's parameters (one line), else None.
+    :ivar notes: with ``metrics`` including ``'claims'``: one line per thesis claim
+        (:func:`~.objectives.thesis_claims`).
     """
 
     member: dict
     objective: float
     scores: dict = field(default_factory=dict)
     error: str | None = None
+    notes: tuple = ()
 
 
 def run_member(problem, member: dict):
@@ -79,7 +83,8 @@ def evaluate_batch(problem, members, metrics=None) -> list[MemberResult]:
     Deterministic: the same problem and members give the same results in any process or
     on any worker (no clock, no global random state).
 
-    :param metrics: scores beyond the objective's (:func:`~.objectives.scores`; ``'all'``).
+    :param metrics: scores beyond the objective's (:func:`~.objectives.scores`: names or
+        ``'all'``; with ``'claims'`` also the thesis's claims on a whole run).
     :returns: one :class:`MemberResult` per member, in the members' order.
     """
     out = []
@@ -95,5 +100,11 @@ def evaluate_batch(problem, members, metrics=None) -> list[MemberResult]:
                                     error='the identifier accepted fewer than 2 samples'))
             continue
         s = scores(problem, history, positions, varying, divergences, metrics)
-        out.append(MemberResult(member=member, objective=objective_value(problem, s), scores=s))
+        notes = ()
+        if metrics and 'claims' in metrics and problem.stop - problem.start == len(
+                problem.samples['t_ns']):
+            held, notes = thesis_claims(problem.scenario(member), history)
+            s |= held
+        out.append(MemberResult(member=member, objective=objective_value(problem, s), scores=s,
+                                notes=notes))
     return out

@@ -29,7 +29,7 @@ from ebf_identifier.core.schedule import element_index
 from ebf_identifier.identify import free_run_tracked
 
 __all__ = ['PENALTY_NON_FINITE', 'PENALTY_PER_DIVERGENCE', 'objective_value', 'relative_rms',
-           'scores']
+           'scores', 'thesis_claims']
 
 #: % added to the objective for each restart of the divergence guard
 PENALTY_PER_DIVERGENCE = 100.0
@@ -75,14 +75,15 @@ def scores(problem, history, positions: np.ndarray, varying, divergences: int,
     :param positions: each history row's position in ``problem.samples`` (N,).
     :param varying: names of the varying elements of the member.
     :param divergences: restarts of the divergence guard.
-    :param metrics: the scores to compute (default: the objective's, ``ident_error`` and
-        ``drift``; ``'all'``: every one the data allow).
+    :param metrics: the scores to compute beside the objective's, ``ident_error`` and
+        ``drift``: names, or ``'all'`` for every one the data allow (``'claims'`` is
+        :func:`thesis_claims`, computed by the batch evaluator).
     """
     want = {problem.objective, 'ident_error', 'drift'}
-    if metrics == 'all':
-        want |= {'free_run', 'ident_error'} | ({'coef_jacobian'} if problem.jacobian else set())
-    elif metrics:
-        want |= set(metrics)
+    metrics = {metrics} if isinstance(metrics, str) else set(metrics or ())
+    if 'all' in metrics:
+        want |= {'free_run'} | ({'coef_jacobian'} if problem.jacobian else set())
+    want |= metrics - {'all', 'claims'}
     rows = np.flatnonzero(positions >= problem.score_from)
     out = {'divergences': int(divergences)}
     if rows.size < 2:
@@ -126,3 +127,29 @@ def objective_value(problem, s: dict) -> float:
     drift = drift if math.isfinite(drift) else PENALTY_NON_FINITE
     return float(base + PENALTY_PER_DIVERGENCE * s.get('divergences', 0)
                  + problem.drift_weight * drift)
+
+
+def thesis_claims(scenario, history) -> tuple[dict, tuple]:
+    """The thesis's claims about ``scenario`` (``config/claims/thesis.yaml``, as
+    ``reproduce`` judges them) judged on a member's whole run.
+
+    :returns: ``({'claims_held': k, 'claims': n}, notes)``, ``notes`` one line per claim
+        (``'yes: <measured>'``, ``'no: ...'`` or ``'n/a: ...'``); ``({}, ())`` for a scenario
+        without claims.
+    """
+    from ebf_identifier.report import summarise
+    from ebf_identifier.reproduce.measures import Run
+    from ebf_identifier.reproduce.runner import claims_table
+    from ebf_identifier.results import from_history
+    claims = claims_table().get(scenario.name)
+    if not claims:
+        return {}, ()
+    plant = scenario.make_plant()
+    with np.errstate(all='ignore'):
+        data = from_history(history, plant.x_ref, plant.u_ref)
+        run = Run(scenario=scenario, plant=plant, data=data,
+                  summary=summarise(data, scenario, plant))
+        outcomes = [c.apply(run, {}) for c in claims]
+    notes = tuple(f'{"n/a" if o.ok is None else "yes" if o.ok else "no"}: {o.measured}'
+                  for o in outcomes)
+    return {'claims_held': sum(1 for o in outcomes if o.ok), 'claims': len(outcomes)}, notes

@@ -25,7 +25,8 @@ from ebf_identifier.scenario_io import to_yaml
 __all__ = ['convergence_figure', 'evaluations_csv', 'fragment', 'landscape_figure',
            'score_table']
 
-_SCORE_ORDER = ('free_run', 'ident_error', 'coef_jacobian', 'drift', 'divergences')
+_SCORE_ORDER = ('free_run', 'ident_error', 'coef_jacobian', 'drift', 'divergences',
+                'claims_held', 'claims', 'judged')
 
 
 def fragment(parameters: dict, member: dict, elements) -> dict:
@@ -44,6 +45,8 @@ def fragment_yaml(flat: dict, header: list[str]) -> str:
 
 
 def _fmt(v) -> str:
+    if isinstance(v, str):
+        return v
     if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
         return str(int(v))
     if v is None or not math.isfinite(v):

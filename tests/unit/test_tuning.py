@@ -174,3 +174,16 @@ def test_sweep_covers_the_grid_of_every_source(tmp_path):
     assert len(rows) == 1 + 2 * 4
     assert rows[0].startswith('source,g21,C,objective')
     assert {r.split(',')[0] for r in rows[1:]} == {SPRING, 'spring_stiffness_step'}
+
+
+def test_claims_of_a_sweep_judge_the_thesis_peak_as_reproduce_does(short_source):
+    """The G0 = 0 x2 peak claim (about 3 %, then < 0.1 %): with C = -20 I the peak is far
+    above it; Gamma21 = 1000, C = -50 I brings it within half a decade (docs/scenarios.md)."""
+    problem = short_source.whole()
+    weak, stiff = evaluate_batch(problem, [
+        {'identifier.Gamma': [0.0, 0.0, 100.0, 100.0]},
+        {'identifier.Gamma': [0.0, 0.0, 1000.0, 100.0], 'identifier.C': [-50.0, 0.0, 0.0, -50.0]}],
+        metrics=('claims',))
+    assert weak.scores['claims'] == stiff.scores['claims'] == 2
+    assert weak.notes[0].startswith('no: peak |xi_x2|')
+    assert stiff.notes[0].startswith('yes: peak |xi_x2|')
