@@ -187,3 +187,35 @@ def test_claims_of_a_sweep_judge_the_thesis_peak_as_reproduce_does(short_source)
     assert weak.scores['claims'] == stiff.scores['claims'] == 2
     assert weak.notes[0].startswith('no: peak |xi_x2|')
     assert stiff.notes[0].startswith('yes: peak |xi_x2|')
+
+
+def _write_bag(path, scenario_name, changes):
+    """A bag of a scenario's samples as the recorder writes them (samples only)."""
+    from rclpy.serialization import serialize_message
+    from ebf_identifier import topics
+    from ebf_identifier.bag import BagWriter
+    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.core.simulate import PlantSimulation
+    sc = load_scenario(scenario_name).with_parameters(**changes)
+    offer = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+             'durability': 'volatile'}
+    with BagWriter(path, custom_data={'scenario_yaml': sc.to_yaml()}) as w:
+        w.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', [offer])
+        for s in PlantSimulation(sc):
+            w.write(topics.SAMPLE, serialize_message(sample_msg(s, 'plant')), s.t_ns, s.t_ns)
+
+
+def test_a_sweep_over_a_folder_of_bags_equals_the_sweep_of_their_scenarios(tmp_path):
+    """The bags hold the scenarios' samples: every score is the same, bit for bit."""
+    from ebf_identifier.cli import main
+    changes = {'simulation.duration': 6.0}
+    for name in (SPRING, 'spring_stiffness_step'):
+        _write_bag(tmp_path / 'fleet' / name, name, changes)
+    grid = ['--grid', 'g21=30,300', '--set', 'simulation.duration=6.0']
+    assert main(['sweep', str(tmp_path / 'fleet'), *grid, '--out', str(tmp_path / 'a')]) == 0
+    assert main(['sweep', SPRING, 'spring_stiffness_step', *grid,
+                 '--out', str(tmp_path / 'b')]) == 0
+    bags = (tmp_path / 'a' / 'sweep' / 'sweep.csv').read_text().splitlines()
+    scenarios = (tmp_path / 'b' / 'sweep' / 'sweep.csv').read_text().splitlines()
+    assert len(bags) == 1 + 2 * 2
+    assert sorted(bags) == sorted(scenarios)
