@@ -48,13 +48,14 @@ class DaskRunner:
     def __init__(self, address: str, timeout: float = 30.0):
         from distributed import Client
         if '://' not in address:
-            raise UserError(f'--scheduler {address!r}: expected tcp://HOST:PORT')
+            raise UserError(f'--scheduler {address}: expected tcp://HOST:PORT, '
+                            'e.g. tcp://hosta:8786')
         try:
             self.client = Client(address, timeout=timeout, set_as_default=False)
         except (OSError, TimeoutError) as exc:
+            why = str(exc).splitlines()[0] if str(exc) else ''
             raise UserError(f'--scheduler {address}: no Dask scheduler answered '
-                            f'({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""})'
-                            ) from None
+                            f'({type(exc).__name__}: {why})') from None
         self.where = f'Dask at {address}'
         self._scattered = {}
 

@@ -126,3 +126,14 @@ def test_a_tuning_on_dask_equals_in_process(cluster, problems):
     with DaskRunner(cluster) as runner:
         there = search(runner)
     assert there == search(InProcess())
+
+
+@pytest.mark.parametrize('address, match', [
+    ('127.0.0.1:8786', r'--scheduler 127.0.0.1:8786: expected tcp://HOST:PORT'),
+    ('tcp://127.0.0.1:{port}', r'--scheduler tcp://127.0.0.1:\d+: no Dask scheduler answered')],
+    ids=['no-scheme', 'nobody-listens'])
+def test_a_scheduler_that_cannot_be_reached_is_one_line(address, match):
+    from ebf_identifier.errors import UserError
+    with pytest.raises(UserError, match=match) as info:
+        DaskRunner(address.format(port=_free_port()), timeout=2.0)
+    assert '\n' not in str(info.value)
