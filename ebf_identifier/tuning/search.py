@@ -167,7 +167,8 @@ def cma_search(evaluate, space: GainSpace, budget: int, seed: int = 1,
     """CMA-ES over ``space``: ask, ``evaluate(members)`` as one batch, tell.
 
     :param evaluate: ``evaluate(list of members) -> list of MemberResult`` (in order).
-    :param budget: member evaluations at most (whole generations; at least one).
+    :param budget: member evaluations at most (whole generations; at least one); the search
+        ends earlier when CMA-ES stops by itself (converged).
     :param seed: >= 1 (``cma`` takes 0 as "from the clock").
     :param popsize: members per generation (default ``cma``'s, 4 + 3 ln d).
     :param sigma0: initial step in decades (default a quarter of the widest bound range).
@@ -207,6 +208,6 @@ def cma_search(evaluate, space: GainSpace, budget: int, seed: int = 1,
                                              values=[space.values(z) for z in points],
                                              results=results))
         spent += lam
-        if es.stop() and not set(es.stop()) <= {'maxfevals', 'maxiter'}:
+        if es.stop():                   # converged (tolfun, tolx, ...): no budget set in cma
             break
     return result
