@@ -133,7 +133,7 @@ def main(args) -> int:
     rows_val = [] if own_val is None else [
         ("the scenario's own", checks[2].scores | {'objective': checks[2].objective}),
         ('tuned', checks[3].scores | {'objective': checks[3].objective})]
-    frag = o.fragment(tsrc.parameters, best.member, elements)
+    frag = o.fragment(src.parameters, best.member, elements)
     tuned_flat = dict(tsrc.parameters) | best.member
     gains = ', '.join(f'{k} = {v:.4g}' for k, v in best_values.items())
     command = ' '.join(['ebf_identifier tune', args.source,

@@ -2,7 +2,7 @@
 
 - ``tuned.yaml``: a ROS 2 parameter file with only the tuned ``identifier.*`` values, to
   give after the scenario's own file (``--params-file scenario.yaml --params-file
-  tuned.yaml``: the later file wins);
+  tuned.yaml``: the later file wins; :func:`fragment`);
 - ``tuned_scenario.yaml``: the whole scenario with the tuned values, for ``run``,
   ``offline`` or ``replay --offline --scenario``;
 - ``report.md`` with ``landscape.png`` (the objective of every member against each tuned
@@ -29,13 +29,32 @@ _SCORE_ORDER = ('free_run', 'ident_error', 'coef_jacobian', 'drift', 'divergence
                 'claims_held', 'claims', 'judged')
 
 
-def fragment(parameters: dict, member: dict, elements) -> dict:
-    """The flat parameters of the fragment: the member's values, ``identifier.vary`` and,
-    when tuned elements' schedules were removed, ``identifier.schedules``."""
+def fragment(original: dict, member: dict, elements) -> dict:
+    """The flat parameters of the fragment: the member's values and ``identifier.vary``.
+
+    A tuned element whose gain the scenario schedules (Table 2) keeps its schedule, made one
+    band from 0 with the tuned value: laid over the scenario file (the later
+    ``--params-file`` wins, and a node refuses parameters of schedules it does not have),
+    the gain in force is then the tuned constant, as in the search.
+
+    :param original: the scenario's own flat parameters.
+    """
+    from ebf_identifier.tuning.problem import schedule_name
     out = {k: v for k, v in member.items()}
     out['identifier.vary'] = list(elements)
-    if 'identifier.schedules' in parameters:
-        out['identifier.schedules'] = list(parameters['identifier.schedules'] or [])
+    scheduled = set(original.get('identifier.schedules') or [])
+    n = int(round(math.sqrt(len(original['identifier.C']))))
+    m = len(original['identifier.Lambda']) // n
+    for e in elements:
+        name = schedule_name(e)
+        if name not in scheduled:
+            continue
+        from ebf_identifier.core.schedule import element_index
+        which, r, c = element_index(e, n, m)
+        value = (member['identifier.Gamma'][r * n + c] if which == 'G'
+                 else member['identifier.Lambda'][r * m + c])
+        out[f'identifier.schedule.{name}.lower'] = [0.0]
+        out[f'identifier.schedule.{name}.values'] = [float(value)]
     return out
 
 

@@ -219,3 +219,23 @@ def test_a_sweep_over_a_folder_of_bags_equals_the_sweep_of_their_scenarios(tmp_p
     scenarios = (tmp_path / 'b' / 'sweep' / 'sweep.csv').read_text().splitlines()
     assert len(bags) == 1 + 2 * 2
     assert sorted(bags) == sorted(scenarios)
+
+
+def test_the_fragment_over_a_scheduled_scenario_gives_the_tuned_run():
+    """Laid over the scenario file (the later file wins, as for two --params-file), the
+    fragment of a Table 2 scenario is valid and identifies exactly as the tuned scenario."""
+    from dataclasses import replace
+    from ebf_identifier.commands.tune import prepared
+    from ebf_identifier.core.scenario import from_parameters
+    from ebf_identifier.tuning.output import fragment
+    src = load_source('ebf_sinusoid', changes={'simulation.duration': 0.5})
+    tsrc, space = prepared(src, ['g11', 'g22'], {})
+    member = space.member([math.log10(0.05), math.log10(3000.0)])
+    layered = dict(src.parameters) | fragment(src.parameters, member, ['g11', 'g22'])
+    assert from_parameters(layered).identifier.varying() == ['g11', 'g22']
+    tuned = tsrc.whole()
+    a = run_member(tuned, member)[0]
+    b = run_member(replace(tuned, parameters=layered), {})[0]
+    np.testing.assert_array_equal(a.G, b.G)
+    np.testing.assert_array_equal(a.gamma, b.gamma)
+    assert a.gamma[-1][0, 0] == pytest.approx(0.05) and a.gamma[-1][1, 1] == pytest.approx(3000.0)
