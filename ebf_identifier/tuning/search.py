@@ -9,7 +9,8 @@ parameters. Every coordinate lies within its bounds (CMA-ES's bound handling).
 batch** (one call of ``evaluate``: :func:`~.batch.evaluate_batch` in-process or one Dask
 task), tell the objectives, until the budget of member evaluations is spent. With a seed
 the search is reproducible: the same seed, problem and budget give the same members in the
-same order, in-process or on a cluster.
+same order, in-process or on a cluster. The starting point (the problem's own gains) is
+injected into the first generation, so the best member is never worse than it.
 """
 
 from dataclasses import dataclass
@@ -194,6 +195,9 @@ def cma_search(evaluate, space: GainSpace, budget: int, seed: int = 1,
             raise UserError(f'--popsize {popsize!r}: expected >= 2')
         opts['popsize'] = int(popsize)
     es = cma.CMAEvolutionStrategy(list(z0), sigma, opts)
+    # the starting gains are one member of the first generation: the tuned gains are never
+    # worse on the fitted part than the scenario's own
+    es.inject([list(z0)], force=True)
     lam = es.popsize
     result = SearchResult(space=space, generations=[], seed=seed, popsize=lam)
     spent = 0
