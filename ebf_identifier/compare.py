@@ -40,8 +40,8 @@ import numpy as np
 from ebf_identifier.core.config import element_index
 from ebf_identifier.core.linearize import jacobians_along
 from ebf_identifier.core.metrics import reference_coefficients
-from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import simulate_plant
+from ebf_identifier.core.simulate import true_states_at
 from ebf_identifier.identify import free_run_tracked
 from ebf_identifier.scenario_io import config_dir
 from ebf_identifier.scenario_io import load_scenario
@@ -138,13 +138,7 @@ def settings_for(scenario, samples: dict) -> dict:
 
 def _truth(scenario, samples: dict):
     """The true plant's absolute states and inputs at the samples' indices (no sensors)."""
-    sim = PlantSimulation(scenario)
-    xs, us = [], []
-    for s in sim:
-        xs.append(s.x_abs)
-        us.append(s.u_abs)
-    idx = np.asarray(samples['index'])
-    return np.array(xs)[idx], np.array(us)[idx], sim.plant
+    return true_states_at(scenario, samples['index'])
 
 
 def _relative_rms(est: np.ndarray, ref: np.ndarray) -> float:

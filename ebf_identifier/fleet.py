@@ -50,6 +50,7 @@ from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import ESTIMATE_SILENCE
+from ebf_identifier.orchestrate import GraphNode
 from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import RunStopped
 from ebf_identifier.orchestrate import STOP_TIMEOUT
@@ -168,23 +169,15 @@ class FleetResult:
         return self.stopped_by is None and not any(m.problem for m in self.members)
 
 
-class _FleetMonitor:
+class _FleetMonitor(GraphNode):
     """In-process rclpy node: every member's status, samples and estimates."""
 
     def __init__(self, domain_id: int, namespaces):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from ebf_identifier_msgs.msg import IdentifierEstimate
         from ebf_identifier_msgs.msg import PlantSample
         from ebf_identifier_msgs.msg import RunStatus
         from ebf_identifier.nodes import qos
-        self._rclpy = rclpy
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id, args=[])
-        self.node = rclpy.create_node(roles.MONITOR, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, roles.MONITOR)
         self.samples = {ns: {} for ns in namespaces}
         self.estimates = {ns: {} for ns in namespaces}
         self.status = {ns: None for ns in namespaces}
@@ -217,14 +210,6 @@ class _FleetMonitor:
     def nodes(self) -> set:
         """``(namespace, name)`` of every node on the graph."""
         return {(ns, name) for name, ns in self.node.get_node_names_and_namespaces()}
-
-    def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
 
 
 def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',

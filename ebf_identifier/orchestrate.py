@@ -135,25 +135,41 @@ def _tail(path: pathlib.Path, lines: int = 15) -> str:
     return '\n'.join('    ' + line for line in text[-lines:]) or '    (empty log)'
 
 
-class _Monitor:
+class GraphNode:
+    """An in-process rclpy node in a context of its own, with its executor: the base of the
+    run's and the fleet's monitors."""
+
+    def __init__(self, domain_id: int, name: str):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id, args=[])
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+class _Monitor(GraphNode):
     """In-process rclpy node that collects status, samples and estimates of the run."""
 
     def __init__(self, domain_id: int):
-        import rclpy
-        from rclpy.context import Context
         from ebf_identifier_msgs.msg import IdentifierEstimate
         from ebf_identifier_msgs.msg import PlantSample
         from ebf_identifier_msgs.msg import RunStatus
         from diagnostic_msgs.msg import DiagnosticArray
         from ebf_identifier import topics
         from ebf_identifier.nodes import qos
-        self._rclpy = rclpy
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id, args=[])
-        self.node = rclpy.create_node('orchestrator_monitor', context=self.context)
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, 'orchestrator_monitor')
         self.samples: dict[int, object] = {}
         self.estimates: dict[int, object] = {}
         self.sample_count = 0
@@ -185,14 +201,6 @@ class _Monitor:
 
     def _on_status(self, msg):
         self.status = msg
-
-    def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
 
 
 def _collect(monitor, bag: pathlib.Path | None) -> dict:

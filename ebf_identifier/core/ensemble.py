@@ -66,6 +66,7 @@ from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.identifier import divergence_reason
+from ebf_identifier.core.identifier import gap
 from ebf_identifier.errors import ConfigError
 
 __all__ = ['Ensemble', 'EnsembleResult', 'EnsembleStep', 'HISTORY_FIELDS', 'SHARED_SETTINGS']
@@ -777,10 +778,7 @@ class Ensemble:
         else:
             li, t0_ns = self._last[0], self._last[1]
             h_ns = t_ns - t0_ns
-            steps = h_ns / self._dt_ns if self._dt_ns is not None else float(index - li)
-            missed = index - li - 1
-            if self._dt_ns is not None:
-                missed = max(missed, int(round(steps)) - 1)
+            missed, steps = gap(index, li, h_ns, self._dt_ns)
             if missed > 0:
                 self.gaps += 1
                 self.samples_missed += missed

@@ -104,6 +104,17 @@ __all__ = ['Estimate', 'History', 'Identifier', 'REJECT_REASONS', 'SampleRejecte
            'divergence_reason', 'percent_error']
 
 
+def gap(index: int, last_index: int, h_ns: int, step_ns: int | None) -> tuple[int, float]:
+    """The samples missed between the last accepted sample and this one, and the steps of
+    ``dt`` between their stamps (from the indices where ``dt`` is not known): the one gap
+    rule of the single identifier and of the ensemble."""
+    steps = h_ns / step_ns if step_ns is not None else float(index - last_index)
+    missed = index - last_index - 1
+    if step_ns is not None:
+        missed = max(missed, int(round(steps)) - 1)
+    return missed, steps
+
+
 def divergence_reason(s, n: int, m: int, bound: float) -> str:
     """Why the state ``s = [y, vec(G), vec(H), x_linear]`` tripped the divergence guard:
     the first non-finite element, or the first one of y, G, H beyond ``bound``."""
@@ -340,10 +351,7 @@ class Identifier:
             li, t0_ns, x0, u0 = self._last
             # the elapsed time from the integer stamps: h = seconds(t_k+1 - t_k)
             h_ns = t_ns - t0_ns
-            steps = h_ns / self._dt_ns if self._dt_ns is not None else float(index - li)
-            missed = index - li - 1
-            if self._dt_ns is not None:
-                missed = max(missed, int(round(steps)) - 1)
+            missed, steps = gap(index, li, h_ns, self._dt_ns)
             if missed > 0:
                 self.gaps += 1
                 self.samples_missed += missed

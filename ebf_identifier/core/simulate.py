@@ -29,7 +29,7 @@ from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.integrators import make_integrator
 
 __all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'run_joint', 'run_sampled',
-           'simulate_plant']
+           'simulate_plant', 'true_states_at']
 
 
 class PlantLeftEnvelope(RuntimeError):
@@ -108,6 +108,19 @@ class PlantSimulation:
         yield self.current()
         while not self.finished:
             yield self.advance()
+
+
+def true_states_at(scenario, index) -> tuple:
+    """The true plant's absolute states (N, n) and inputs (N, m) at the sample indices
+    ``index`` (no sensors), and the plant: the truth that measured samples are scored
+    against."""
+    sim = PlantSimulation(scenario)
+    xs, us = [], []
+    for s in sim:
+        xs.append(s.x_abs)
+        us.append(s.u_abs)
+    idx = np.asarray(index)
+    return np.array(xs)[idx], np.array(us)[idx], sim.plant
 
 
 def simulate_plant(scenario, *, check_envelope: bool = True) -> dict:

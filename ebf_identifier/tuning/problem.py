@@ -26,7 +26,7 @@ from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.linearize import jacobians_along
 from ebf_identifier.core.scenario import from_parameters
 from ebf_identifier.core.schedule import element_index
-from ebf_identifier.core.simulate import PlantSimulation
+from ebf_identifier.core.simulate import true_states_at
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.errors import UserError
 
@@ -181,13 +181,8 @@ def is_bag(path: pathlib.Path) -> bool:
 
 def _truth_jacobian(scenario, samples: dict) -> tuple:
     """The local Jacobian along the true (noise-free) trajectory at the samples' indices."""
-    sim = PlantSimulation(scenario)
-    xs, us = [], []
-    for s in sim:
-        xs.append(s.x_abs)
-        us.append(s.u_abs)
-    idx = np.asarray(samples['index'])
-    return jacobians_along(sim.plant, np.array(xs)[idx], np.array(us)[idx], samples['t'])
+    x_abs, u_abs, plant = true_states_at(scenario, samples['index'])
+    return jacobians_along(plant, x_abs, u_abs, samples['t'])
 
 
 def _from_scenario(name_or_path, changes: dict) -> Source:
