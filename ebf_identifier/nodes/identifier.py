@@ -111,6 +111,7 @@ from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_identifier
 from ebf_identifier.nodes.sample_memory import bound_sample_memory
+from ebf_identifier.nodes.sample_memory import is_bounded
 from ebf_identifier.nodes.sample_reader import SampleReader
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import JoinBuffer
@@ -211,6 +212,11 @@ class IdentifierNode(Node):
             f'{self.core.config.integrator}, method {self.core.method}')
         if _MEMORY_NOTE:
             self.get_logger().info(_MEMORY_NOTE)
+            reader = self.sample_reader.subscription.topic_name
+            if not is_bounded(reader):
+                self.get_logger().warning(
+                    f'the sample reader {reader} is not bounded in memory (the profile bounds '
+                    'another name): a flood of huge samples can grow this process')
 
     def _now(self) -> float:
         """The steady clock, s."""
@@ -561,7 +567,7 @@ def main(args=None):
     Fast DDS settings read when ROS starts, so before ``rclpy.init``).
     """
     global _MEMORY_NOTE
-    _MEMORY_NOTE = bound_sample_memory()
+    _MEMORY_NOTE = bound_sample_memory(args=args)
     return lifecycle.main(IdentifierNode, args, prog='identifier')
 
 

@@ -230,22 +230,28 @@ def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
     assert list((tmp_path / 'runs').glob('*/results.npz'))
 
 
-def test_identifier_memory_stays_bounded_under_samples_beyond_the_type(procs, graph):
+@pytest.mark.parametrize('namespace', ['', '/fleet/p2'], ids=['root', 'fleet-member'])
+def test_identifier_memory_stays_bounded_under_samples_beyond_the_type(procs, graph,
+                                                                       namespace):
     """30 samples of 8 MB (x of 1e6 values, raw CDR as a publisher of an unbounded definition
     sends them) before any description: the identifier's resident memory grows by less than
     32 MiB, as its reader refuses each at its first fragment (nodes/sample_memory.py). With
     rmw_fastrtps' defaults (``RMW_FASTRTPS_USE_QOS_FROM_XML=0``) it received them all and
-    kept their buffers: hundreds of MiB (docs/failure.md, "Floods")."""
+    kept their buffers: hundreds of MiB (docs/failure.md, "Floods"). In a namespace, as a
+    fleet's members run, the profile the shipped one bounds (``/ebf/plant/sample``) is not
+    the reader's: the identifier bounds its own name as well."""
     import psutil
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.duration import Duration
     from ebf_identifier.core.cdr_check import serialize
     from ebf_identifier.nodes import qos
     path = REPO / 'config' / 'spring_stiffness_step.yaml'
-    ident = procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file',
+    ns = ['-r', f'__ns:={namespace}'] if namespace else []
+    ident = procs.start('identifier', [exe('identifier'), '--ros-args', *ns, '--params-file',
                                        str(path), '-p', 'diagnostics_period:=0.2'])
     listen = Listener(graph)
-    pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
+    pub = graph.node.create_publisher(PlantSample, topics.in_namespace(topics.SAMPLE, namespace),
+                                      qos.STREAM)
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0 and listen.diagnostics,
                             120.0), procs.log('identifier')
     mem = psutil.Process(ident.pid)

@@ -18,6 +18,8 @@ from ebf_identifier.core.cdr_check import parse
 from ebf_identifier.core.cdr_check import serialize
 from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.nodes.sample_memory import bound_sample_memory
+from ebf_identifier.nodes.sample_memory import is_bounded
+from ebf_identifier.nodes.sample_memory import sample_topic
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 FASTDDS = REPO / 'config' / 'fastdds'
@@ -121,3 +123,35 @@ def test_both_profiles_bound_the_sample_reader_and_restate_rmw_defaults(name):
     assert {e.tag.split('}')[1]: e.text for e in builtin} == {
         'readerHistoryMemoryPolicy': 'PREALLOCATED_WITH_REALLOC',
         'writerHistoryMemoryPolicy': 'PREALLOCATED_WITH_REALLOC'}
+
+
+# ------------------------------------------------------------------ a reader in a namespace
+@pytest.mark.parametrize('ros_args, topic', [
+    ([], '/ebf/plant/sample'),
+    (['-r', '__ns:=/fleet/p1'], '/fleet/p1/ebf/plant/sample'),
+    (['--remap', 'identifier:__ns:=/a', '-r', 'plant_simulator:__ns:=/b'], '/a/ebf/plant/sample'),
+    (['-r', 'ebf/plant/sample:=/robot/samples'], '/robot/samples'),
+    (['-r', '__ns:=/r1', '-r', '/r1/ebf/plant/sample:=s2'], '/r1/s2'),
+    (['-r', 'other:ebf/plant/sample:=/x'], '/ebf/plant/sample'),
+], ids=['root', 'namespace', 'node-rule', 'remapped', 'namespace-remapped', 'other-node'])
+def test_the_sample_topic_is_worked_out_of_the_ros_args_as_rcl_resolves_it(ros_args, topic):
+    assert sample_topic(['identifier', '--ros-args', *ros_args]) == topic
+    # arguments after '--' are the program's own, not rcl's
+    assert sample_topic(['identifier', '--ros-args', '--', *ros_args]) == '/ebf/plant/sample'
+
+
+@pytest.mark.parametrize('shipped', [None, SHIPPED], ids=['bounded_samples', 'localhost_only'])
+def test_a_namespaced_identifier_bounds_its_own_reader_in_a_copy_of_the_profile(shipped):
+    env = {} if shipped is None else {'FASTRTPS_DEFAULT_PROFILES_FILE': shipped}
+    note = bound_sample_memory(env, ['identifier', '--ros-args', '-r', '__ns:=/fleet/p3'])
+    copy = pathlib.Path(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
+    assert '/fleet/p3/ebf/plant/sample' in note and copy.is_file()
+    original = FASTDDS / (pathlib.Path(shipped).name if shipped else 'bounded_samples.xml')
+    assert copy != original
+    root, base = ET.parse(copy).getroot(), ET.parse(original).getroot()
+    readers = {e.get('profile_name'): e for e in root.findall('p:data_reader', NS)}
+    assert readers['/fleet/p3/ebf/plant/sample'].findtext(
+        'p:historyMemoryPolicy', namespaces=NS) == 'PREALLOCATED'
+    # everything else as shipped (transports, defaults, the root-namespace reader)
+    assert len(root) == len(base) + 1
+    assert is_bounded('/fleet/p3/ebf/plant/sample') and not is_bounded('/fleet/p9/ebf/plant/sample')
