@@ -184,9 +184,10 @@ notes:
     this document; their numbers differ in the third digit (e.g. the G0 = 0 step x2 peak,
     20.4 % joint and 20.3 % sampled).
   - >-
-    Spring gains. The thesis gives no Gamma for the spring; a coarse gain study
-    (tools/gain_study.py, docs/scenarios.md) finds no (Gamma21, Gamma22, C) of the grid that
-    reproduces the G0 = 0 claims, and no x2 peak near 3 % with C = -20 I (15.6 % at best).
+    Spring gains. The thesis gives no Gamma for the spring; a gain study with `sweep`
+    (docs/scenarios.md) finds no (Gamma21, Gamma22, C) of its grid that reproduces the G0 = 0
+    claims, and no x2 peak near 3 % with C = -20 I (10.6 % at best, at Gamma21 = 1000,
+    Gamma22 = 10^4; about 3 % needs C near -100 to -130 I).
 
 # Every change of verdict against the previous document, with its reason (printed under
 # "Changes"; the document marks a note whose "after" disagrees with the run as stale).
