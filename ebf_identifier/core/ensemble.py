@@ -104,7 +104,8 @@ class EnsembleResult:
 
     :ivar G: final G of every member (K, n, n); ``H`` (K, n, m).
     :ivar index: indices (N',) of the samples kept in ``history`` (every ``stride``-th
-        accepted one); ``t_ns`` their stamps (N',), ns.
+        accepted one); ``t_ns`` their stamps (N',), ns; ``rows`` their positions (N',) in
+        the arrays given to :meth:`Ensemble.run`.
     :ivar history: the kept fields (``keep``): ``'e'``, ``'y'``, ``'x_linear'``
         (K, N', n), ``'G'`` (K, N', n, n), ``'H'`` (K, N', n, m).
     :ivar e_rms: root mean square of e over every accepted sample (not only the kept
@@ -120,6 +121,7 @@ class EnsembleResult:
     H: np.ndarray
     index: np.ndarray
     t_ns: np.ndarray
+    rows: np.ndarray
     history: dict
     e_rms: np.ndarray
     diverged: np.ndarray
@@ -864,7 +866,7 @@ class Ensemble:
         rows = (N + stride - 1) // stride
         dims = {'e': (n,), 'y': (n,), 'x_linear': (n,), 'G': (n, n), 'H': (n, m)}
         hist = {f: np.empty((K, rows) + dims[f]) for f in keep}
-        kept_i, kept_t = [], []
+        kept_i, kept_t, kept_r = [], [], []
         sq = np.zeros((K, n))
         before = self.divergences.copy()
         rejected = []
@@ -895,11 +897,13 @@ class Ensemble:
                         hist[f][:, row] = v
                 kept_i.append(int(idx[k]))
                 kept_t.append(int(t_ns[k]))
+                kept_r.append(k)
         hist = {f: v[:, :len(kept_i)] for f, v in hist.items()}
         G, H = self.coefficients()
         return EnsembleResult(
             G=G, H=H, index=np.array(kept_i, dtype=np.int64),
-            t_ns=np.array(kept_t, dtype=np.int64), history=hist,
+            t_ns=np.array(kept_t, dtype=np.int64), rows=np.array(kept_r, dtype=int),
+            history=hist,
             e_rms=np.sqrt(sq / max(accepted, 1)), diverged=self.divergences > before,
             divergences=self.divergences.copy(), last_divergence=list(self.last_divergence),
             samples=accepted, rejected=rejected)

@@ -105,6 +105,99 @@ def test_better_gains_score_better_and_refused_gains_are_marked(short_source):
     assert bad.objective == math.inf and 'identifier.C' in bad.error
 
 
+# one member near the Jacobian, one slow, one that diverges (the guard restarts it), one the
+# core refuses (C not negative definite), one with another C
+ENSEMBLE_MEMBERS = [
+    {'identifier.Gamma': [0.0, 0.0, 300.0, 30.0]},
+    {'identifier.Gamma': [0.0, 0.0, 0.01, 0.01]},
+    {'identifier.Gamma': [0.0, 0.0, 1e7, 1e7]},
+    {'identifier.C': [5.0, 0.0, 0.0, 5.0]},
+    {'identifier.Gamma': [0.0, 0.0, 100.0, 1000.0], 'identifier.C': [-50.0, 0.0, 0.0, -8.0]},
+]
+
+
+@pytest.fixture
+def numpy_singles(monkeypatch):
+    """The single estimators on the numpy path (the ensemble's bit-for-bit reference)."""
+    monkeypatch.setenv('EBF_COMPILED', '0')
+
+
+def _spy(monkeypatch, name):
+    """Count the calls of ``batch.<name>`` (still calling it)."""
+    from ebf_identifier.tuning import batch
+    calls = []
+    real = getattr(batch, name)
+
+    def spy(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+    monkeypatch.setattr(batch, name, spy)
+    return calls
+
+
+@pytest.mark.parametrize('objective', ['free_run', 'coef_jacobian'])
+def test_a_batch_as_one_ensemble_scores_as_single_identifiers(short_source, numpy_singles,
+                                                             monkeypatch, objective):
+    """The members of a batch run as one ensemble; every objective and score is the one of
+    the member's single identifier, exactly, the diverging and the refused member included."""
+    problem = short_source.problem(0.6, objective=objective)
+    single = evaluate_batch(problem, ENSEMBLE_MEMBERS, metrics='all', engine='single')
+    members_run = _spy(monkeypatch, 'run_member')
+    ensembles = _spy(monkeypatch, 'run_ensemble')
+    together = evaluate_batch(problem, ENSEMBLE_MEMBERS, metrics='all')
+    assert len(ensembles) == 1 and len(ensembles[0][1]) == 4 and not members_run
+    assert together == single
+    assert single[2].scores['divergences'] > 0 and single[0].scores['divergences'] == 0
+    assert single[3].objective == math.inf and 'identifier.C' in single[3].error
+    assert single[0].objective < single[1].objective
+
+
+@pytest.mark.parametrize('change', [{'identifier.integrator': 'hpcg'},
+                                    {'identifier.monitor.freeze_unexcited': True}],
+                         ids=['hpcg', 'freeze_unexcited'])
+def test_what_the_ensemble_refuses_runs_as_single_identifiers(short_source, numpy_singles,
+                                                              monkeypatch, change):
+    """An integrator with its own sub-steps per member, or a member whose monitor freezes
+    elements: the batch falls back to single identifiers, with their results."""
+    members = [m | change for m in ENSEMBLE_MEMBERS[:2]]
+    problem = short_source.problem(0.6)
+    single = evaluate_batch(problem, members, engine='single')
+    members_run = _spy(monkeypatch, 'run_member')
+    assert evaluate_batch(problem, members) == single
+    assert len(members_run) == 2
+    assert all(math.isfinite(r.objective) for r in single)
+
+
+def test_members_that_share_no_sample_rule_run_as_single_identifiers(short_source,
+                                                                   numpy_singles):
+    """Members with different integrators (RK4 and Hamming): not one ensemble, still
+    evaluated, each as its single identifier."""
+    members = [ENSEMBLE_MEMBERS[0], ENSEMBLE_MEMBERS[0] | {'identifier.integrator': 'hamming'}]
+    problem = short_source.problem(0.6)
+    together = evaluate_batch(problem, members)
+    assert together == evaluate_batch(problem, members, engine='single')
+    assert together[0].objective != together[1].objective
+
+
+def test_a_large_batch_runs_as_several_ensembles_with_the_same_results(short_source,
+                                                                      numpy_singles,
+                                                                      monkeypatch):
+    from ebf_identifier.tuning import batch
+    problem = short_source.problem(0.6)
+    whole = evaluate_batch(problem, ENSEMBLE_MEMBERS)
+    per_member = (problem.stop - problem.start) * 8 * 2 * (1 + 2 + 1)
+    monkeypatch.setattr(batch, 'ENSEMBLE_BYTES', 2 * per_member)
+    ensembles = _spy(monkeypatch, 'run_ensemble')
+    assert evaluate_batch(problem, ENSEMBLE_MEMBERS) == whole
+    assert [len(args[1]) for args in ensembles] == [2, 2]
+
+
+def test_an_unknown_engine_is_refused(short_source):
+    with pytest.raises(ValueError, match=r"engine: expected one of \['ensemble', 'single'\], "
+                                         r"got 'gpu'"):
+        evaluate_batch(short_source.problem(0.6), ENSEMBLE_MEMBERS[:1], engine='gpu')
+
+
 def test_a_seed_reproduces_the_search_and_another_seed_does_not(short_source):
     space = _space(short_source)
     problem = short_source.problem(0.5)
