@@ -63,6 +63,7 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import Timeline
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.identifier import divergence_reason
@@ -272,12 +273,17 @@ class Ensemble:
     :param samples_total: samples in the run (None: unknown), as for the identifier.
     :param methods: per member a :class:`~.estimators.MethodSettings` or None (the Lyapunov
         identifier); a discrete method's member is stepped as its own estimator.
+    :param compiled: use the compiled kernels of :mod:`.compiled_ensemble` (numba) for the
+        members' right-hand side and Hamming steps when no member has a robust law; None:
+        as ``EBF_COMPILED`` says (off unless ``1``). The numpy code is the reference.
+    :raises ImportError: ``compiled=True`` without numba.
     :raises ConfigError: no member, different shared settings, ``'hpcg'``, a member with
         ``freeze_unexcited``.
     """
 
     def __init__(self, configs: Sequence[IdentifierConfig], *, A=None, B=None,
-                 samples_total: int | None = None, methods=None):
+                 samples_total: int | None = None, methods=None,
+                 compiled: bool | None = None):
         configs = list(configs)
         if not configs:
             raise ConfigError('expected at least one member, got none', field='configs')
@@ -350,6 +356,17 @@ class Ensemble:
         # x_linear of every member the same (it depends on A, B, u and restarts only)
         self._xl_common = True
         self._min_bound = 0.0 if self._p is None else float(self._p.bound.min())
+        if compiled is None:
+            compiled = enabled_by_environment()
+        #: the compiled kernels (:mod:`.compiled_ensemble`), or None: numpy (also when a
+        #: member has a robust law, which the kernels do not have)
+        self.kernels = None
+        if compiled:
+            from ebf_identifier.core.compiled_ensemble import kernels
+            p = self._p
+            if p is not None and p.norm is None and p.dead is None and p.leak is None \
+                    and p.box is None:
+                self.kernels = kernels()
         self._ck = np.zeros((L, 2, nn + nm))
         self._nck = np.zeros(L, dtype=int)
         self._ck_index = np.zeros(L, dtype=int)
@@ -401,13 +418,17 @@ class Ensemble:
         """Eq. 26, 30, 31 and the linear model for the stacked states ``S`` (k, D) of the
         members ``p``: the identifier's :meth:`~.identifier.Identifier.rhs`, member by
         member the same operations (into ``out`` when given)."""
+        if out is None:
+            out = np.empty_like(S)
+        if self.kernels is not None:
+            return self.kernels.rhs(S, np.concatenate((x, u)), gam, lam, p.C, p.P,
+                                    p.A if p.A.ndim == 3 else p.A[None],
+                                    p.B if p.B.ndim == 3 else p.B[None], out)
         n, m = self._n, self._m
         k = S.shape[0]
         e = S[:, :n] - x
         fn, fs = self._fast_n
         Pe = _mv(p.P, e, fn)
-        if out is None:
-            out = np.empty_like(S)
         G = S[:, self._sg].reshape(k, n, n)
         H = S[:, self._sh].reshape(k, n, m)
         # ydot = C (y - x) + G x + H u                       (26)
@@ -539,11 +560,23 @@ class Ensemble:
         y_n3, y_n2, _, y_n = self._ys[-4:]
         f_n2, f_n1, f_n = self._fs[-3:]
         p, tmp = buf(), buf()
+        has = self._has_pc
+        if self.kernels is not None:
+            # the same expressions, member by member (core.compiled_ensemble)
+            mod, c, y = buf(), buf(), buf()
+            if self._pc is None:
+                pc, has = (y_n, y_n), np.zeros_like(has)
+            else:
+                pc = self._pc
+            self.kernels.predict(y_n3, f_n2, f_n1, f_n, pc[0], pc[1], has, h, p, mod)
+            f_m = fun(t + h, mod, out=buf())
+            self.kernels.correct(y_n, y_n2, f_m, f_n, f_n1, p, h, c, y)
+            self._free += [tmp, f_m, mod] + (list(self._pc) if self._pc is not None else [])
+            return p, c, y
         # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
         np.subtract(np.multiply(2.0, f_n, out=p), f_n1, out=p)
         np.add(p, np.multiply(2.0, f_n2, out=tmp), out=p)
         np.add(y_n3, np.multiply(4.0 * h / 3.0, p, out=p), out=p)
-        has = self._has_pc
         mod = p
         if self._pc is not None and has.any():
             mod = buf()

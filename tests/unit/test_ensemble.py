@@ -5,7 +5,8 @@ estimates (e, y, x_linear, G, H at every sample) are bit-identical to those of a
 :class:`~ebf_identifier.core.identifier.Identifier` run on the same samples, because the
 ensemble does the same floating-point operations on a stack of members. A member that
 diverges is reset alone: the others are exactly what they are without it. The singles run
-the numpy reference path (``compiled=False``), whatever ``EBF_COMPILED`` says.
+the numpy reference path (``compiled=False``), whatever ``EBF_COMPILED`` says, and so do
+the ensembles (:func:`numpy_path`; the compiled ensemble is tests/unit/test_compiled_ensemble.py).
 """
 
 import numpy as np
@@ -31,6 +32,14 @@ DT_NS = dt_ns(DT)
 FIELDS = ('e', 'y', 'x_linear', 'G', 'H')
 FAST = settings(max_examples=25, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@pytest.fixture(autouse=True, scope='module')
+def numpy_path():
+    """The ensembles on the numpy path (``EBF_COMPILED`` off), the singles' reference."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv('EBF_COMPILED', '0')
+        yield
 
 
 def stream(N, n, m, seed=0):
