@@ -26,6 +26,8 @@ This module imports numba only when :func:`kernels` is first called.
 import functools
 from types import SimpleNamespace
 
+import numpy as np
+
 __all__ = ['kernels']
 
 
@@ -43,36 +45,45 @@ def _rhs(S, xu, gam, lam, C, P, A, B, out):
     ig = n
     ih = n + n * n
     il = n + n * n + n * m
+    e = np.empty(n)
+    neg = np.empty(n + m)
+    for j in range(n + m):
+        neg[j] = -xu[j]
+    shared_a = A.shape[0] == 1
+    shared_b = B.shape[0] == 1
     for k in range(K):
-        a = 0 if A.shape[0] == 1 else k
-        b = 0 if B.shape[0] == 1 else k
+        a = 0 if shared_a else k
+        b = 0 if shared_b else k
+        s = S[k]
+        o = out[k]
+        for j in range(n):
+            e[j] = s[j] - xu[j]
         for i in range(n):
             # ydot_i = (C e)_i + (G x)_i + (H u)_i,  e = y - x         (26)
             ce = 0.0
             pe = 0.0
             gx = 0.0
             for j in range(n):
-                ej = S[k, j] - xu[j]
-                ce += C[k, i, j] * ej
-                pe += P[k, i, j] * ej
-                gx += S[k, ig + i * n + j] * xu[j]
+                ce += C[k, i, j] * e[j]
+                pe += P[k, i, j] * e[j]
+                gx += s[ig + i * n + j] * xu[j]
             hu = 0.0
             for j in range(m):
-                hu += S[k, ih + i * m + j] * xu[n + j]
-            out[k, i] = ce + gx + hu
+                hu += s[ih + i * m + j] * xu[n + j]
+            o[i] = ce + gx + hu
             # Gdot_ij = Gamma_ij ((P e)_i (-x_j)); Hdot_ij = Lambda_ij ((P e)_i (-u_j))
             for j in range(n):
-                out[k, ig + i * n + j] = gam[k, i, j] * (pe * -xu[j])
+                o[ig + i * n + j] = gam[k, i, j] * (pe * neg[j])
             for j in range(m):
-                out[k, ih + i * m + j] = lam[k, i, j] * (pe * -xu[n + j])
+                o[ih + i * m + j] = lam[k, i, j] * (pe * neg[n + j])
             # x_lin_dot = A x_lin + B u
             ax = 0.0
             for j in range(n):
-                ax += A[a, i, j] * S[k, il + j]
+                ax += A[a, i, j] * s[il + j]
             bu = 0.0
             for j in range(m):
                 bu += B[b, i, j] * xu[n + j]
-            out[k, il + i] = ax + bu
+            o[il + i] = ax + bu
     return out
 
 
