@@ -241,17 +241,50 @@ def run_identifier(samples, config, model: Model, flat: dict | None = None):
 
 
 def free_run_tracked(history, dt: float, steps: int, start: int) -> np.ndarray:
-    """Rms free-run error of xdot = G x + H u with G, H of each window's first sample."""
-    X, U = history.x, history.u
-    sq, count = np.zeros(X.shape[1]), 0
-    for k0 in range(start, len(X) - steps, steps):
-        if not whole_window(history.index, k0, steps):
-            continue
-        e = free_run_error(history.G[k0], history.H[k0], X[k0:k0 + steps + 1],
-                           U[k0:k0 + steps + 1], dt, steps)
-        sq += e ** 2 * steps
-        count += steps
-    return np.sqrt(sq / count) if count else np.full(X.shape[1], np.nan)
+    """Rms free-run error of xdot = G x + H u with G, H of each window's first sample.
+
+    The windows of ``steps`` samples from ``start`` on (those with a gap inside left out)
+    each run :func:`~ebf_identifier.core.fit.free_run_error`'s RK4 from their first sample;
+    here all windows are integrated at once, as a stack, with the same operations in the
+    same order (``np.matmul`` on a stack rounds as on one matrix; the sums over a window's
+    steps and over the windows are sequential, as ``np.cumsum`` sums), so the result is
+    :func:`~ebf_identifier.core.fit.free_run_error`'s window by window, bit for bit
+    (``tests/unit/test_identify.py``), at the cost of one window.
+    """
+    X, U = np.asarray(history.x, dtype=float), np.asarray(history.u, dtype=float)
+    n = X.shape[1]
+    k0s = np.array([k0 for k0 in range(start, len(X) - steps, steps)
+                    if whole_window(history.index, k0, steps)], dtype=int)
+    if not k0s.size:
+        return np.full(n, np.nan)
+    A = np.asarray(history.G, dtype=float)[k0s]
+    B = np.asarray(history.H, dtype=float)[k0s]
+    rows = k0s[:, None] + np.arange(steps + 1)
+    Xw, Uw = X[rows], U[rows]                   # (W, steps + 1, n), (W, steps + 1, m)
+    h = dt / 4
+
+    def rhs(x, u):
+        return np.matmul(A, x[:, :, None])[:, :, 0] + np.matmul(B, u[:, :, None])[:, :, 0]
+
+    x = Xw[:, 0].copy()
+    sq = np.empty((steps, len(k0s), n))
+    blown = np.zeros(len(k0s), dtype=bool)
+    with np.errstate(over='ignore', invalid='ignore'):
+        for k in range(steps):
+            u = Uw[:, k]
+            for _ in range(4):
+                k1 = rhs(x, u)
+                k2 = rhs(x + 0.5 * h * k1, u)
+                k3 = rhs(x + 0.5 * h * k2, u)
+                k4 = rhs(x + h * k3, u)
+                x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            # free_run_error gives inf for a window whose state is not finite
+            blown |= ~np.isfinite(x).all(axis=1)
+            sq[k] = (x - Xw[:, k + 1]) ** 2
+        e = np.sqrt(np.cumsum(sq, axis=0)[-1] / steps)      # (W, n): each window's rms
+        e[blown] = np.inf
+        total = np.cumsum(e ** 2 * steps, axis=0)[-1]
+    return np.sqrt(total / (steps * len(k0s)))
 
 
 def summary_lines(mapping, history, model: Model, horizon_s: float, train_fraction: float,

@@ -320,6 +320,8 @@ class Ensemble:
         self._sy, self._sg = slice(0, n), slice(n, n + nn)
         self._sh, self._sl = slice(n + nn, n + nn + nm), slice(n + nn + nm, 2 * n + nn + nm)
         self._D = 2 * n + nn + nm
+        self._tile_n = np.tile(np.arange(n), n)
+        self._tile_m = np.tile(np.arange(m), n)
         # the faster stacked products where they round as the single path (_fast_products)
         self._fast_n = _fast_products(n, n)
         self._fast_m = _fast_products(n, m)
@@ -438,9 +440,10 @@ class Ensemble:
         # the same products as (P e)_i (-x_j), in loops long enough to be fast
         Gd = out[:, self._sg]
         Hd = out[:, self._sh]
-        np.multiply(np.repeat(Pe, n, axis=1), np.tile(-x, n), out=Gd)
+        # (-x tiled n times as a gather: np.tile costs some 10 us of Python a call)
+        np.multiply(Pe.repeat(n, axis=1), (-x)[self._tile_n], out=Gd)
         np.multiply(gam.reshape(k, n * n), Gd, out=Gd)
-        np.multiply(np.repeat(Pe, m, axis=1), np.tile(-u, n), out=Hd)
+        np.multiply(Pe.repeat(m, axis=1), (-u)[self._tile_m], out=Hd)
         np.multiply(lam.reshape(k, n * m), Hd, out=Hd)
         if p.norm is not None or p.dead is not None or p.leak is not None or p.box is not None:
             Gd, Hd = Gd.reshape(k, n, n), Hd.reshape(k, n, m)

@@ -180,3 +180,49 @@ def test_an_identifier_file_that_lacks_something_is_one_line(change, message):
         identifier_file(flat)
     assert '\n' not in str(info.value)
 
+
+
+def _free_run_window_by_window(history, dt, steps, start):
+    """The free-run score as it was defined: free_run_error of each whole window in turn."""
+    from ebf_identifier.core.fit import free_run_error
+    from ebf_identifier.core.fit import whole_window
+    X, U = history.x, history.u
+    sq, count = np.zeros(X.shape[1]), 0
+    for k0 in range(start, len(X) - steps, steps):
+        if not whole_window(history.index, k0, steps):
+            continue
+        e = free_run_error(history.G[k0], history.H[k0], X[k0:k0 + steps + 1],
+                           U[k0:k0 + steps + 1], 0.02, steps)
+        sq += e ** 2 * steps
+        count += steps
+    return np.sqrt(sq / count) if count else np.full(X.shape[1], np.nan)
+
+
+@pytest.mark.parametrize('n, m', [(2, 1), (4, 3)])
+def test_the_stacked_free_run_is_the_window_by_window_one_bit_for_bit(n, m):
+    """All windows at once give free_run_error's windows exactly: with a gap inside a window
+    (left out), a window whose model blows up (inf), or none that fits (NaN)."""
+    from types import SimpleNamespace
+    from ebf_identifier.identify import free_run_tracked
+    rng = np.random.default_rng(n)
+    N, steps = 403, 25
+    t = np.arange(N) * 0.02
+    X = np.sin(np.outer(t, rng.uniform(0.5, 3.0, n)) + rng.uniform(0, 6, n))
+    U = np.cos(np.outer(t, rng.uniform(0.5, 3.0, m)))
+    G = rng.normal(size=(N, n, n)) - 2.0 * np.eye(n)
+    H = rng.normal(size=(N, n, m))
+    index = np.arange(N)
+    index[130:] += 3                                   # a gap inside the window from 125
+    hist = SimpleNamespace(x=X, u=U, G=G, H=H, index=index)
+    for start in (0, 7):
+        got = free_run_tracked(hist, 0.02, steps, start)
+        assert np.array_equal(got, _free_run_window_by_window(hist, 0.02, steps, start))
+        assert np.isfinite(got).all() and got.min() > 0
+    wild = SimpleNamespace(x=X, u=U, G=G.copy(), H=H, index=index)
+    wild.G[200] = 1e4 * np.eye(n)
+    assert np.array_equal(free_run_tracked(wild, 0.02, steps, 0),
+                          np.full(n, np.inf))
+    with np.errstate(over='ignore', invalid='ignore'):
+        assert np.array_equal(_free_run_window_by_window(wild, 0.02, steps, 0),
+                              np.full(n, np.inf))
+    assert np.isnan(free_run_tracked(hist, 0.02, steps, N - 10)).all()
