@@ -8,9 +8,10 @@ The pieces, each in its module:
   local Jacobian along the true trajectory when the data came from a simulator. It is plain
   data (dicts and arrays), so it pickles to a Dask worker.
 - :mod:`.batch`: :func:`~.batch.evaluate_batch` evaluates a list of gain sets (members) on a
-  problem. It is the one place where gain sets are run; today it runs the single
-  :class:`~ebf_identifier.core.identifier.Identifier` once per member (the path of
-  ``offline``), and it is where the ensemble engine will take over.
+  problem. It is the one place where gain sets are run: all members of a batch as one
+  :class:`~ebf_identifier.core.ensemble.Ensemble` (each member bit for bit its single
+  estimator, the path of ``offline``), or single estimators where the ensemble does not
+  apply.
 - :mod:`.objectives`: the scores of one member's history (free-run error, identification
   error, coefficient error against the Jacobian, the divergence and drift penalty).
 - :mod:`.search`: the log-scale gain space and CMA-ES (the ``cma`` package): ask, evaluate
