@@ -576,8 +576,9 @@ class Ensemble:
             self.kernels.correct(y_n, y_n2, f_m, f_n, f_n1, p, h, c, y)
             self._free += [tmp, f_m, mod] + (list(self._pc) if self._pc is not None else [])
             return p, c, y
-        # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
-        np.subtract(np.multiply(2.0, f_n, out=p), f_n1, out=p)
+        # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2}); 2 f_n is kept for the corrector
+        two_fn = buf()
+        np.subtract(np.multiply(2.0, f_n, out=two_fn), f_n1, out=p)
         np.add(p, np.multiply(2.0, f_n2, out=tmp), out=p)
         np.add(y_n3, np.multiply(4.0 * h / 3.0, p, out=p), out=p)
         mod = p
@@ -591,12 +592,12 @@ class Ensemble:
         c = buf()
         # c = (9 y_n - y_{n-2}) / 8 + 3h/8 (f(m) + 2 f_n - f_{n-1})
         np.divide(np.subtract(np.multiply(9.0, y_n, out=c), y_n2, out=c), 8.0, out=c)
-        np.subtract(np.add(f_m, np.multiply(2.0, f_n, out=tmp), out=tmp), f_n1, out=tmp)
+        np.subtract(np.add(f_m, two_fn, out=tmp), f_n1, out=tmp)
         np.add(c, np.multiply(3.0 * h / 8.0, tmp, out=tmp), out=c)
         y = buf()
         # y = c + 9/121 (p - c)
         np.add(c, np.multiply(9.0 / 121.0, np.subtract(p, c, out=y), out=y), out=y)
-        self._free += [tmp, f_m] + ([mod] if mod is not p else [])
+        self._free += [tmp, f_m, two_fn] + ([mod] if mod is not p else [])
         if self._pc is not None:
             self._free += list(self._pc)
         return p, c, y
@@ -716,11 +717,9 @@ class Ensemble:
         p, S = self._p, self._S
         sl = self._sl
         with np.errstate(invalid='ignore'):
-            # one reduction when every member is inside the smallest bound (NaN fails it)
-            scratch = self._buf()
-            inside = np.abs(S, out=scratch).max() <= self._min_bound
-            self._free.append(scratch)
-            if inside:
+            # two reductions when every member is inside the smallest bound (NaN fails it)
+            mb = self._min_bound
+            if S.max() <= mb and -mb <= S.min():
                 ok = np.ones(S.shape[0], dtype=bool)
             else:
                 ok = (np.abs(S[:, :sl.start]).max(axis=1) <= p.bound) & np.isfinite(
