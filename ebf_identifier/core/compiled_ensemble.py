@@ -31,17 +31,17 @@ import numpy as np
 __all__ = ['kernels']
 
 
-def _rhs(S, xu, gam, lam, C, P, A, B, out):
+def _rhs(S, xu, gains, C, P, A, B, out):
     """The right-hand side of every member ``k`` of the stack ``S`` (K, D) into ``out``:
     what :meth:`~.ensemble.Ensemble._rhs` computes without a robust law.
 
     :param xu: ``[x, u]`` at this time (n + m,), shared by the members.
-    :param gam: Gamma (K, n, n); ``lam`` Lambda (K, n, m); ``C``, ``P`` (K, n, n).
+    :param gains: ``[vec(Gamma), vec(Lambda)]`` (K, n n + n m); ``C``, ``P`` (K, n, n).
     :param A: (1, n, n) shared or (K, n, n) per member; ``B`` (1, n, m) or (K, n, m).
     """
     K = S.shape[0]
-    n = gam.shape[1]
-    m = lam.shape[2]
+    n = C.shape[1]
+    m = (gains.shape[1] - n * n) // n
     ig = n
     ih = n + n * n
     il = n + n * n + n * m
@@ -73,9 +73,9 @@ def _rhs(S, xu, gam, lam, C, P, A, B, out):
             o[i] = ce + gx + hu
             # Gdot_ij = Gamma_ij ((P e)_i (-x_j)); Hdot_ij = Lambda_ij ((P e)_i (-u_j))
             for j in range(n):
-                o[ig + i * n + j] = gam[k, i, j] * (pe * neg[j])
+                o[ig + i * n + j] = gains[k, i * n + j] * (pe * neg[j])
             for j in range(m):
-                o[ih + i * m + j] = lam[k, i, j] * (pe * neg[n + j])
+                o[ih + i * m + j] = gains[k, n * n + i * m + j] * (pe * neg[n + j])
             # x_lin_dot = A x_lin + B u
             ax = 0.0
             for j in range(n):
@@ -115,7 +115,7 @@ def _correct(y_n, y_n2, f_m, f_n, f_n1, p, h, c, y):
 
 @functools.lru_cache(maxsize=1)
 def kernels():
-    """The compiled kernels ``rhs(S, xu, gam, lam, C, P, A, B, out)``,
+    """The compiled kernels ``rhs(S, xu, gains, C, P, A, B, out)``,
     ``predict(y_n3, f_n2, f_n1, f_n, pc_p, pc_c, use_pc, h, p, mod)`` and
     ``correct(y_n, y_n2, f_m, f_n, f_n1, p, h, c, y)`` (numba imported and the kernels
     compiled or loaded from its cache on the first call).

@@ -204,8 +204,11 @@ class _Members:
         self.P = stack([c.P for c in configs])
         self.A = A
         self.B = B
-        self.gamma_base = stack([c.gamma_base for c in configs])
-        self.lambda_base = stack([c.lambda_base for c in configs])
+        # Gamma and Lambda side by side per member (K, n n + n m), as vec(G), vec(H) in the
+        # state: the gains of eq. 30 and 31 in one product
+        self.gains_base = np.concatenate([stack([c.gamma_base.ravel() for c in configs]),
+                                          stack([c.lambda_base.ravel() for c in configs])],
+                                         axis=1)
         self.G0 = stack([c.G0.ravel() for c in configs])
         self.H0 = stack([c.H0.ravel() for c in configs])
         self.bound = np.array([c.bound for c in configs])
@@ -240,7 +243,7 @@ class _Members:
         """The parameters of the members ``sel`` (indices), for a step of a subset."""
         sub = object.__new__(_Members)
         sub.K, sub.n, sub.m = len(sel), self.n, self.m
-        for name in ('C', 'P', 'gamma_base', 'lambda_base'):
+        for name in ('C', 'P', 'gains_base'):
             setattr(sub, name, getattr(self, name)[sel])
         sub.A = self.A if self.A.ndim == 2 else self.A[sel]
         sub.B = self.B if self.B.ndim == 2 else self.B[sel]
@@ -320,8 +323,10 @@ class Ensemble:
         self._sy, self._sg = slice(0, n), slice(n, n + nn)
         self._sh, self._sl = slice(n + nn, n + nn + nm), slice(n + nn + nm, 2 * n + nn + nm)
         self._D = 2 * n + nn + nm
-        self._tile_n = np.tile(np.arange(n), n)
-        self._tile_m = np.tile(np.arange(m), n)
+        # (P e)_i for each element of vec(G), vec(H), and the element of [x, u] it multiplies
+        # (gathers: np.repeat and np.tile cost some 10 us of Python a call)
+        self._rep_gh = np.concatenate([np.repeat(np.arange(n), n), np.repeat(np.arange(n), m)])
+        self._tile_gh = np.concatenate([np.tile(np.arange(n), n), n + np.tile(np.arange(m), n)])
         # the faster stacked products where they round as the single path (_fast_products)
         self._fast_n = _fast_products(n, n)
         self._fast_m = _fast_products(n, m)
@@ -416,14 +421,15 @@ class Ensemble:
         return self._last is not None
 
     # ------------------------------------------------------------------ the model
-    def _rhs(self, p: _Members, S, x, u, gam, lam, out=None):
+    def _rhs(self, p: _Members, S, x, u, gains, out=None):
         """Eq. 26, 30, 31 and the linear model for the stacked states ``S`` (k, D) of the
-        members ``p``: the identifier's :meth:`~.identifier.Identifier.rhs`, member by
-        member the same operations (into ``out`` when given)."""
+        members ``p`` with their gains ``[vec(Gamma), vec(Lambda)]`` (k, n n + n m): the
+        identifier's :meth:`~.identifier.Identifier.rhs`, member by member the same
+        operations (into ``out`` when given)."""
         if out is None:
             out = np.empty_like(S)
         if self.kernels is not None:
-            return self.kernels.rhs(S, np.concatenate((x, u)), gam, lam, p.C, p.P,
+            return self.kernels.rhs(S, np.concatenate((x, u)), gains, p.C, p.P,
                                     p.A if p.A.ndim == 3 else p.A[None],
                                     p.B if p.B.ndim == 3 else p.B[None], out)
         n, m = self._n, self._m
@@ -436,15 +442,15 @@ class Ensemble:
         # ydot = C (y - x) + G x + H u                       (26)
         out[:, :n] = _mv(p.C, e, fn) + _mv_shared(G, x, fs) + _mv_shared(H, u, self._fast_m[1])
         # Gdot = -Gamma (*) (P e x^T); Hdot = -Lambda (*) (P e u^T)      (30, 31)
-        # the outer products as rows of n n (n m) elements: (P e)_i repeated against -x tiled,
-        # the same products as (P e)_i (-x_j), in loops long enough to be fast
+        # the outer products as rows of n n + n m elements, vec(Gdot) then vec(Hdot):
+        # (P e)_i repeated against [-x tiled n times, -u tiled n times], then the gains;
+        # the same products as Gamma_ij ((P e)_i (-x_j)), in loops long enough to be fast
+        GHd = out[:, self._sg.start:self._sh.stop]
+        np.multiply(Pe[:, self._rep_gh], np.negative(np.concatenate((x, u)))[self._tile_gh],
+                    out=GHd)
+        np.multiply(gains, GHd, out=GHd)
         Gd = out[:, self._sg]
         Hd = out[:, self._sh]
-        # (-x tiled n times as a gather: np.tile costs some 10 us of Python a call)
-        np.multiply(Pe.repeat(n, axis=1), (-x)[self._tile_n], out=Gd)
-        np.multiply(gam.reshape(k, n * n), Gd, out=Gd)
-        np.multiply(Pe.repeat(m, axis=1), (-u)[self._tile_m], out=Hd)
-        np.multiply(lam.reshape(k, n * m), Hd, out=Hd)
         if p.norm is not None or p.dead is not None or p.leak is not None or p.box is not None:
             Gd, Hd = Gd.reshape(k, n, n), Hd.reshape(k, n, m)
             self._modify(p, Gd, Hd, G, H, e, Pe, x, u)
@@ -489,24 +495,28 @@ class Ensemble:
             Hd[r] = np.where(((Hr >= hi_h) & (Hdr > 0)) | ((Hr <= lo_h) & (Hdr < 0)), 0.0, Hdr)
 
     def _gains_at(self, x, u):
-        """Gamma, Lambda in force for ``x``, ``u`` per member (K, n, n), (K, n, m): the
-        configurations' :meth:`~.config.IdentifierConfig.gains`, one group of equal
+        """Gamma, Lambda in force for ``x``, ``u`` per member, side by side (K, n n + n m):
+        the configurations' :meth:`~.config.IdentifierConfig.gains`, one group of equal
         schedules at a time."""
         p = self._p
         if not p.schedules:
-            return p.gamma_base, p.lambda_base
-        gamma, lam = p.gamma_base.copy(), p.lambda_base.copy()
+            return p.gains_base
+        n, m = self._n, self._m
+        gains = p.gains_base.copy()
+        # views of the two blocks, written through
+        gamma = gains[:, :n * n].reshape(-1, n, n)
+        lam = gains[:, n * n:].reshape(-1, n, m)
         for rows, table in p.schedules:
             for is_g, r, c, is_x, j, lower, values, mask in table:
                 i = bisect.bisect_right(lower, abs(x[j]) if is_x else abs(u[j])) - 1
                 (gamma if is_g else lam)[rows, r, c] = values[i if i > 0 else 0] * mask
-        return gamma, lam
+        return gains
 
     # ------------------------------------------------------------------ integration
     def _fun(self, t0, x0, u0, h, x, u):
         """The right-hand side of the interval from sample (x0, u0) to (x, u): the samples
         at the ends, a first-order hold between (as the identifier's ``_step``)."""
-        gam_all, lam_all = self._gains
+        gains = self._gains
         dx, du = x - x0, u - u0
 
         def fun(tau, S, p=None, sel=None, out=None):
@@ -518,8 +528,8 @@ class Ensemble:
             else:
                 xa, ua = x0 + a * dx, u0 + a * du
             if sel is None:
-                return self._rhs(self._p, S, xa, ua, gam_all, lam_all, out=out)
-            return self._rhs(p, S, xa, ua, gam_all[sel], lam_all[sel])
+                return self._rhs(self._p, S, xa, ua, gains, out=out)
+            return self._rhs(p, S, xa, ua, gains[sel])
         return fun
 
     @staticmethod
