@@ -913,6 +913,11 @@ class Ensemble:
         hist = {f: np.empty((K, rows) + dims[f]) for f in keep}
         kept_i, kept_t, kept_r = [], [], []
         sq = np.zeros((K, n))
+        # every member is a vectorised one: its fields are columns of the stacked state
+        direct = not self._discrete
+        where = {'y': (self._sy, (K, n)), 'x_linear': (self._sl, (K, n)),
+                 'G': (self._sg, (K, n, n)), 'H': (self._sh, (K, n, m)), 'e': (None, None)}
+        views = [(f, *where[f]) for f in keep]
         before = self.divergences.copy()
         rejected = []
         accepted = 0
@@ -927,10 +932,19 @@ class Ensemble:
                 continue
             want = accepted % stride == 0
             accepted += 1
-            if not outs and not want:
-                # the fast path: only e^2 is accumulated
-                e = self._S[:, :n] - xk
+            if not outs and (not want or direct):
+                # every member vectorised: e^2 accumulated, the kept fields copied from the
+                # stacked state (no per-member arrays as _stacked makes them)
+                S = self._S
+                e = S[:, :n] - xk
                 sq += e * e
+                if want:
+                    row = len(kept_i)
+                    for f, cols, shape in views:
+                        hist[f][:, row] = e if f == 'e' else S[:, cols].reshape(shape)
+                    kept_i.append(int(idx[k]))
+                    kept_t.append(int(t_ns[k]))
+                    kept_r.append(k)
                 continue
             y, xl, G, H, _ = self._stacked(reset, outs, xk)
             e = y - xk
