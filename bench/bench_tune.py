@@ -5,8 +5,9 @@ The search of ``ebf_identifier tune spring_stiffness_G0_zero_step --budget 60 --
 10 generations of 6), in-process, run twice in the same process: once with
 :func:`~ebf_identifier.tuning.batch.evaluate_batch`'s default engine (the batch's members
 as one :class:`~ebf_identifier.core.ensemble.Ensemble`) and once with ``engine='single'``
-(one :class:`~ebf_identifier.core.identifier.Identifier` per member, the path before).
-Prints both wall times, their ratio, how much of the ensemble's time the scoring takes, and
+(one :class:`~ebf_identifier.core.identifier.Identifier` per member, the path before),
+alternately, ``--rounds`` times each (the best of each counts: on a shared machine the
+other jobs come and go). Prints both wall times, their ratio, how much of the ensemble's time the scoring takes, and
 whether the two searches evaluated the same members with the same objectives (they must:
 a member of the ensemble is its single identifier bit for bit).
 
@@ -36,6 +37,7 @@ def search(fit, space, budget, engine):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--budget', type=int, default=60)
+    ap.add_argument('--rounds', type=int, default=2)
     args = ap.parse_args(argv)
     src = load_source(SOURCE)
     tsrc, space = prepared(src, ['g21', 'g22'], {})
@@ -49,18 +51,26 @@ def main(argv=None):
         out = real(*a, **kw)
         scored[0] += time.perf_counter() - t
         return out
-    batch.scores = timed_scores
-    ens_s, ens = search(fit, space, args.budget, 'ensemble')
-    batch.scores = real
-    one_s, one = search(fit, space, args.budget, 'single')
+    ens_s, one_s, score_s = [], [], []
+    for _ in range(args.rounds):
+        scored[0] = 0.0
+        batch.scores = timed_scores
+        t, ens = search(fit, space, args.budget, 'ensemble')
+        batch.scores = real
+        ens_s.append(t)
+        score_s.append(scored[0])
+        t, one = search(fit, space, args.budget, 'single')
+        one_s.append(t)
+    best = min(range(args.rounds), key=lambda r: ens_s[r])
+    ens_s, one_s, scored = ens_s[best], min(one_s), score_s[best]
     same = [(v, r.objective) for _, v, r in ens.evaluated()] == \
         [(v, r.objective) for _, v, r in one.evaluated()]
     print(f'tune {SOURCE} --budget {args.budget} --seed 1 (search only, in-process): '
           f'{ens.evaluations} members in {len(ens.generations)} generations of {ens.popsize}, '
           f'{fit.stop - fit.start} samples; load average {os.getloadavg()[0]:.1f} on '
-          f'{os.cpu_count()} CPUs')
+          f'{os.cpu_count()} CPUs; best of {args.rounds}')
     print(f'  single identifiers   {one_s:7.2f} s')
-    print(f'  one ensemble a generation {ens_s:7.2f} s  (of which scoring {scored[0]:.2f} s)')
+    print(f'  one ensemble a generation {ens_s:7.2f} s  (of which scoring {scored:.2f} s)')
     print(f'  ratio single / ensemble: {one_s / ens_s:.2f}')
     print(f'  same members and objectives: {same}')
 
