@@ -179,6 +179,20 @@ def test_members_that_share_no_sample_rule_run_as_single_identifiers(short_sourc
     assert together[0].objective != together[1].objective
 
 
+def test_discrete_estimators_join_the_batch_ensemble(short_source, numpy_singles,
+                                                     monkeypatch):
+    """Members of other methods (RLS, Kalman) in the same batch as Lyapunov members: one
+    ensemble, each member's results those of its single estimator."""
+    members = [ENSEMBLE_MEMBERS[0], {'identifier.method': 'rls'},
+               {'identifier.method': 'kalman'}, ENSEMBLE_MEMBERS[2]]
+    problem = short_source.problem(0.6)
+    single = evaluate_batch(problem, members, engine='single')
+    members_run = _spy(monkeypatch, 'run_member')
+    together = evaluate_batch(problem, members)
+    assert together == single and not members_run
+    assert len({r.objective for r in together}) == 4
+
+
 def test_a_large_batch_runs_as_several_ensembles_with_the_same_results(short_source,
                                                                       numpy_singles,
                                                                       monkeypatch):
