@@ -913,8 +913,8 @@ class Ensemble:
         hist = {f: np.empty((K, rows) + dims[f]) for f in keep}
         kept_i, kept_t, kept_r = [], [], []
         sq = np.zeros((K, n))
-        # every member is a vectorised one: its fields are columns of the stacked state
-        direct = not self._discrete
+        # with every member vectorised (no discrete one: no ``outs``), its fields are columns
+        # of the stacked state
         where = {'y': (self._sy, (K, n)), 'x_linear': (self._sl, (K, n)),
                  'G': (self._sg, (K, n, n)), 'H': (self._sh, (K, n, m)), 'e': (None, None)}
         views = [(f, *where[f]) for f in keep]
@@ -932,7 +932,7 @@ class Ensemble:
                 continue
             want = accepted % stride == 0
             accepted += 1
-            if not outs and (not want or direct):
+            if not outs:
                 # every member vectorised: e^2 accumulated, the kept fields copied from the
                 # stacked state (no per-member arrays as _stacked makes them)
                 S = self._S
