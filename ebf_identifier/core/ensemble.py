@@ -38,6 +38,11 @@ exactly those of the single estimator, but their cost is that of K single update
 step is a matrix exponential and logarithm per member and sample; vectorising it is the
 next step, through a batched ``expm``).
 
+With ``compiled=True`` (or ``EBF_COMPILED=1``) the members' right-hand side and Hamming's
+predictor and corrector run as numba kernels (:mod:`.compiled_ensemble`, optional and
+opt-in as for the single identifier): a compiled member is the compiled single identifier
+bit for bit, and differs from the numpy member in the last bits.
+
 (Over 800 lines: the identifier's sample rules, RK4 and Hamming with a history per member,
 the laws and the guard on a stack share one state, which is clearest in one class, as in
 :mod:`.identifier`.)
