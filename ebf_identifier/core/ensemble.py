@@ -38,6 +38,11 @@ exactly those of the single estimator, but their cost is that of K single update
 step is a matrix exponential and logarithm per member and sample; vectorising it is the
 next step, through a batched ``expm``).
 
+With ``compiled=True`` (or ``EBF_COMPILED=1``) the members' right-hand side and Hamming's
+predictor and corrector run as numba kernels (:mod:`.compiled_ensemble`, optional and
+opt-in as for the single identifier): a compiled member is the compiled single identifier
+bit for bit, and differs from the numpy member in the last bits.
+
 (Over 800 lines: the identifier's sample rules, RK4 and Hamming with a history per member,
 the laws and the guard on a stack share one state, which is clearest in one class, as in
 :mod:`.identifier`.)
@@ -63,6 +68,7 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import Timeline
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.identifier import divergence_reason
@@ -104,7 +110,8 @@ class EnsembleResult:
 
     :ivar G: final G of every member (K, n, n); ``H`` (K, n, m).
     :ivar index: indices (N',) of the samples kept in ``history`` (every ``stride``-th
-        accepted one); ``t_ns`` their stamps (N',), ns.
+        accepted one); ``t_ns`` their stamps (N',), ns; ``rows`` their positions (N',) in
+        the arrays given to :meth:`Ensemble.run`.
     :ivar history: the kept fields (``keep``): ``'e'``, ``'y'``, ``'x_linear'``
         (K, N', n), ``'G'`` (K, N', n, n), ``'H'`` (K, N', n, m).
     :ivar e_rms: root mean square of e over every accepted sample (not only the kept
@@ -120,6 +127,7 @@ class EnsembleResult:
     H: np.ndarray
     index: np.ndarray
     t_ns: np.ndarray
+    rows: np.ndarray
     history: dict
     e_rms: np.ndarray
     diverged: np.ndarray
@@ -201,8 +209,11 @@ class _Members:
         self.P = stack([c.P for c in configs])
         self.A = A
         self.B = B
-        self.gamma_base = stack([c.gamma_base for c in configs])
-        self.lambda_base = stack([c.lambda_base for c in configs])
+        # Gamma and Lambda side by side per member (K, n n + n m), as vec(G), vec(H) in the
+        # state: the gains of eq. 30 and 31 in one product
+        self.gains_base = np.concatenate([stack([c.gamma_base.ravel() for c in configs]),
+                                          stack([c.lambda_base.ravel() for c in configs])],
+                                         axis=1)
         self.G0 = stack([c.G0.ravel() for c in configs])
         self.H0 = stack([c.H0.ravel() for c in configs])
         self.bound = np.array([c.bound for c in configs])
@@ -237,7 +248,7 @@ class _Members:
         """The parameters of the members ``sel`` (indices), for a step of a subset."""
         sub = object.__new__(_Members)
         sub.K, sub.n, sub.m = len(sel), self.n, self.m
-        for name in ('C', 'P', 'gamma_base', 'lambda_base'):
+        for name in ('C', 'P', 'gains_base'):
             setattr(sub, name, getattr(self, name)[sel])
         sub.A = self.A if self.A.ndim == 2 else self.A[sel]
         sub.B = self.B if self.B.ndim == 2 else self.B[sel]
@@ -270,12 +281,17 @@ class Ensemble:
     :param samples_total: samples in the run (None: unknown), as for the identifier.
     :param methods: per member a :class:`~.estimators.MethodSettings` or None (the Lyapunov
         identifier); a discrete method's member is stepped as its own estimator.
+    :param compiled: use the compiled kernels of :mod:`.compiled_ensemble` (numba) for the
+        members' right-hand side and Hamming steps when no member has a robust law; None:
+        as ``EBF_COMPILED`` says (off unless ``1``). The numpy code is the reference.
+    :raises ImportError: ``compiled=True`` without numba.
     :raises ConfigError: no member, different shared settings, ``'hpcg'``, a member with
         ``freeze_unexcited``.
     """
 
     def __init__(self, configs: Sequence[IdentifierConfig], *, A=None, B=None,
-                 samples_total: int | None = None, methods=None):
+                 samples_total: int | None = None, methods=None,
+                 compiled: bool | None = None):
         configs = list(configs)
         if not configs:
             raise ConfigError('expected at least one member, got none', field='configs')
@@ -312,6 +328,10 @@ class Ensemble:
         self._sy, self._sg = slice(0, n), slice(n, n + nn)
         self._sh, self._sl = slice(n + nn, n + nn + nm), slice(n + nn + nm, 2 * n + nn + nm)
         self._D = 2 * n + nn + nm
+        # (P e)_i for each element of vec(G), vec(H), and the element of [x, u] it multiplies
+        # (gathers: np.repeat and np.tile cost some 10 us of Python a call)
+        self._rep_gh = np.concatenate([np.repeat(np.arange(n), n), np.repeat(np.arange(n), m)])
+        self._tile_gh = np.concatenate([np.tile(np.arange(n), n), n + np.tile(np.arange(m), n)])
         # the faster stacked products where they round as the single path (_fast_products)
         self._fast_n = _fast_products(n, n)
         self._fast_m = _fast_products(n, m)
@@ -348,6 +368,17 @@ class Ensemble:
         # x_linear of every member the same (it depends on A, B, u and restarts only)
         self._xl_common = True
         self._min_bound = 0.0 if self._p is None else float(self._p.bound.min())
+        if compiled is None:
+            compiled = enabled_by_environment()
+        #: the compiled kernels (:mod:`.compiled_ensemble`), or None: numpy (also when a
+        #: member has a robust law, which the kernels do not have)
+        self.kernels = None
+        if compiled:
+            from ebf_identifier.core.compiled_ensemble import kernels
+            p = self._p
+            if p is not None and p.norm is None and p.dead is None and p.leak is None \
+                    and p.box is None:
+                self.kernels = kernels()
         self._ck = np.zeros((L, 2, nn + nm))
         self._nck = np.zeros(L, dtype=int)
         self._ck_index = np.zeros(L, dtype=int)
@@ -395,30 +426,36 @@ class Ensemble:
         return self._last is not None
 
     # ------------------------------------------------------------------ the model
-    def _rhs(self, p: _Members, S, x, u, gam, lam, out=None):
+    def _rhs(self, p: _Members, S, x, u, gains, out=None):
         """Eq. 26, 30, 31 and the linear model for the stacked states ``S`` (k, D) of the
-        members ``p``: the identifier's :meth:`~.identifier.Identifier.rhs`, member by
-        member the same operations (into ``out`` when given)."""
+        members ``p`` with their gains ``[vec(Gamma), vec(Lambda)]`` (k, n n + n m): the
+        identifier's :meth:`~.identifier.Identifier.rhs`, member by member the same
+        operations (into ``out`` when given)."""
+        if out is None:
+            out = np.empty_like(S)
+        if self.kernels is not None:
+            return self.kernels.rhs(S, np.concatenate((x, u)), gains, p.C, p.P,
+                                    p.A if p.A.ndim == 3 else p.A[None],
+                                    p.B if p.B.ndim == 3 else p.B[None], out)
         n, m = self._n, self._m
         k = S.shape[0]
         e = S[:, :n] - x
         fn, fs = self._fast_n
         Pe = _mv(p.P, e, fn)
-        if out is None:
-            out = np.empty_like(S)
         G = S[:, self._sg].reshape(k, n, n)
         H = S[:, self._sh].reshape(k, n, m)
         # ydot = C (y - x) + G x + H u                       (26)
         out[:, :n] = _mv(p.C, e, fn) + _mv_shared(G, x, fs) + _mv_shared(H, u, self._fast_m[1])
         # Gdot = -Gamma (*) (P e x^T); Hdot = -Lambda (*) (P e u^T)      (30, 31)
-        # the outer products as rows of n n (n m) elements: (P e)_i repeated against -x tiled,
-        # the same products as (P e)_i (-x_j), in loops long enough to be fast
+        # the outer products as rows of n n + n m elements, vec(Gdot) then vec(Hdot):
+        # (P e)_i repeated against [-x tiled n times, -u tiled n times], then the gains;
+        # the same products as Gamma_ij ((P e)_i (-x_j)), in loops long enough to be fast
+        GHd = out[:, self._sg.start:self._sh.stop]
+        np.multiply(Pe[:, self._rep_gh], np.negative(np.concatenate((x, u)))[self._tile_gh],
+                    out=GHd)
+        np.multiply(gains, GHd, out=GHd)
         Gd = out[:, self._sg]
         Hd = out[:, self._sh]
-        np.multiply(np.repeat(Pe, n, axis=1), np.tile(-x, n), out=Gd)
-        np.multiply(gam.reshape(k, n * n), Gd, out=Gd)
-        np.multiply(np.repeat(Pe, m, axis=1), np.tile(-u, n), out=Hd)
-        np.multiply(lam.reshape(k, n * m), Hd, out=Hd)
         if p.norm is not None or p.dead is not None or p.leak is not None or p.box is not None:
             Gd, Hd = Gd.reshape(k, n, n), Hd.reshape(k, n, m)
             self._modify(p, Gd, Hd, G, H, e, Pe, x, u)
@@ -463,24 +500,28 @@ class Ensemble:
             Hd[r] = np.where(((Hr >= hi_h) & (Hdr > 0)) | ((Hr <= lo_h) & (Hdr < 0)), 0.0, Hdr)
 
     def _gains_at(self, x, u):
-        """Gamma, Lambda in force for ``x``, ``u`` per member (K, n, n), (K, n, m): the
-        configurations' :meth:`~.config.IdentifierConfig.gains`, one group of equal
+        """Gamma, Lambda in force for ``x``, ``u`` per member, side by side (K, n n + n m):
+        the configurations' :meth:`~.config.IdentifierConfig.gains`, one group of equal
         schedules at a time."""
         p = self._p
         if not p.schedules:
-            return p.gamma_base, p.lambda_base
-        gamma, lam = p.gamma_base.copy(), p.lambda_base.copy()
+            return p.gains_base
+        n, m = self._n, self._m
+        gains = p.gains_base.copy()
+        # views of the two blocks, written through
+        gamma = gains[:, :n * n].reshape(-1, n, n)
+        lam = gains[:, n * n:].reshape(-1, n, m)
         for rows, table in p.schedules:
             for is_g, r, c, is_x, j, lower, values, mask in table:
                 i = bisect.bisect_right(lower, abs(x[j]) if is_x else abs(u[j])) - 1
                 (gamma if is_g else lam)[rows, r, c] = values[i if i > 0 else 0] * mask
-        return gamma, lam
+        return gains
 
     # ------------------------------------------------------------------ integration
     def _fun(self, t0, x0, u0, h, x, u):
         """The right-hand side of the interval from sample (x0, u0) to (x, u): the samples
         at the ends, a first-order hold between (as the identifier's ``_step``)."""
-        gam_all, lam_all = self._gains
+        gains = self._gains
         dx, du = x - x0, u - u0
 
         def fun(tau, S, p=None, sel=None, out=None):
@@ -492,8 +533,8 @@ class Ensemble:
             else:
                 xa, ua = x0 + a * dx, u0 + a * du
             if sel is None:
-                return self._rhs(self._p, S, xa, ua, gam_all, lam_all, out=out)
-            return self._rhs(p, S, xa, ua, gam_all[sel], lam_all[sel])
+                return self._rhs(self._p, S, xa, ua, gains, out=out)
+            return self._rhs(p, S, xa, ua, gains[sel])
         return fun
 
     @staticmethod
@@ -537,11 +578,24 @@ class Ensemble:
         y_n3, y_n2, _, y_n = self._ys[-4:]
         f_n2, f_n1, f_n = self._fs[-3:]
         p, tmp = buf(), buf()
-        # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
-        np.subtract(np.multiply(2.0, f_n, out=p), f_n1, out=p)
+        has = self._has_pc
+        if self.kernels is not None:
+            # the same expressions, member by member (core.compiled_ensemble)
+            mod, c, y = buf(), buf(), buf()
+            if self._pc is None:
+                pc, has = (y_n, y_n), np.zeros_like(has)
+            else:
+                pc = self._pc
+            self.kernels.predict(y_n3, f_n2, f_n1, f_n, pc[0], pc[1], has, h, p, mod)
+            f_m = fun(t + h, mod, out=buf())
+            self.kernels.correct(y_n, y_n2, f_m, f_n, f_n1, p, h, c, y)
+            self._free += [tmp, f_m, mod] + (list(self._pc) if self._pc is not None else [])
+            return p, c, y
+        # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2}); 2 f_n is kept for the corrector
+        two_fn = buf()
+        np.subtract(np.multiply(2.0, f_n, out=two_fn), f_n1, out=p)
         np.add(p, np.multiply(2.0, f_n2, out=tmp), out=p)
         np.add(y_n3, np.multiply(4.0 * h / 3.0, p, out=p), out=p)
-        has = self._has_pc
         mod = p
         if self._pc is not None and has.any():
             mod = buf()
@@ -553,12 +607,12 @@ class Ensemble:
         c = buf()
         # c = (9 y_n - y_{n-2}) / 8 + 3h/8 (f(m) + 2 f_n - f_{n-1})
         np.divide(np.subtract(np.multiply(9.0, y_n, out=c), y_n2, out=c), 8.0, out=c)
-        np.subtract(np.add(f_m, np.multiply(2.0, f_n, out=tmp), out=tmp), f_n1, out=tmp)
+        np.subtract(np.add(f_m, two_fn, out=tmp), f_n1, out=tmp)
         np.add(c, np.multiply(3.0 * h / 8.0, tmp, out=tmp), out=c)
         y = buf()
         # y = c + 9/121 (p - c)
         np.add(c, np.multiply(9.0 / 121.0, np.subtract(p, c, out=y), out=y), out=y)
-        self._free += [tmp, f_m] + ([mod] if mod is not p else [])
+        self._free += [tmp, f_m, two_fn] + ([mod] if mod is not p else [])
         if self._pc is not None:
             self._free += list(self._pc)
         return p, c, y
@@ -678,11 +732,9 @@ class Ensemble:
         p, S = self._p, self._S
         sl = self._sl
         with np.errstate(invalid='ignore'):
-            # one reduction when every member is inside the smallest bound (NaN fails it)
-            scratch = self._buf()
-            inside = np.abs(S, out=scratch).max() <= self._min_bound
-            self._free.append(scratch)
-            if inside:
+            # two reductions when every member is inside the smallest bound (NaN fails it)
+            mb = self._min_bound
+            if S.max() <= mb and -mb <= S.min():
                 ok = np.ones(S.shape[0], dtype=bool)
             else:
                 ok = (np.abs(S[:, :sl.start]).max(axis=1) <= p.bound) & np.isfinite(
@@ -864,8 +916,13 @@ class Ensemble:
         rows = (N + stride - 1) // stride
         dims = {'e': (n,), 'y': (n,), 'x_linear': (n,), 'G': (n, n), 'H': (n, m)}
         hist = {f: np.empty((K, rows) + dims[f]) for f in keep}
-        kept_i, kept_t = [], []
+        kept_i, kept_t, kept_r = [], [], []
         sq = np.zeros((K, n))
+        # with every member vectorised (no discrete one: no ``outs``), its fields are columns
+        # of the stacked state
+        where = {'y': (self._sy, (K, n)), 'x_linear': (self._sl, (K, n)),
+                 'G': (self._sg, (K, n, n)), 'H': (self._sh, (K, n, m)), 'e': (None, None)}
+        views = [(f, *where[f]) for f in keep]
         before = self.divergences.copy()
         rejected = []
         accepted = 0
@@ -880,10 +937,19 @@ class Ensemble:
                 continue
             want = accepted % stride == 0
             accepted += 1
-            if not outs and not want:
-                # the fast path: only e^2 is accumulated
-                e = self._S[:, :n] - xk
+            if not outs:
+                # every member vectorised: e^2 accumulated, the kept fields copied from the
+                # stacked state (no per-member arrays as _stacked makes them)
+                S = self._S
+                e = S[:, :n] - xk
                 sq += e * e
+                if want:
+                    row = len(kept_i)
+                    for f, cols, shape in views:
+                        hist[f][:, row] = e if f == 'e' else S[:, cols].reshape(shape)
+                    kept_i.append(int(idx[k]))
+                    kept_t.append(int(t_ns[k]))
+                    kept_r.append(k)
                 continue
             y, xl, G, H, _ = self._stacked(reset, outs, xk)
             e = y - xk
@@ -895,11 +961,13 @@ class Ensemble:
                         hist[f][:, row] = v
                 kept_i.append(int(idx[k]))
                 kept_t.append(int(t_ns[k]))
+                kept_r.append(k)
         hist = {f: v[:, :len(kept_i)] for f, v in hist.items()}
         G, H = self.coefficients()
         return EnsembleResult(
             G=G, H=H, index=np.array(kept_i, dtype=np.int64),
-            t_ns=np.array(kept_t, dtype=np.int64), history=hist,
+            t_ns=np.array(kept_t, dtype=np.int64), rows=np.array(kept_r, dtype=int),
+            history=hist,
             e_rms=np.sqrt(sq / max(accepted, 1)), diverged=self.divergences > before,
             divergences=self.divergences.copy(), last_divergence=list(self.last_divergence),
             samples=accepted, rejected=rejected)
