@@ -35,12 +35,15 @@ then accepted and the integration starts again there (G, H kept). Any accepted s
 between clears the candidates, so rogue samples interleaved with a live plant never confirm.
 """
 
+import operator
+
 import numpy as np
 
 from ebf_identifier.core.clock import dt_ns
 
 __all__ = ['CONFIRM_SAMPLES', 'REJECT_REASONS', 'SampleRejected', 'Timeline', 'beyond_run',
-           'check_early', 'check_sample', 'check_stamp', 'step_problem']
+           'check_early', 'check_sample', 'check_stamp', 'step_problem',
+           'within']
 
 #: Every reason a sample can be rejected for.
 REJECT_REASONS = ('shape', 'non_finite', 'stamp_not_increasing', 'index_not_increasing',
@@ -122,6 +125,12 @@ def step_problem(last, index: int, t_ns: int, dt_ns: int | None,
     return None
 
 
+def within(v: np.ndarray, limit: np.ndarray) -> bool:
+    """Whether ``|v_i| <= limit_i`` for every i (False for NaN): on Python floats, because for
+    a few elements that is several times cheaper than numpy's comparison and reduction."""
+    return all(map(operator.le, map(abs, v.tolist()), limit.tolist()))
+
+
 def check_early(index: int, x: np.ndarray, u: np.ndarray, n: int, m: int, run_id: int = 0,
                 current_run: int = 0, x_abs_len: int | None = None,
                 u_abs_len: int | None = None, what: str = '') -> None:
@@ -163,7 +172,7 @@ def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, conf
     # the common case in one test: the right lengths, and |x| <= x_max, |u| <= u_max, which
     # also fails for NaN and infinity (the limits are finite); otherwise check in order
     fine = (x.shape == (config.n,) and u.shape == (config.m,)
-            and (np.abs(x) <= config.x_max).all() and (np.abs(u) <= config.u_max).all())
+            and within(x, config.x_max) and within(u, config.u_max))
     if not fine:
         check_early(index, x, u, config.n, config.m,
                     what='a dimension change mid-run: ' if last is not None else '')

@@ -83,7 +83,8 @@ def _pmc(hist, h, xu, gl, mats, work):
 
     :param hist: rows y_{n-3}, y_{n-2}, y_n, f_{n-2}, f_{n-1}, f_n, p_n, c_n (zeros for the
         first Hamming step: then m = p - 0 = p exactly).
-    :param work: rows p, m, f(m), c, y_{n+1} (out).
+    :param work: rows p, m, f(m), c, y_{n+1}, f(y_{n+1}) (out): the last one is the
+        evaluation :meth:`~.integrators.Hamming.step` makes at the end of the step.
     """
     N = hist.shape[1]
     k43 = 4.0 * h / 3.0
@@ -99,6 +100,7 @@ def _pmc(hist, h, xu, gl, mats, work):
         work[3, i] = ((9.0 * hist[2, i] - hist[1, i]) / 8.0
                       + k38 * (work[2, i] + 2.0 * hist[5, i] - hist[4, i]))
         work[4, i] = work[3, i] + (9.0 / 121.0) * (work[0, i] - work[3, i])
+    _rhs(work[4], xu, gl, mats, work[5])
 
 
 def _outputs(s, x, peak, floor, P, out):

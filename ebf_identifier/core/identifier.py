@@ -161,6 +161,8 @@ class Identifier:
         #: the compiled kernels (:mod:`.compiled`), or None: numpy
         self.kernels = kernels() if compiled else None
         self._gains_packed = self._matrices_packed = None
+        # the compiled Hamming step's [x, u] and history rows (made at its first use)
+        self._buffers = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -451,13 +453,14 @@ class Identifier:
             if a >= 1.0 - 1e-9:
                 return rhs(s, x, u, gamma, lam)
             return rhs(s, x0 + a * dx, u0 + a * du, gamma, lam)
-        # a runaway overflows quietly here; the guard right after handles it
-        with np.errstate(over='ignore', invalid='ignore'):
-            if (self.kernels is not None and isinstance(self._integrator, Hamming)
-                    and self.config.robust_law is None and self._frozen is None):
-                self._s = self._integrator.step(fun, t0, self._s, h,
-                                                pmc=self._compiled_pmc(x, u, gamma, lam))
-            else:
+        if (self.kernels is not None and isinstance(self._integrator, Hamming)
+                and self.config.robust_law is None and self._frozen is None):
+            # the kernels raise no floating-point warnings: no errstate (2 us a sample)
+            self._s = self._integrator.step(fun, t0, self._s, h,
+                                            pmc=self._compiled_pmc(x, u, gamma, lam))
+        else:
+            # a runaway overflows quietly here; the guard right after handles it
+            with np.errstate(over='ignore', invalid='ignore'):
                 self._s = self._integrator.step(fun, t0, self._s, h)
         if self.project(self._s):
             # the clipped state is not on the path the multistep history describes
@@ -482,20 +485,25 @@ class Identifier:
     def _compiled_pmc(self, x, u, gamma, lam):
         """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
         evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
-        xu = np.concatenate((x, u))
+        # buffers kept between samples: the kernel reads them during its call only
+        if self._buffers is None or self._buffers[1].shape[1] != self._s.size:
+            self._buffers = (np.empty(self._n + self._m), np.empty((8, self._s.size)))
+        xu, hist = self._buffers
+        xu[:self._n] = x
+        xu[self._n:] = u
         gl, mats = self._packed_gains(gamma, lam), self._packed_matrices()
 
         def pmc(fun, t, h, ys, fs, pc):
-            hist = np.empty((8, ys[-1].size))
             hist[0], hist[1], hist[2] = ys[0], ys[1], ys[3]
             hist[3], hist[4], hist[5] = fs
             if pc is None:
                 hist[6:] = 0.0
             else:
                 hist[6], hist[7] = pc
-            work = np.empty((5, ys[-1].size))
+            # fresh: the integrator keeps p, c, y_{n+1} and f(y_{n+1})
+            work = np.empty((6, hist.shape[1]))
             self.kernels.pmc(hist, h, xu, gl, mats, work)
-            return work[0], work[3], work[4]
+            return work[0], work[3], work[4], work[5]
         return pmc
 
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:

@@ -148,7 +148,8 @@ class Hamming:
             history is restarted (someone changed the state in between).
         :param h: step size; a different step size restarts the history.
         :param pmc: a replacement of :func:`hamming_pmc` with its signature and results
-            (a compiled one, :mod:`.compiled`); None: :func:`hamming_pmc`.
+            (a compiled one, :mod:`.compiled`), which may return ``fun(t + h, y_{n+1})`` as
+            a fourth result; None: :func:`hamming_pmc`.
         :return: state at ``t + h``.
         """
         if not self._continues(t, y, h):
@@ -157,24 +158,26 @@ class Hamming:
             self._clear()
             self._ys = [y]
             self._fs = [fun(t, y)]
+        f_next = None
         if len(self._ys) < 4:
             y_next = rk4_step(fun, t, y, h)
         else:
-            y_next = self._hamming(fun, t, h, pmc)
+            y_next, f_next = self._hamming(fun, t, h, pmc)
         self._h = h
         self._t_end = t + h
         self._ys.append(y_next)
-        self._fs.append(fun(t + h, y_next))
+        self._fs.append(fun(t + h, y_next) if f_next is None else f_next)
         if len(self._ys) > 4:
             del self._ys[0]
         if len(self._fs) > 3:
             del self._fs[0]
         return y_next
 
-    def _hamming(self, fun: Fun, t: float, h: float, pmc=None) -> np.ndarray:
-        p, c, y_next = (pmc or hamming_pmc)(fun, t, h, self._ys, self._fs, self._pc)
+    def _hamming(self, fun: Fun, t: float, h: float, pmc=None):
+        """``(y_{n+1}, fun(t + h, y_{n+1}) or None)`` by one predictor-modifier-corrector."""
+        p, c, y_next, *f_next = (pmc or hamming_pmc)(fun, t, h, self._ys, self._fs, self._pc)
         self._pc = (p, c)
-        return y_next
+        return y_next, (f_next[0] if f_next else None)
 
 
 def hamming_pmc(fun: Fun, t: float, h: float, ys, fs, pc):
