@@ -32,6 +32,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import sample_time_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import simulate_plant
@@ -124,52 +127,77 @@ def bench_sampled(duration=20.0, compiled=False):
     return ours_us, rk45_us, our_err, chosen, diff
 
 
+def best_cpu(fn, repeats):
+    """The least process CPU time of ``repeats`` calls of ``fn``, and its last result."""
+    best = None
+    for _ in range(repeats):
+        t0 = time.process_time()
+        out = fn()
+        spent = time.process_time() - t0
+        best = spent if best is None else min(best, spent)
+    return best, out
+
+
 def bench_joint(duration=100.0, compiled=False):
+    """Our joint runs (numpy, compiled) and solve_ivp RK45 on the numpy joint rhs and on the
+    compiled one, at the tolerance where RK45 is as accurate as ours."""
     sc = scenario(duration)
+    plant = sc.make_plant()
+    program = sc.make_program(plant)
+    ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=False)
+    cfg = ident.config
+    gamma, lam = cfg.gains(np.zeros(4), np.zeros(3))
+    x_ref, u_ref = plant.x_ref, plant.u_ref
+    n = 4
+
+    def numpy_rhs(tau, z):
+        u_abs = program.u(tau)
+        dz = np.empty_like(z)
+        dz[:n] = plant.f(tau, z[:n], u_abs)
+        dz[n:] = ident.rhs(z[n:], z[:n] - x_ref, u_abs - u_ref, gamma, lam)
+        return dz
+
+    rhs = {'numpy': numpy_rhs}
+    if compiled:
+        from ebf_identifier.core.compiled import joint_system
+        from ebf_identifier.core.compiled import kernels
+        k = kernels()
+        sysp = joint_system(plant, program)
+        gl = np.hstack((gamma, lam))
+        mats = np.hstack((cfg.C, cfg.P, sc.A, sc.B))
+
+        def compiled_rhs(tau, z):
+            return k.joint_f(tau, z, sysp, gl, mats, np.empty_like(z))
+        rhs['compiled'] = compiled_rhs
+    fastest = rhs['compiled' if compiled else 'numpy']
+    z0 = np.concatenate([x_ref, np.zeros(4), cfg.G0.ravel(), cfg.H0.ravel(), np.zeros(4)])
+    t_eval = seconds(sample_time_ns(np.arange(sc.samples_total), dt_ns(sc.dt)))
+
+    def solve(fun, method, rtol, atol):
+        sol = solve_ivp(fun, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval, rtol=rtol,
+                        atol=atol)
+        return sol.y.T
+
+    # the yardstick: DOP853 at rtol 1e-12 (on the fastest rhs: the same ODE)
+    ref = solve(fastest, 'DOP853', 1e-12, 1e-14)
     out = {}
     for c in (False, True) if compiled else (False,):
-        os.environ['EBF_COMPILED'] = '1' if c else '0'
         if c:
-            run_joint(sc.with_parameters(**{'simulation.duration': 0.1}))    # compile or load
-        t0 = time.process_time()
-        hist = run_joint(sc)
-        ours_s = time.process_time() - t0
-        ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=c)
-        plant = sc.make_plant()
-        program = sc.make_program(plant)
-        gamma, lam = ident.config.gains(np.zeros(4), np.zeros(3))
-        x_ref, u_ref = plant.x_ref, plant.u_ref
-        n = 4
-
-        def rhs(tau, z):
-            u_abs = program.u(tau)
-            dz = np.empty_like(z)
-            dz[:n] = plant.f(tau, z[:n], u_abs)
-            dz[n:] = ident.rhs(z[n:], z[:n] - x_ref, u_abs - u_ref, gamma, lam)
-            return dz
-
-        z0 = np.concatenate([x_ref, np.zeros(4), ident.config.G0.ravel(),
-                             ident.config.H0.ravel(), np.zeros(4)])
-        t_eval = hist.t
-
-        def solve(method, rtol, atol):
-            sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method=method, t_eval=t_eval,
-                            rtol=rtol, atol=atol)
-            return sol.y.T
-
+            run_joint(sc.with_parameters(**{'simulation.duration': 0.1}), compiled=True)
+        ours_s, hist = best_cpu(lambda: run_joint(sc, compiled=c), 3)
         ours = np.concatenate([hist.x + x_ref, hist.y, hist.G.reshape(len(t_eval), -1),
                                hist.H.reshape(len(t_eval), -1)], axis=1)
-        ref = solve('DOP853', 1e-12, 1e-14)[:, :ours.shape[1]]
-        our_err = max_err(ours, ref)
+        our_err = max_err(ours, ref[:, :ours.shape[1]])
         chosen = None
         for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
-            if max_err(solve('RK45', rtol, rtol * 1e-3)[:, :ours.shape[1]], ref) <= our_err:
+            got = solve(fastest, 'RK45', rtol, rtol * 1e-3)[:, :ours.shape[1]]
+            if max_err(got, ref[:, :ours.shape[1]]) <= our_err:
                 chosen = rtol
                 break
-        t0 = time.process_time()
-        solve('RK45', chosen or 1e-10, (chosen or 1e-10) * 1e-3)
-        out[c] = ours_s, time.process_time() - t0, our_err, chosen
-    os.environ.pop('EBF_COMPILED', None)
+        rtol = chosen or 1e-10
+        rk45 = {name: best_cpu(lambda: solve(fun, 'RK45', rtol, rtol * 1e-3),
+                               1 if name == 'numpy' else 3)[0] for name, fun in rhs.items()}
+        out[c] = ours_s, rk45, our_err, chosen
     return out
 
 
@@ -187,17 +215,21 @@ def main():
           f'(same accuracy: max rel. error {err:.1e} vs DOP853 1e-12)')
     if diff is not None:
         print(f'  compiled against numpy: max difference {diff:.1e} of each quantity\'s range')
-    print('joint 100 s EBF/STOL run (plant + identifier + linear model, one ODE)')
+    print('joint 100 s EBF/STOL run (plant + identifier + linear model, one ODE; best of 3 '
+          'process CPU times)')
     joint = bench_joint(compiled=compiled)
-    for c, (ours_s, rk45_s, err, rtol) in joint.items():
+    for c, (ours_s, rk45, err, rtol) in joint.items():
         name = 'compiled' if c else 'numpy'
-        print(f'  run_joint Hamming ({name:8s}) cpu {ours_s:7.2f} s   solve_ivp RK45 (same rhs) '
-              f'{rk45_s:7.2f} s at rtol {rtol} (same accuracy: max rel. error {err:.1e})   '
-              f'RK45 / ours {rk45_s / ours_s:5.2f}')
+        print(f'  run_joint Hamming ({name:8s}) cpu {ours_s:7.3f} s   (max rel. error {err:.1e} '
+              f'against DOP853 1e-12; RK45 as accurate at rtol {rtol})')
+        for rname, rk45_s in rk45.items():
+            print(f'    solve_ivp RK45 on the {rname:8s} joint rhs {rk45_s:7.3f} s   '
+                  f'RK45 / ours {rk45_s / ours_s:6.2f}')
     if True in joint:
-        print(f'  compiled run_joint against solve_ivp on the numpy reference ODE: RK45 / ours '
-              f'{joint[False][1] / joint[True][0]:5.2f}')
-
+        ours_s, rk45 = joint[True][:2]
+        print(f'  goal: compiled run_joint 3 times faster than RK45 on the same (compiled) rhs: '
+              f'RK45 / ours {rk45["compiled"] / ours_s:.1f} (goal 3); against RK45 on the numpy '
+              f'reference ODE {rk45["numpy"] / ours_s:.1f}')
 
 if __name__ == '__main__':
     main()

@@ -442,7 +442,6 @@ class Identifier:
         # the gains in force at the previous sample (published with its estimate)
         gamma, lam = self._gains
         rhs = self.rhs
-        dx, du = x - x0, u - u0
 
         def fun(tau, s):
             # The samples themselves at the ends of the interval (all Hamming needs);
@@ -452,7 +451,7 @@ class Identifier:
                 return rhs(s, x0, u0, gamma, lam)
             if a >= 1.0 - 1e-9:
                 return rhs(s, x, u, gamma, lam)
-            return rhs(s, x0 + a * dx, u0 + a * du, gamma, lam)
+            return rhs(s, x0 + a * (x - x0), u0 + a * (u - u0), gamma, lam)
         if (self.kernels is not None and isinstance(self._integrator, Hamming)
                 and self.config.robust_law is None and self._frozen is None):
             # the kernels raise no floating-point warnings: no errstate (2 us a sample)
@@ -509,32 +508,33 @@ class Identifier:
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
-        gh = s[self._sg.start:self._sh.stop].copy()
+        nn = n * n
         if self.kernels is not None:
-            vec = np.empty((8, n))
-            lyapunov = self.kernels.outputs(s, x, self._peak, self.config.error_floor,
-                                            self.config.P, vec)
-            yl, err, pe, ne = vec[0:2], vec[2:4], vec[4:6], vec[6:8]
+            # one fresh array for all of the estimate's: 8 vectors, then G, H
+            out = np.empty(6 * n + s.size)
+            cfg = self.config
+            lyapunov = self.kernels.outputs(s, x, self._peak, cfg.error_floor, cfg.P, out)
+            y, xl, e, el, pe, pel, ne, nel = out[:8 * n].reshape(8, n)
+            G, H = out[8 * n:8 * n + nn].reshape(n, n), out[8 * n + nn:].reshape(n, m)
         else:
             # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy
             # (the estimate's arrays are views of these fresh arrays, never of the state)
+            gh = s[self._sg.start:self._sh.stop].copy()
+            G, H = gh[:nn].reshape(n, n), gh[nn:].reshape(n, m)
             yl = s[self._yl].reshape(2, n)
             err = yl - x
-            e = err[0]
             np.maximum(self._peak, np.abs(x), out=self._peak)
             denom = np.maximum(self._peak, self.config.error_floor)
-            pe = percent_error(err, x)
-            ne = 100.0 * err / denom
+            (pe, pel), (ne, nel) = percent_error(err, x), 100.0 * err / denom
+            (y, xl), (e, el) = yl, err
             lyapunov = float(e @ self.config.P @ e)
         halvings, doublings = self.step_control()
         frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
                                                                1.0 - self._frozen[1])
         return Estimate.trusted(
-            index=index, t_ns=t_ns,
-            G=gh[:n * n].reshape(n, n), H=gh[n * n:].reshape(n, m),
-            y=yl[0], e=err[0], x_linear=yl[1], e_linear=err[1],
-            percent_error=pe[0], percent_error_linear=pe[1],
-            normalized_error=ne[0], normalized_error_linear=ne[1],
+            index=index, t_ns=t_ns, G=G, H=H, y=y, e=e, x_linear=xl, e_linear=el,
+            percent_error=pe, percent_error_linear=pel,
+            normalized_error=ne, normalized_error_linear=nel,
             lyapunov=lyapunov,
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,

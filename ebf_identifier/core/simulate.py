@@ -24,8 +24,14 @@ import numpy as np
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import sample_time_ns
 from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.compiled import JOINT_METHODS
+from ebf_identifier.core.compiled import enabled_by_environment
+from ebf_identifier.core.compiled import joint_run
+from ebf_identifier.core.compiled import joint_system
 from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
+from ebf_identifier.core.estimate import percent_error
+from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.integrators import make_integrator
 
 __all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'run_joint', 'run_sampled',
@@ -154,7 +160,7 @@ def run_sampled(scenario, samples: dict | None = None) -> History:
                                           index=samples.get('index'))
 
 
-def run_joint(scenario) -> History:
+def run_joint(scenario, *, compiled: bool | None = None) -> History:
     """Plant, identifier and linear model as one ODE (the thesis's set-up).
 
     The combined state ``[x_abs, y, vec(G), vec(H), x_lin]`` is integrated by the scenario's
@@ -162,16 +168,35 @@ def run_joint(scenario) -> History:
     combined state is step-controlled, and its halvings and doublings are the estimates'
     ``step_halvings``, ``step_doublings``). The inputs are the control
     program evaluated at every stage time; gains are evaluated at the start of each step.
+
+    :param compiled: run the whole loop in one compiled kernel (:mod:`.compiled`, numba) for
+        the Lyapunov identifier with RK4 or Hamming, no robust law, and the plants and
+        programs of this package; anything else keeps this numpy loop, the reference.
+        None: as ``EBF_COMPILED`` says (off unless ``1``).
+    :raises ImportError: ``compiled=True`` without numba.
     """
     ident = scenario.make_identifier()
     plant = scenario.make_plant()
     program = scenario.make_program(plant)
-    integ = make_integrator(scenario.identifier.integrator,
-                            scenario.identifier.integrator_tolerance)
     n = plant.n
     x_ref, u_ref = plant.x_ref, plant.u_ref
     step_ns, N = dt_ns(scenario.dt), scenario.samples_total
     h = seconds(step_ns)
+    # sample 0 initialises the identifier exactly as update() does
+    u0 = np.asarray(program.u(0.0), dtype=float)
+    first = ident.update(0, np.zeros(n) + (x_ref - x_ref), u0 - u_ref, index=0)
+    z = np.concatenate([np.array(x_ref, dtype=float), ident.state_vector()])
+    if compiled is None:
+        compiled = enabled_by_environment()
+    cfg = ident.config
+    if (compiled and type(ident) is Identifier and cfg.integrator in JOINT_METHODS
+            and cfg.robust_law is None):
+        sysp = joint_system(plant, program)
+        if sysp is not None:
+            ts = seconds(sample_time_ns(np.arange(N), step_ns))
+            Z, U, GL = joint_run(cfg.integrator, ts, h, z, sysp, cfg, ident.A, ident.B)
+            return _joint_history(first, Z, U, GL, x_ref, cfg, step_ns)
+    integ = make_integrator(cfg.integrator, cfg.integrator_tolerance)
 
     def joint_rhs(t, z, gamma, lam):
         x_abs = z[:n]
@@ -181,10 +206,6 @@ def run_joint(scenario) -> History:
         out[n:] = ident.rhs(z[n:], x_abs - x_ref, u_abs - u_ref, gamma, lam)
         return out
 
-    # sample 0 initialises the identifier exactly as update() does
-    u0 = np.asarray(program.u(0.0), dtype=float)
-    first = ident.update(0, np.zeros(n) + (x_ref - x_ref), u0 - u_ref, index=0)
-    z = np.concatenate([np.array(x_ref, dtype=float), ident.state_vector()])
     ests = [first]
     xs, us = [np.zeros(n)], [u0 - u_ref]
     for k in range(1, N):
@@ -207,3 +228,33 @@ def run_joint(scenario) -> History:
         xs.append(x)
         us.append(u)
     return history_from_estimates(ests, np.array(xs), np.array(us))
+
+
+def _joint_history(first, Z, U, GL, x_ref, config, step_ns) -> History:
+    """The history of a compiled joint run from its states ``Z`` (N, n + L), inputs ``U``
+    and gains ``GL`` (N, n, n + m): what :meth:`~.identifier.Identifier.load_state` makes
+    of each sample, computed for all samples at once (the peak of ``|x|`` as a running
+    maximum)."""
+    N, n, m = len(Z), config.n, config.m
+    nn, nm = n * n, n * m
+    X = Z[:, :n] - x_ref
+    s = Z[:, n:]
+    yl = np.stack([s[:, :n], s[:, n + nn + nm:]])           # y, x_linear  (2, N, n)
+    err = yl - X                                             # e, e_linear
+    peak = np.maximum.accumulate(np.abs(X), axis=0)
+    ne = 100.0 * err / np.maximum(peak, config.error_floor)
+    pe = percent_error(err, X)
+    zeros = np.zeros(N, dtype=np.int64)
+    return History(
+        x=X, u=U, index=np.arange(N, dtype=np.int64),
+        t_ns=sample_time_ns(np.arange(N), step_ns),
+        G=s[:, n:n + nn].reshape(N, n, n).copy(),
+        H=s[:, n + nn:n + nn + nm].reshape(N, n, m).copy(),
+        y=yl[0], e=err[0], x_linear=yl[1], e_linear=err[1],
+        percent_error=pe[0], percent_error_linear=pe[1],
+        normalized_error=ne[0], normalized_error_linear=ne[1],
+        lyapunov=np.einsum('ki,ij,kj->k', err[0], config.P, err[0]),
+        gamma=GL[:, :, :n].copy(), lam=GL[:, :, n:].copy(),
+        gains_revision=zeros + first.gains_revision, samples_missed=zeros + first.samples_missed,
+        step_halvings=zeros.copy(), step_doublings=zeros.copy(),
+        frozen_g=np.zeros((N, n, n)), frozen_h=np.zeros((N, n, m)))
