@@ -9,14 +9,18 @@ so only ratios mean something; the load average is printed):
    20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
    sample intervals at a tolerance that reaches the same accuracy;
 2. a whole 100 s EBF/STOL joint run (plant + identifier + linear model, one ODE) with the
-   project's fixed-step Hamming (numpy, and compiled) against solve_ivp(RK45) at the
-   tolerance that reaches the same accuracy, with the same right-hand side (the numpy
-   identifier's; and the compiled one's for the compiled run: same function, other
-   integrator).
+   project's fixed-step Hamming, ``run_joint`` on the numpy path and compiled (one kernel
+   for the whole loop), against solve_ivp(RK45) at the tolerance that reaches the same
+   accuracy, on two right-hand sides of the same ODE: the numpy one (the plant's ``f`` and
+   the identifier's ``rhs``: the reference ODE) and the compiled joint one
+   (``compiled.kernels().joint_f``: the fastest there is). The goal (3 times faster than
+   RK45 at equal accuracy) is judged against RK45 on the compiled rhs: the same function,
+   the other integrator, so that the ratio measures the integration and not numpy's call
+   overhead; the ratio against RK45 on the numpy reference ODE is printed beside it.
 
-Whole runs are timed in process CPU time (``time.process_time``), which a busy shared
-machine distorts less than wall time; the per-sample update is the median of wall times of
-single calls.
+Whole runs are timed in process CPU time (``time.process_time``, best of 3; 2 for RK45 on
+the numpy rhs, which takes seconds), which a busy shared machine distorts less than wall
+time; the per-sample update is the median of wall times of single calls.
 
 Accuracy is measured against DOP853 at rtol 1e-12 on the same ODE. To make "the same ODE"
 exact, the gain schedules are frozen here (they switch gains at step boundaries, which an
@@ -180,7 +184,7 @@ def bench_joint(duration=100.0, compiled=False):
 
     # the yardstick: DOP853 at rtol 1e-12 (on the fastest rhs: the same ODE)
     ref = solve(fastest, 'DOP853', 1e-12, 1e-14)
-    out = {}
+    out, timed, states = {}, {}, {}
     for c in (False, True) if compiled else (False,):
         if c:
             run_joint(sc.with_parameters(**{'simulation.duration': 0.1}), compiled=True)
@@ -195,10 +199,14 @@ def bench_joint(duration=100.0, compiled=False):
                 chosen = rtol
                 break
         rtol = chosen or 1e-10
-        rk45 = {name: best_cpu(lambda: solve(fun, 'RK45', rtol, rtol * 1e-3),
-                               1 if name == 'numpy' else 3)[0] for name, fun in rhs.items()}
-        out[c] = ours_s, rk45, our_err, chosen
-    return out
+        for name, fun in rhs.items():
+            if (name, rtol) not in timed:
+                timed[name, rtol] = best_cpu(lambda: solve(fun, 'RK45', rtol, rtol * 1e-3),
+                                             2 if name == 'numpy' else 3)[0]
+        out[c] = ours_s, {name: timed[name, rtol] for name in rhs}, our_err, chosen
+        states[c] = ours
+    diff = max_err(states[True], states[False]) if compiled else None
+    return out, diff
 
 
 def main():
@@ -217,7 +225,7 @@ def main():
         print(f'  compiled against numpy: max difference {diff:.1e} of each quantity\'s range')
     print('joint 100 s EBF/STOL run (plant + identifier + linear model, one ODE; best of 3 '
           'process CPU times)')
-    joint = bench_joint(compiled=compiled)
+    joint, diff = bench_joint(compiled=compiled)
     for c, (ours_s, rk45, err, rtol) in joint.items():
         name = 'compiled' if c else 'numpy'
         print(f'  run_joint Hamming ({name:8s}) cpu {ours_s:7.3f} s   (max rel. error {err:.1e} '
@@ -230,6 +238,8 @@ def main():
         print(f'  goal: compiled run_joint 3 times faster than RK45 on the same (compiled) rhs: '
               f'RK45 / ours {rk45["compiled"] / ours_s:.1f} (goal 3); against RK45 on the numpy '
               f'reference ODE {rk45["numpy"] / ours_s:.1f}')
+        print(f'  compiled run_joint against numpy run_joint: max difference {diff:.1e} of each '
+              f'quantity\'s range (x, y, G, H)')
 
 if __name__ == '__main__':
     main()
