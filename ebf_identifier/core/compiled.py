@@ -1,4 +1,5 @@
-"""Optional compiled kernels (numba) of the identifier's hot path; numpy stays the reference.
+"""Optional compiled kernels (numba) of the identifier's hot path and of the joint run;
+numpy stays the reference.
 
 The sampled identifier spends its time in many numpy calls on arrays of a few elements
 (n = 4, m = 3 for the EBF/STOL): each call costs about half a microsecond whatever its size,
@@ -14,12 +15,21 @@ does not (``tests/unit/test_plants.py``); loading the cached kernels takes as lo
 That pays for a tuner, a sweep or a long offline run, not for every node process of a test
 graph. This module imports numba only when a kernel is first asked for.
 
+The joint run (:func:`~.simulate.run_joint` with ``compiled=True``) compiles the plant
+(:func:`plant_parameters`), the control program (:func:`program_parameters`) and the gain
+schedules (:func:`schedule_tables`) with the identifier, and runs the whole RK4 or Hamming
+loop in one call (:func:`joint_run`).
+
 The kernels sum each matrix-vector product in the order of the textbook loop,
 ``sum_j A_ij x_j`` from j = 0, and use no fused multiply-add; numpy's ``@`` sums in the
-order of its BLAS kernel. So the two paths differ in the last bits (relative 1e-16 per
-operation; ``tests/unit/test_compiled.py`` bounds the difference over whole runs at 1e-12 of
-each quantity's range). The element-wise formulas (the outer products of eq. 30, 31, the
-Hamming combinations) are the same expressions, in the same order.
+order of its BLAS kernel, and sin and cos come from the C library here and from numpy's own
+loops there. So the two paths differ in the last bits (relative 1e-16 per operation;
+``tests/unit/test_compiled.py`` bounds the difference over whole runs at 1e-12 of each
+quantity's range, 1e-9 where Table 2's gains amplify it). Every other formula (the outer
+products of eq. 30, 31, the Hamming and RK4 combinations, the plants, the programs) is the
+same expression, in the same order.
+
+(Over 400 lines: the kernels call one another, and one module keeps them compiled together.)
 """
 
 import functools
@@ -176,7 +186,6 @@ _EBF_CDDE, _EBF_CLDE, _EBF_CMDE, _EBF_CMQ, _EBF_ALPHA_REF, _EBF_Q = range(9, 15)
 def plant_parameters(plant):
     """The plant as the kernels' parameter array (float64), or None for a plant the
     kernels do not know (the numpy path is then taken)."""
-    import numpy as np
     from ebf_identifier.core.plants.ebf_stol import EbfStolPlant
     from ebf_identifier.core.plants.spring import SpringPlant
     if type(plant) is SpringPlant:
@@ -193,7 +202,6 @@ def plant_parameters(plant):
 def program_parameters(program):
     """The control program as the kernels' array ``[kind, m, u_ref, ...]`` (float64), or
     None for a program the kernels do not know."""
-    import numpy as np
     from ebf_identifier.core import programs as pr
     m = program.m
     head = [float(PROGRAM_KINDS.index(program.kind)) if type(program) in (
@@ -217,7 +225,6 @@ def schedule_tables(config):
     """The gain schedules of ``config`` (Table 2) as two arrays for the kernels: ``rows``
     (S, 7) ``[is_gamma, row, col, is_x, signal, mask, bands]`` and ``bands`` (S, 2, B):
     each schedule's lower bounds and values, padded."""
-    import numpy as np
     table = config._table
     width = max([len(lower) for *_, lower, _, _ in table] or [1])
     rows = np.zeros((len(table), 7))
