@@ -7,7 +7,8 @@ so only ratios mean something; the load average is printed):
    sample of ``Identifier.update`` (Hamming), on the numpy reference path and with the
    compiled kernels (``compiled=True``, numba; skipped without it), against the goal of
    20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
-   sample intervals at a tolerance that reaches the same accuracy;
+   sample intervals at a tolerance that reaches the same accuracy; and once more with the
+   scenario as shipped, whose Table 2 schedules are evaluated at every sample;
 2. a whole 100 s EBF/STOL joint run (plant + identifier + linear model, one ODE) with the
    project's fixed-step Hamming, ``run_joint`` on the numpy path and compiled (one kernel
    for the whole loop), against solve_ivp(RK45) at the tolerance that reaches the same
@@ -128,6 +129,11 @@ def bench_sampled(duration=20.0, compiled=False):
     solve('RK45', chosen or 1e-11, (chosen or 1e-11) * 1e-3)
     rk45_us = (time.process_time() - t0) / len(t) * 1e6
     diff = max_err(ours[True], ours[False]) if True in ours else None
+    # and as shipped: Table 2's schedules evaluated at every sample
+    shipped = load_scenario('ebf_sinusoid').with_parameters(
+        **{'simulation.duration': duration})
+    ours_us.update({('shipped', c): per_sample_update(shipped, t, X, U, c)[0]
+                    for c in ((False, True) if compiled else (False,))})
     return ours_us, rk45_us, our_err, chosen, diff
 
 
@@ -216,9 +222,17 @@ def main():
     ours_us, rk45_us, err, rtol, diff = bench_sampled(compiled=compiled)
     print('sampled update, EBF/STOL n = 4, m = 3 (Hamming, dt = 0.01 s, 20 s of samples)')
     for c, us in ours_us.items():
+        if isinstance(c, tuple):
+            continue
         name = 'compiled' if c else 'numpy'
         print(f'  Identifier.update ({name:8s}) median {us:7.1f} us/sample   goal {GOAL_US:.0f} us:'
               f' goal / ours {GOAL_US / us:5.2f}   RK45 / ours {rk45_us / us:6.2f}')
+    for c in (False, True):
+        if ('shipped', c) in ours_us:
+            us = ours_us['shipped', c]
+            print(f'  Identifier.update ({"compiled" if c else "numpy":8s}) with Table 2\'s '
+                  f'schedules as shipped: median {us:7.1f} us/sample   goal / ours '
+                  f'{GOAL_US / us:5.2f}')
     print(f'  solve_ivp RK45               cpu    {rk45_us:7.1f} us/sample   at rtol {rtol} '
           f'(same accuracy: max rel. error {err:.1e} vs DOP853 1e-12)')
     if diff is not None:

@@ -292,6 +292,9 @@ class IdentifierConfig:
             table.append((is_g, r, c, kind == 'x', j, sch.lower, sch.values,
                           float((mask_G if is_g else mask_H)[r, c])))
         set_(self, '_table', tuple(table))
+        # for gains(): each schedule's bounds, and where its signal is in [x, u]
+        set_(self, '_lowers', tuple(row[5] for row in table))
+        set_(self, '_signals', tuple(row[4] if row[3] else n + row[4] for row in table))
         set_(self, '_gain_cache', {})
         floor = np.full(n, 1e-6) if self.error_floor is None else _array(
             self.error_floor, 'error_floor').ravel()
@@ -398,18 +401,19 @@ class IdentifierConfig:
         """Gamma and Lambda in force for perturbations ``x``, ``u`` (schedules, vary mask)."""
         if not self._table:
             return self.gamma_base, self.lambda_base
-        bisect_right = bisect.bisect_right
-        xs, us = x.tolist(), u.tolist()
-        # the band of |x_j| (or |u_j|) of each schedule: the last lower bound <= the magnitude
-        bands = tuple(bisect_right(lower, abs(xs[j]) if is_x else abs(us[j])) - 1
-                      for _, _, _, is_x, j, lower, _, _ in self._table)
+        # the band of |x_j| (or |u_j|) of each schedule: the last lower bound <= the magnitude,
+        # as bisect_right's insertion point (minus one); in C calls, for the ~9 schedules of
+        # Table 2 several times cheaper than a Python loop over them
+        mags = list(map(abs, x.tolist() + u.tolist()))
+        bands = tuple(map(bisect.bisect_right, self._lowers, map(mags.__getitem__,
+                                                                  self._signals)))
         cached = self._gain_cache.get(bands)
         if cached is not None:
             return cached
         gamma = self.gamma_base.copy()
         lam = self.lambda_base.copy()
         for (is_g, r, c, _, _, _, values, mask), i in zip(self._table, bands):
-            (gamma if is_g else lam)[r, c] = values[i if i > 0 else 0] * mask
+            (gamma if is_g else lam)[r, c] = values[i - 1 if i > 1 else 0] * mask
         # read-only: the same arrays are returned for the same bands (at most 256 kept)
         gamma.setflags(write=False)
         lam.setflags(write=False)
