@@ -4,9 +4,9 @@ Prints ratios against baselines measured in the same run (the machines are share
 so only ratios mean something; the load average is printed):
 
 1. the sampled update for n = 4, m = 3 (the EBF/STOL identifier): median microseconds per
-   sample of ``Identifier.update`` (Hamming), on the numpy reference path and with the
-   compiled kernels (``compiled=True``, numba; skipped without it), against the goal of
-   20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
+   sample of ``Identifier.update`` (Hamming; the least of 3 runs), on the numpy reference
+   path and with the compiled kernels (``compiled=True``, numba; skipped without it),
+   against the goal of 20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
    sample intervals at a tolerance that reaches the same accuracy; and once more with the
    scenario as shipped, whose Table 2 schedules are evaluated at every sample;
 2. a whole 100 s EBF/STOL joint run (plant + identifier + linear model, one ODE) with the
@@ -75,19 +75,23 @@ def max_err(a, b):
     return float(np.max(np.abs(a - b) / (np.abs(b).max(axis=0) + 1e-300)))
 
 
-def per_sample_update(sc, t, X, U, compiled):
-    """Median us per sample of Identifier.update, and the states it produced."""
-    ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=compiled)
+def per_sample_update(sc, t, X, U, compiled, repeats=3):
+    """Median us per sample of Identifier.update (the least of ``repeats`` runs, each with a
+    fresh identifier: the one least disturbed by other work), and the states it produced."""
     if compiled:
         # the kernels' first call compiles them or loads them from numba's cache: not timed
         Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=True).run(t[:8], X[:8], U[:8])
-    per, states = [], []
-    for k in range(len(t)):
-        t0 = time.perf_counter()
-        est = ident.update(t[k], X[k], U[k])
-        per.append(time.perf_counter() - t0)
-        states.append(np.concatenate([est.y, est.G.ravel(), est.H.ravel()]))
-    return float(np.median(per) * 1e6), np.array(states)
+    medians = []
+    for _ in range(repeats):
+        ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=compiled)
+        per, states = [], []
+        for k in range(len(t)):
+            t0 = time.perf_counter()
+            est = ident.update(t[k], X[k], U[k])
+            per.append(time.perf_counter() - t0)
+            states.append(np.concatenate([est.y, est.G.ravel(), est.H.ravel()]))
+        medians.append(np.median(per) * 1e6)
+    return float(min(medians)), np.array(states)
 
 
 def bench_sampled(duration=20.0, compiled=False):
