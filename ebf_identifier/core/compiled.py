@@ -358,6 +358,16 @@ def _gains(rows, bands, base, xu, n, out):
     return out
 
 
+def _band_points(xu, n, rows, bands, out):
+    """Each schedule's band of ``xu = [x, u]`` as bisect's insertion point into ``out``
+    (int64): the key of the gains in force (:meth:`~.config.IdentifierConfig.gains`)."""
+    for k in range(rows.shape[0]):
+        j = int(rows[k, 4])
+        mag = abs(xu[j]) if rows[k, 3] == 1.0 else abs(xu[n + j])
+        out[k] = _bisect_right(bands[k, 0], int(rows[k, 6]), mag)
+    return out
+
+
 def _joint_f(t, z, sysp, gl, mats, out):
     """The joint ODE ``[f(t, x_abs, u(t)), identifier and linear model]`` into ``out``.
 
@@ -524,7 +534,7 @@ def kernels():
     # kernels that call kernels: each is rebuilt on one shared copy of this module's
     # globals, in which its callees' names are then bound to their compiled versions
     names = ('_rhs', '_pmc', '_outputs', '_inside', '_poly', '_plant_f', '_program_u',
-             '_bisect_right', '_gains', '_joint_into', '_joint_f', '_joint_run')
+             '_bisect_right', '_gains', '_band_points', '_joint_into', '_joint_f', '_joint_run')
     shared = dict(globals())
     for name in names:
         py = globals()[name]

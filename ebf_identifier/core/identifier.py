@@ -95,6 +95,7 @@ from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.compiled import kernels
+from ebf_identifier.core.compiled import schedule_tables
 from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import make_integrator
 from ebf_identifier.core.laws import clip
@@ -161,8 +162,9 @@ class Identifier:
         #: the compiled kernels (:mod:`.compiled`), or None: numpy
         self.kernels = kernels() if compiled else None
         self._gains_packed = self._matrices_packed = None
-        # the compiled Hamming step's [x, u] and history rows (made at its first use)
-        self._buffers = None
+        # the compiled Hamming step's [x, u] and history rows (made at its first use), and
+        # the compiled gains lookup (_gains_at)
+        self._buffers = self._band_key = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -346,7 +348,7 @@ class Identifier:
             self._s = s
             # a first sample after index 0: the ones before it were missed
             self.samples_missed += max(int(index), 0)
-            gamma, lam = self.config.gains(x, u)
+            gamma, lam = self._gains_at(x, u)
             self._checkpoints = [(self.config.G0.copy(), self.config.H0.copy())]
             self._checkpoint_index = index
         else:
@@ -376,7 +378,7 @@ class Identifier:
                 self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
                 self._pending_config = None
                 self.gains_revision += 1
-            gamma, lam = self.config.gains(x, u)
+            gamma, lam = self._gains_at(x, u)
             self._guard(index, x)
         if self.monitor is not None:
             self._watch(index, t_ns, x, u)
@@ -464,6 +466,29 @@ class Identifier:
         if self.project(self._s):
             # the clipped state is not on the path the multistep history describes
             self._integrator.reset()
+
+    def _gains_at(self, x, u):
+        """:meth:`~.config.IdentifierConfig.gains` at this sample; with the kernels and
+        schedules, looked up by the bands the kernel finds (the configuration's arrays, so
+        the same ones for the same bands; 1 us instead of 2.6 for Table 2's nine)."""
+        cfg = self.config
+        if self.kernels is None or not cfg.schedules:
+            return cfg.gains(x, u)
+        key = self._band_key
+        if key is None or key[0] is not cfg:
+            rows, bands = schedule_tables(cfg)
+            key = self._band_key = (cfg, rows, bands, np.empty(self._n + self._m),
+                                    np.empty(len(rows), dtype=np.int64), {})
+        _, rows, bands, xu, points, cache = key
+        xu[:self._n] = x
+        xu[self._n:] = u
+        bands_key = self.kernels.band_points(xu, self._n, rows, bands, points).tobytes()
+        found = cache.get(bands_key)
+        if found is None:
+            if len(cache) >= 256:
+                cache.clear()
+            found = cache[bands_key] = cfg.gains(x, u)
+        return found
 
     def _packed_gains(self, gamma, lam) -> np.ndarray:
         """``[Gamma | Lambda]`` for the kernels, kept while the same arrays come back (the

@@ -241,3 +241,29 @@ def test_compiled_joint_run_keeps_the_numpy_loop_where_the_kernel_does_not_apply
     monkeypatch.setattr(simulate, 'joint_run', lambda *a: pytest.fail('kernel used'))
     ref, fast = simulate.run_joint(sc, compiled=False), simulate.run_joint(sc, compiled=True)
     assert np.array_equal(ref.G, fast.G) and np.array_equal(ref.y, fast.y)
+
+
+def test_compiled_update_looks_up_the_gains_of_the_schedules():
+    """The compiled update finds Table 2's bands by a kernel: the gains in force at every
+    sample are the configuration's, also after a run-time change of a schedule."""
+    from ebf_identifier.core.schedule import Schedule
+    from ebf_identifier.core.simulate import simulate_plant
+    from ebf_identifier.scenario_io import load_scenario
+    sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 6.0})
+    s = simulate_plant(sc)
+    t_ns, X, U = s['t_ns'], s['x'], s['u']
+    new = sc.identifier.replace(schedules=[
+        Schedule(element='gamma_11', key='x1', lower=[0.0, 1.0, 2.0, 3.0, 4.0],
+                 values=[0.2, 0.1, 0.05, 0.02, 0.01])])
+    runs = []
+    for compiled in (False, True):
+        ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=compiled)
+        first = ident.run(t_ns[:300], X[:300], U[:300])
+        ident.set_config(new)
+        runs.append((first, ident.run(t_ns[300:], X[300:], U[300:])))
+    for ref, fast in zip(*runs):
+        assert np.array_equal(ref.gamma, fast.gamma) and np.array_equal(ref.lam, fast.lam)
+    # the schedules switched bands, and the change took effect
+    ref = runs[0]
+    assert len({g.tobytes() for g in ref[1].gamma}) > 1
+    assert {g.tobytes() for g in ref[1].gamma} - {g.tobytes() for g in ref[0].gamma}
