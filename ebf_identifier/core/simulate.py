@@ -170,8 +170,9 @@ def run_joint(scenario, *, compiled: bool | None = None) -> History:
     program evaluated at every stage time; gains are evaluated at the start of each step.
 
     :param compiled: run the whole loop in one compiled kernel (:mod:`.compiled`, numba) for
-        the Lyapunov identifier with RK4 or Hamming, no robust law, and the plants and
-        programs of this package; anything else keeps this numpy loop, the reference.
+        the Lyapunov identifier with RK4 or Hamming, no robust law, no frozen elements, and
+        the plants and programs of this package; anything else keeps this numpy loop, the
+        reference.
         None: as ``EBF_COMPILED`` says (off unless ``1``).
     :raises ImportError: ``compiled=True`` without numba.
     """
@@ -190,7 +191,7 @@ def run_joint(scenario, *, compiled: bool | None = None) -> History:
         compiled = enabled_by_environment()
     cfg = ident.config
     if (compiled and type(ident) is Identifier and cfg.integrator in JOINT_METHODS
-            and cfg.robust_law is None):
+            and cfg.robust_law is None and not (first.frozen_g.any() or first.frozen_h.any())):
         sysp = joint_system(plant, program)
         if sysp is not None:
             ts = seconds(sample_time_ns(np.arange(N), step_ns))
