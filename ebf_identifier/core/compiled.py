@@ -90,28 +90,30 @@ def _rhs(s, xu, gl, mats, out):
     return out
 
 
-def _pmc(hist, h, xu, gl, mats, work):
+def _pmc(y3, y2, y0, f2, f1, f0, pn, cn, h, xu, gl, mats, work):
     """One Hamming step (:func:`~.integrators.hamming_pmc`) whose corrector evaluates the
     right-hand side at the sample ``xu`` at the end of the step.
 
-    :param hist: rows y_{n-3}, y_{n-2}, y_n, f_{n-2}, f_{n-1}, f_n, p_n, c_n (zeros for the
-        first Hamming step: then m = p - 0 = p exactly).
+    :param y3, y2, y0: y_{n-3}, y_{n-2}, y_n; ``f2, f1, f0``: f_{n-2}, f_{n-1}, f_n;
+        ``pn, cn``: p_n, c_n (zeros for the first Hamming step: then m = p - 0 = p exactly).
+        The integrator's own arrays, passed as they are: thirteen arguments cost less than
+        copying eight of them into one.
     :param work: rows p, m, f(m), c, y_{n+1}, f(y_{n+1}) (out): the last one is the
         evaluation :meth:`~.integrators.Hamming.step` makes at the end of the step.
     """
-    N = hist.shape[1]
+    N = y0.shape[0]
     k43 = 4.0 * h / 3.0
     k38 = 3.0 * h / 8.0
     for i in range(N):
         # p = y_{n-3} + 4h/3 (2 f_n - f_{n-1} + 2 f_{n-2})
-        work[0, i] = hist[0, i] + k43 * (2.0 * hist[5, i] - hist[4, i] + 2.0 * hist[3, i])
+        work[0, i] = y3[i] + k43 * (2.0 * f0[i] - f1[i] + 2.0 * f2[i])
         # m = p - 112/121 (p_n - c_n)
-        work[1, i] = work[0, i] - (112.0 / 121.0) * (hist[6, i] - hist[7, i])
+        work[1, i] = work[0, i] - (112.0 / 121.0) * (pn[i] - cn[i])
     _rhs(work[1], xu, gl, mats, work[2])
     for i in range(N):
         # c = (9 y_n - y_{n-2}) / 8 + 3h/8 (f(m) + 2 f_n - f_{n-1});  y = c + 9/121 (p - c)
-        work[3, i] = ((9.0 * hist[2, i] - hist[1, i]) / 8.0
-                      + k38 * (work[2, i] + 2.0 * hist[5, i] - hist[4, i]))
+        work[3, i] = ((9.0 * y0[i] - y2[i]) / 8.0
+                      + k38 * (work[2, i] + 2.0 * f0[i] - f1[i]))
         work[4, i] = work[3, i] + (9.0 / 121.0) * (work[0, i] - work[3, i])
     _rhs(work[4], xu, gl, mats, work[5])
 
@@ -368,6 +370,15 @@ def _band_points(xu, n, rows, bands, out):
     return out
 
 
+def _sample(s, xu, peak, floor, P, rows, bands, bound, points, out):
+    """Once per sample of the compiled update: the schedules' bands (:func:`_band_points`
+    into ``points``), the outputs (:func:`_outputs` into ``out``) and the divergence guard's
+    test (:func:`_inside`); returns ``(e^T P e, inside)``: three calls' dispatch in one."""
+    n = peak.shape[0]
+    _band_points(xu, n, rows, bands, points)
+    return _outputs(s, xu[:n], peak, floor, P, out), _inside(s, s.shape[0] - n, bound)
+
+
 def _joint_f(t, z, sysp, gl, mats, out):
     """The joint ODE ``[f(t, x_abs, u(t)), identifier and linear model]`` into ``out``.
 
@@ -522,8 +533,9 @@ def joint_run(method: str, ts, h: float, z0, sysp, config, A, B):
 
 @functools.lru_cache(maxsize=1)
 def kernels():
-    """The compiled kernels ``rhs(s, xu, gl, mats, out)``, ``pmc(hist, h, xu, gl, mats,
-    work)``, ``outputs(s, x, peak, floor, P, out)``, ``inside(s, head, bound)``, the joint
+    """The compiled kernels ``rhs(s, xu, gl, mats, out)``, ``pmc(y_{n-3}, y_{n-2}, y_n,
+    f_{n-2}, f_{n-1}, f_n, p_n, c_n, h, xu, gl, mats, work)``, ``outputs(s, x, peak, floor,
+    P, out)``, ``inside(s, head, bound)``, ``sample`` (the last two and the bands), the joint
     run's ``plant_f``, ``program_u``, ``gains``, ``joint_f(t, z, sysp, gl, mats, out)`` and
     ``joint_run`` (numba imported and the kernels compiled or loaded from its cache on the
     first call).
@@ -534,7 +546,8 @@ def kernels():
     # kernels that call kernels: each is rebuilt on one shared copy of this module's
     # globals, in which its callees' names are then bound to their compiled versions
     names = ('_rhs', '_pmc', '_outputs', '_inside', '_poly', '_plant_f', '_program_u',
-             '_bisect_right', '_gains', '_band_points', '_joint_into', '_joint_f', '_joint_run')
+             '_bisect_right', '_gains', '_band_points', '_sample', '_joint_into', '_joint_f',
+             '_joint_run')
     shared = dict(globals())
     for name in names:
         py = globals()[name]

@@ -162,9 +162,9 @@ class Identifier:
         #: the compiled kernels (:mod:`.compiled`), or None: numpy
         self.kernels = kernels() if compiled else None
         self._gains_packed = self._matrices_packed = None
-        # the compiled Hamming step's [x, u] and history rows (made at its first use), and
-        # the compiled gains lookup (_gains_at)
-        self._buffers = self._band_key = None
+        # the compiled Hamming step's [x, u] and zeros (made at its first use), the
+        # compiled gains lookup and the outputs it made with them (_gains_at)
+        self._buffers = self._band_key = self._fused = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -410,8 +410,11 @@ class Identifier:
         """The divergence guard: back to a good G, H when the state runs away."""
         s = self._s
         cfg = self.config
+        fused = self._fused
         # one pass: NaN compares False, so "not <= bound" also catches non-finite values
-        if (self.kernels.inside(s, self._sl.start, cfg.bound) if self.kernels is not None
+        if (fused[3] if fused is not None and fused[0] is s
+                else self.kernels.inside(s, self._sl.start, cfg.bound)
+                if self.kernels is not None
                 else np.abs(s[:self._sl.start]).max() <= cfg.bound
                 and np.isfinite(s[self._sl]).all()):
             if index - self._checkpoint_index >= cfg.checkpoint_interval:
@@ -468,11 +471,14 @@ class Identifier:
             self._integrator.reset()
 
     def _gains_at(self, x, u):
-        """:meth:`~.config.IdentifierConfig.gains` at this sample; with the kernels and
-        schedules, looked up by the bands the kernel finds (the configuration's arrays, so
-        the same ones for the same bands; 1 us instead of 2.6 for Table 2's nine)."""
+        """:meth:`~.config.IdentifierConfig.gains` at this sample. With the kernels, one
+        kernel call (``sample``) also makes the divergence guard's test and the estimate's
+        outputs of the state as it is now (kept in ``_fused`` for :meth:`_guard` and
+        :meth:`_outputs`, which recompute them if the guard replaced the state), and finds
+        the schedules' bands, by which the configuration's gains are looked up (1 us instead
+        of 2.6 for Table 2's nine)."""
         cfg = self.config
-        if self.kernels is None or not cfg.schedules:
+        if self.kernels is None:
             return cfg.gains(x, u)
         key = self._band_key
         if key is None or key[0] is not cfg:
@@ -482,7 +488,14 @@ class Identifier:
         _, rows, bands, xu, points, cache = key
         xu[:self._n] = x
         xu[self._n:] = u
-        bands_key = self.kernels.band_points(xu, self._n, rows, bands, points).tobytes()
+        s = self._s
+        out = np.empty(6 * self._n + s.size)
+        lyapunov, inside = self.kernels.sample(s, xu, self._peak, cfg.error_floor, cfg.P,
+                                               rows, bands, cfg.bound, points, out)
+        self._fused = (s, out, lyapunov, inside)
+        if not cfg.schedules:
+            return cfg.gains(x, u)
+        bands_key = points.tobytes()
         found = cache.get(bands_key)
         if found is None:
             if len(cache) >= 256:
@@ -509,24 +522,21 @@ class Identifier:
     def _compiled_pmc(self, x, u, gamma, lam):
         """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
         evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
-        # buffers kept between samples: the kernel reads them during its call only
-        if self._buffers is None or self._buffers[1].shape[1] != self._s.size:
-            self._buffers = (np.empty(self._n + self._m), np.empty((8, self._s.size)))
-        xu, hist = self._buffers
+        # [x, u] kept between samples (the kernel reads it during its call only), and zeros
+        # for p_n, c_n before the first modifier
+        if self._buffers is None or self._buffers[1].size != self._s.size:
+            self._buffers = (np.empty(self._n + self._m), np.zeros(self._s.size))
+        xu, zero = self._buffers
         xu[:self._n] = x
         xu[self._n:] = u
         gl, mats = self._packed_gains(gamma, lam), self._packed_matrices()
+        kernel = self.kernels.pmc
 
         def pmc(fun, t, h, ys, fs, pc):
-            hist[0], hist[1], hist[2] = ys[0], ys[1], ys[3]
-            hist[3], hist[4], hist[5] = fs
-            if pc is None:
-                hist[6:] = 0.0
-            else:
-                hist[6], hist[7] = pc
+            pn, cn = (zero, zero) if pc is None else pc
             # fresh: the integrator keeps p, c, y_{n+1} and f(y_{n+1})
-            work = np.empty((6, hist.shape[1]))
-            self.kernels.pmc(hist, h, xu, gl, mats, work)
+            work = np.empty((6, zero.size))
+            kernel(ys[0], ys[1], ys[3], fs[0], fs[1], fs[2], pn, cn, h, xu, gl, mats, work)
             return work[0], work[3], work[4], work[5]
         return pmc
 
@@ -534,11 +544,16 @@ class Identifier:
         n, m = self._n, self._m
         s = self._s
         nn = n * n
+        fused, self._fused = self._fused, None
         if self.kernels is not None:
-            # one fresh array for all of the estimate's: 8 vectors, then G, H
-            out = np.empty(6 * n + s.size)
-            cfg = self.config
-            lyapunov = self.kernels.outputs(s, x, self._peak, cfg.error_floor, cfg.P, out)
+            if fused is not None and fused[0] is s:
+                # made with the gains from this very state (_gains_at)
+                out, lyapunov = fused[1], fused[2]
+            else:
+                # one fresh array for all of the estimate's: 8 vectors, then G, H
+                out = np.empty(6 * n + s.size)
+                cfg = self.config
+                lyapunov = self.kernels.outputs(s, x, self._peak, cfg.error_floor, cfg.P, out)
             y, xl, e, el, pe, pel, ne, nel = out[:8 * n].reshape(8, n)
             G, H = out[8 * n:8 * n + nn].reshape(n, n), out[8 * n + nn:].reshape(n, m)
         else:

@@ -267,3 +267,25 @@ def test_compiled_update_looks_up_the_gains_of_the_schedules():
     ref = runs[0]
     assert len({g.tobytes() for g in ref[1].gamma}) > 1
     assert {g.tobytes() for g in ref[1].gamma} - {g.tobytes() for g in ref[0].gamma}
+
+
+@pytest.mark.parametrize('on_divergence', ['last', 'initial'])
+def test_compiled_update_guards_a_runaway_as_numpy_does(on_divergence):
+    """Gains far too high make the identifier run away: the guard trips at the same samples
+    on both paths and puts back the same G, H (the outputs made before the guard's test are
+    made again from the state it restores)."""
+    n, m = 2, 1
+    cfg = IdentifierConfig(C=-2.0 * np.eye(n), P=np.eye(n), Gamma=np.full((n, n), 3e4),
+                           Lambda=np.full((n, m), 3e4), G0=np.zeros((n, n)),
+                           H0=np.zeros((n, m)), integrator='hamming', dt=0.01, bound=50.0,
+                           on_divergence=on_divergence, checkpoint_interval=20)
+    t_ns, X, U = stream(600, n, m, seed=2)
+    X, U = 3.0 * X, 3.0 * U
+    ref_id, fast_id = Identifier(cfg, compiled=False), Identifier(cfg, compiled=True)
+    ref, fast = ref_id.run(t_ns, X, U), fast_id.run(t_ns, X, U)
+    assert ref_id.divergences > 2
+    assert fast_id.divergences == ref_id.divergences
+    assert fast_id.last_divergence[0] == ref_id.last_divergence[0]
+    assert np.all(np.abs(fast.G) <= cfg.bound) and np.all(np.isfinite(fast.y))
+    assert np.abs(ref.G - fast.G).max() <= 1e-9 * np.abs(ref.G).max()
+    assert np.abs(ref.e - fast.e).max() <= 1e-9 * np.abs(ref.y).max()
