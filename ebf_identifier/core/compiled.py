@@ -48,9 +48,11 @@ def enabled_by_environment() -> bool:
     return os.environ.get('EBF_COMPILED', '0') == '1'
 
 
-# numba's dispatcher is fast for up to six arguments and several times slower beyond (some
-# microseconds a call): the kernels take their inputs packed, ``xu = [x, u]``,
-# ``gl = [Gamma | Lambda]`` (n, n + m) and ``mats = [C | P | A | B]`` (n, 3 n + m).
+# numba's dispatcher costs more with every argument (about 0.4 us a call with six, 0.9 with
+# thirteen): the kernels take their inputs packed, ``xu = [x, u]``, ``gl = [Gamma |
+# Lambda]`` (n, n + m) and ``mats = [C | P | A | B]`` (n, 3 n + m); but an array passed as
+# it is costs less than a copy into a packed one (0.3 us a row), so the Hamming kernel
+# takes the integrator's history arrays one by one.
 
 def _rhs(s, xu, gl, mats, out):
     """The identifier ODE (eq. 26, 30, 31) and the linear model into ``out``: what
