@@ -4,11 +4,12 @@ Prints ratios against baselines measured in the same run (the machines are share
 so only ratios mean something; the load average is printed):
 
 1. the sampled update for n = 4, m = 3 (the EBF/STOL identifier): median microseconds per
-   sample of ``Identifier.update`` (Hamming; the least of 3 runs), on the numpy reference
-   path and with the compiled kernels (``compiled=True``, numba; skipped without it),
-   against the goal of 20 us, and against solve_ivp(RK45) integrating the same identifier ODE across the same
-   sample intervals at a tolerance that reaches the same accuracy; and once more with the
-   scenario as shipped, whose Table 2 schedules are evaluated at every sample;
+   sample of ``Identifier.update`` (Hamming; the least of 5 alternating runs), on the numpy
+   reference path and with the compiled kernels (``compiled=True``, numba; skipped without
+   it), against the goal of 20 us, and against solve_ivp(RK45) integrating the same
+   identifier ODE across the same sample intervals at a tolerance that reaches the same
+   accuracy; and once more with the scenario as shipped, whose Table 2 schedules are
+   evaluated at every sample;
 2. a whole 100 s EBF/STOL joint run (plant + identifier + linear model, one ODE) with the
    project's fixed-step Hamming, ``run_joint`` on the numpy path and compiled (one kernel
    for the whole loop), against solve_ivp(RK45) at the tolerance that reaches the same
@@ -46,6 +47,8 @@ from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.scenario_io import load_scenario
 
 GOAL_US = 20.0
+#: rounds of the per-sample timing (the least median of them is printed)
+ROUNDS = 5
 
 
 def compiled_available() -> bool:
@@ -98,9 +101,19 @@ def bench_sampled(duration=20.0, compiled=False):
     sc = scenario(duration)
     s = simulate_plant(sc)
     t, X, U = s['t_ns'], s['x'], s['u']
+    shipped = load_scenario('ebf_sinusoid').with_parameters(
+        **{'simulation.duration': duration})
+    # rounds of one run of each variant, alternating, so that a burst of other work on the
+    # shared machine slows one round of all of them rather than every run of one
     ours_us, ours = {}, {}
-    for c in (False, True) if compiled else (False,):
-        ours_us[c], ours[c] = per_sample_update(sc, t, X, U, c)
+    for _ in range(ROUNDS):
+        for c in (False, True) if compiled else (False,):
+            for name, case in (('frozen', sc), ('shipped', shipped)):
+                us, states = per_sample_update(case, t, X, U, c, repeats=1)
+                key = c if name == 'frozen' else ('shipped', c)
+                ours_us[key] = min(ours_us.get(key, us), us)
+                if name == 'frozen':
+                    ours[c] = states
 
     # the same ODE for scipy: identifier RHS with x, u linear between samples
     ref_ident = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=False)
@@ -133,11 +146,6 @@ def bench_sampled(duration=20.0, compiled=False):
     solve('RK45', chosen or 1e-11, (chosen or 1e-11) * 1e-3)
     rk45_us = (time.process_time() - t0) / len(t) * 1e6
     diff = max_err(ours[True], ours[False]) if True in ours else None
-    # and as shipped: Table 2's schedules evaluated at every sample
-    shipped = load_scenario('ebf_sinusoid').with_parameters(
-        **{'simulation.duration': duration})
-    ours_us.update({('shipped', c): per_sample_update(shipped, t, X, U, c)[0]
-                    for c in ((False, True) if compiled else (False,))})
     return ours_us, rk45_us, our_err, chosen, diff
 
 
