@@ -95,6 +95,7 @@ from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.compiled import kernels
+from ebf_identifier.core.compiled import schedule_tables
 from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import make_integrator
 from ebf_identifier.core.laws import clip
@@ -161,6 +162,9 @@ class Identifier:
         #: the compiled kernels (:mod:`.compiled`), or None: numpy
         self.kernels = kernels() if compiled else None
         self._gains_packed = self._matrices_packed = None
+        # the compiled Hamming step's [x, u] and zeros (made at its first use), the
+        # compiled gains lookup and the outputs it made with them (_gains_at)
+        self._buffers = self._band_key = self._fused = None
         self.samples_total = None if samples_total is None else int(samples_total)
         n, m = config.n, config.m
         self.A = np.array(config.G0 if A is None else A, dtype=float).reshape(n, n)
@@ -344,7 +348,7 @@ class Identifier:
             self._s = s
             # a first sample after index 0: the ones before it were missed
             self.samples_missed += max(int(index), 0)
-            gamma, lam = self.config.gains(x, u)
+            gamma, lam = self._gains_at(x, u)
             self._checkpoints = [(self.config.G0.copy(), self.config.H0.copy())]
             self._checkpoint_index = index
         else:
@@ -374,7 +378,7 @@ class Identifier:
                 self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
                 self._pending_config = None
                 self.gains_revision += 1
-            gamma, lam = self.config.gains(x, u)
+            gamma, lam = self._gains_at(x, u)
             self._guard(index, x)
         if self.monitor is not None:
             self._watch(index, t_ns, x, u)
@@ -406,8 +410,11 @@ class Identifier:
         """The divergence guard: back to a good G, H when the state runs away."""
         s = self._s
         cfg = self.config
+        fused = self._fused
         # one pass: NaN compares False, so "not <= bound" also catches non-finite values
-        if (self.kernels.inside(s, self._sl.start, cfg.bound) if self.kernels is not None
+        if (fused[3] if fused is not None and fused[0] is s
+                else self.kernels.inside(s, self._sl.start, cfg.bound)
+                if self.kernels is not None
                 else np.abs(s[:self._sl.start]).max() <= cfg.bound
                 and np.isfinite(s[self._sl]).all()):
             if index - self._checkpoint_index >= cfg.checkpoint_interval:
@@ -440,7 +447,6 @@ class Identifier:
         # the gains in force at the previous sample (published with its estimate)
         gamma, lam = self._gains
         rhs = self.rhs
-        dx, du = x - x0, u - u0
 
         def fun(tau, s):
             # The samples themselves at the ends of the interval (all Hamming needs);
@@ -450,18 +456,52 @@ class Identifier:
                 return rhs(s, x0, u0, gamma, lam)
             if a >= 1.0 - 1e-9:
                 return rhs(s, x, u, gamma, lam)
-            return rhs(s, x0 + a * dx, u0 + a * du, gamma, lam)
-        # a runaway overflows quietly here; the guard right after handles it
-        with np.errstate(over='ignore', invalid='ignore'):
-            if (self.kernels is not None and isinstance(self._integrator, Hamming)
-                    and self.config.robust_law is None and self._frozen is None):
-                self._s = self._integrator.step(fun, t0, self._s, h,
-                                                pmc=self._compiled_pmc(x, u, gamma, lam))
-            else:
+            return rhs(s, x0 + a * (x - x0), u0 + a * (u - u0), gamma, lam)
+        if (self.kernels is not None and isinstance(self._integrator, Hamming)
+                and self.config.robust_law is None and self._frozen is None):
+            # the kernels raise no floating-point warnings: no errstate (2 us a sample)
+            self._s = self._integrator.step(fun, t0, self._s, h,
+                                            pmc=self._compiled_pmc(x, u, gamma, lam))
+        else:
+            # a runaway overflows quietly here; the guard right after handles it
+            with np.errstate(over='ignore', invalid='ignore'):
                 self._s = self._integrator.step(fun, t0, self._s, h)
         if self.project(self._s):
             # the clipped state is not on the path the multistep history describes
             self._integrator.reset()
+
+    def _gains_at(self, x, u):
+        """:meth:`~.config.IdentifierConfig.gains` at this sample. With the kernels, one
+        kernel call (``sample``) also makes the divergence guard's test and the estimate's
+        outputs of the state as it is now (kept in ``_fused`` for :meth:`_guard` and
+        :meth:`_outputs`, which recompute them if the guard replaced the state), and finds
+        the schedules' bands, by which the configuration's gains are looked up (1 us instead
+        of 2.6 for Table 2's nine)."""
+        cfg = self.config
+        if self.kernels is None:
+            return cfg.gains(x, u)
+        key = self._band_key
+        if key is None or key[0] is not cfg:
+            rows, bands = schedule_tables(cfg)
+            key = self._band_key = (cfg, rows, bands, np.empty(self._n + self._m),
+                                    np.empty(len(rows), dtype=np.int64), {})
+        _, rows, bands, xu, points, cache = key
+        xu[:self._n] = x
+        xu[self._n:] = u
+        s = self._s
+        out = np.empty(6 * self._n + s.size)
+        lyapunov, inside = self.kernels.sample(s, xu, self._peak, cfg.error_floor, cfg.P,
+                                               rows, bands, cfg.bound, points, out)
+        self._fused = (s, out, lyapunov, inside)
+        if not cfg.schedules:
+            return cfg.gains(x, u)
+        bands_key = points.tobytes()
+        found = cache.get(bands_key)
+        if found is None:
+            if len(cache) >= 256:
+                cache.clear()
+            found = cache[bands_key] = cfg.gains(x, u)
+        return found
 
     def _packed_gains(self, gamma, lam) -> np.ndarray:
         """``[Gamma | Lambda]`` for the kernels, kept while the same arrays come back (the
@@ -482,51 +522,59 @@ class Identifier:
     def _compiled_pmc(self, x, u, gamma, lam):
         """A :func:`~.integrators.hamming_pmc` by the compiled kernel, whose corrector
         evaluates the right-hand side at this interval's end sample ``x``, ``u``."""
-        xu = np.concatenate((x, u))
+        # [x, u] kept between samples (the kernel reads it during its call only), and zeros
+        # for p_n, c_n before the first modifier
+        if self._buffers is None or self._buffers[1].size != self._s.size:
+            self._buffers = (np.empty(self._n + self._m), np.zeros(self._s.size))
+        xu, zero = self._buffers
+        xu[:self._n] = x
+        xu[self._n:] = u
         gl, mats = self._packed_gains(gamma, lam), self._packed_matrices()
+        kernel = self.kernels.pmc
 
         def pmc(fun, t, h, ys, fs, pc):
-            hist = np.empty((8, ys[-1].size))
-            hist[0], hist[1], hist[2] = ys[0], ys[1], ys[3]
-            hist[3], hist[4], hist[5] = fs
-            if pc is None:
-                hist[6:] = 0.0
-            else:
-                hist[6], hist[7] = pc
-            work = np.empty((5, ys[-1].size))
-            self.kernels.pmc(hist, h, xu, gl, mats, work)
-            return work[0], work[3], work[4]
+            pn, cn = (zero, zero) if pc is None else pc
+            # fresh: the integrator keeps p, c, y_{n+1} and f(y_{n+1})
+            work = np.empty((6, zero.size))
+            kernel(ys[0], ys[1], ys[3], fs[0], fs[1], fs[2], pn, cn, h, xu, gl, mats, work)
+            return work[0], work[3], work[4], work[5]
         return pmc
 
     def _outputs(self, index, t_ns, x, gamma, lam) -> Estimate:
         n, m = self._n, self._m
         s = self._s
-        gh = s[self._sg.start:self._sh.stop].copy()
+        nn = n * n
+        fused, self._fused = self._fused, None
         if self.kernels is not None:
-            vec = np.empty((8, n))
-            lyapunov = self.kernels.outputs(s, x, self._peak, self.config.error_floor,
-                                            self.config.P, vec)
-            yl, err, pe, ne = vec[0:2], vec[2:4], vec[4:6], vec[6:8]
+            if fused is not None and fused[0] is s:
+                # made with the gains from this very state (_gains_at)
+                out, lyapunov = fused[1], fused[2]
+            else:
+                # one fresh array for all of the estimate's: 8 vectors, then G, H
+                out = np.empty(6 * n + s.size)
+                cfg = self.config
+                lyapunov = self.kernels.outputs(s, x, self._peak, cfg.error_floor, cfg.P, out)
+            y, xl, e, el, pe, pel, ne, nel = out[:8 * n].reshape(8, n)
+            G, H = out[8 * n:8 * n + nn].reshape(n, n), out[8 * n + nn:].reshape(n, m)
         else:
             # y and x_linear in one array, e and e_linear in one subtraction; G, H one copy
             # (the estimate's arrays are views of these fresh arrays, never of the state)
+            gh = s[self._sg.start:self._sh.stop].copy()
+            G, H = gh[:nn].reshape(n, n), gh[nn:].reshape(n, m)
             yl = s[self._yl].reshape(2, n)
             err = yl - x
-            e = err[0]
             np.maximum(self._peak, np.abs(x), out=self._peak)
             denom = np.maximum(self._peak, self.config.error_floor)
-            pe = percent_error(err, x)
-            ne = 100.0 * err / denom
+            (pe, pel), (ne, nel) = percent_error(err, x), 100.0 * err / denom
+            (y, xl), (e, el) = yl, err
             lyapunov = float(e @ self.config.P @ e)
         halvings, doublings = self.step_control()
         frozen = self._no_frozen if self._frozen is None else (1.0 - self._frozen[0],
                                                                1.0 - self._frozen[1])
         return Estimate.trusted(
-            index=index, t_ns=t_ns,
-            G=gh[:n * n].reshape(n, n), H=gh[n * n:].reshape(n, m),
-            y=yl[0], e=err[0], x_linear=yl[1], e_linear=err[1],
-            percent_error=pe[0], percent_error_linear=pe[1],
-            normalized_error=ne[0], normalized_error_linear=ne[1],
+            index=index, t_ns=t_ns, G=G, H=H, y=y, e=e, x_linear=xl, e_linear=el,
+            percent_error=pe, percent_error_linear=pel,
+            normalized_error=ne, normalized_error_linear=nel,
             lyapunov=lyapunov,
             # gains() returns the config's read-only arrays or fresh ones: no copy needed
             gamma=gamma, lam=lam,
