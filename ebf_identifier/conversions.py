@@ -24,6 +24,7 @@ from ebf_identifier_msgs.msg import RunStatus
 from ebf_identifier_msgs.msg import SampleHeader
 import numpy as np
 
+from ebf_identifier.cdr import Template
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.clock import NS_PER_S
 from ebf_identifier.core.estimate import Estimate
@@ -33,8 +34,8 @@ from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.errors import UserError
 
 __all__ = ['MAX_FRAME_ID', 'MAX_INPUTS', 'MAX_STATES', 'MessageError', 'check_sample_bounds',
-           'description_msg', 'estimate_from_msg', 'estimate_msg',
-           'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
+           'description_msg', 'estimate_cdr', 'estimate_from_msg', 'estimate_msg',
+           'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_cdr', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
            'status_msg']
 
 #: the stamp is the header's, not a field of its own
@@ -111,6 +112,39 @@ def sample_msg(sample, frame_id: str, run_id: int = 0) -> PlantSample:
     return msg
 
 
+#: CDR templates (ebf_identifier.cdr) by (type, strings, lengths): a run has one or two
+_TEMPLATES: dict = {}
+_SAMPLE_ARRAYS = ('x', 'u', 'x_abs', 'u_abs')
+
+
+def _template(msg_class, strings: tuple, counts: tuple) -> Template:
+    key = (msg_class, strings, counts)
+    template = _TEMPLATES.get(key)
+    if template is None:
+        if len(_TEMPLATES) >= 64:
+            _TEMPLATES.clear()
+        template = _TEMPLATES[key] = Template(msg_class, dict(strings), dict(counts))
+    return template
+
+
+def sample_cdr(sample, frame_id: str, run_id: int = 0) -> bytes:
+    """:func:`sample_msg` serialized: the same bytes as ``serialize_message(sample_msg(...))``,
+    written from the arrays without a Python message (:mod:`ebf_identifier.cdr`). Publish
+    them with ``publisher.publish(bytes)``.
+
+    :raises MessageError: beyond the bounds of the message (:func:`check_sample_bounds`).
+    """
+    check_sample_bounds(len(sample.x), len(sample.u), frame_id,
+                        f'sample {int(sample.index)}')
+    arrays = {name: getattr(sample, name) for name in _SAMPLE_ARRAYS}
+    template = _template(PlantSample, (('header.frame_id', frame_id),),
+                         tuple((name, len(v)) for name, v in arrays.items()))
+    t_ns = int(sample.t_ns)
+    arrays.update({'header.stamp.sec': t_ns // NS_PER_S, 'header.stamp.nanosec':
+                   t_ns % NS_PER_S, 'index': int(sample.index), 'run_id': int(run_id)})
+    return template.serialize(arrays)
+
+
 def sample_from_msg(msg: PlantSample, n: int | None = None,
                     m: int | None = None) -> CorePlantSample:
     """A sample message as a core sample; lengths are checked before anything is converted.
@@ -156,6 +190,46 @@ def estimate_msg(est: Estimate, frame_id: str,
             setattr(msg, spec.msg, spec.dtype(value))
     msg.method = est.method
     return msg
+
+
+def estimate_cdr(est: Estimate, frame_id: str) -> bytes:
+    """:func:`estimate_msg` serialized: the same bytes as
+    ``serialize_message(estimate_msg(est, frame_id))`` (but for the padding,
+    :mod:`ebf_identifier.cdr`), written from the estimate's arrays without a Python message;
+    publish them with ``publisher.publish(bytes)``.
+
+    :raises ValueError: an array whose size disagrees with n, m (from H's shape).
+    """
+    n, m = est.n, est.m
+    key = (frame_id, est.method, n, m)
+    writer = _ESTIMATE_WRITERS.get(key)
+    if writer is None:
+        if len(_ESTIMATE_WRITERS) >= 64:
+            _ESTIMATE_WRITERS.clear()
+        writer = _ESTIMATE_WRITERS[key] = _estimate_writer(frame_id, est.method, n, m)
+    template, scalars, arrays = writer
+    t_ns = int(est.t_ns)
+    stamp = {'header.stamp.sec': t_ns // NS_PER_S, 'header.stamp.nanosec': t_ns % NS_PER_S,
+             'n': n, 'm': m}
+    return template.pack([stamp[name] if convert is None else convert(getattr(est, name))
+                          for name, convert in scalars],
+                         [getattr(est, name) for name in arrays])
+
+
+#: (frame_id, method, n, m) -> (template, its scalars: (stamp key, None) or (record name,
+#: dtype), its arrays: record names)
+_ESTIMATE_WRITERS: dict = {}
+
+
+def _estimate_writer(frame_id: str, method: str, n: int, m: int) -> tuple:
+    counts = {s.msg: int(np.prod(s.dims(n, m))) for s in FIELDS if s.shape != 'scalar'}
+    template = Template(IdentifierEstimate, {'header.frame_id': frame_id, 'method': method},
+                        counts)
+    by_msg = {s.msg: s for s in FIELDS}
+    scalars = tuple((by_msg[name].name, by_msg[name].dtype) if name in by_msg else (name, None)
+                    for name in template.scalar_names)
+    # empty arrays (m = 0) are no field of the template
+    return template, scalars, tuple(by_msg[name].name for name in template.array_names)
 
 
 def estimate_from_msg(msg: IdentifierEstimate) -> Estimate:

@@ -27,6 +27,7 @@ report. (Over 400 lines: a run's one sequence -- start, watch, stop, collect -- 
 failure paths reads best in one module.)
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from dataclasses import field
 import datetime
@@ -41,6 +42,7 @@ import numpy as np
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.history import history_from_bag
 from ebf_identifier.bag.history import history_from_messages
+from ebf_identifier.cdr import read_index
 from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
 from ebf_identifier.core.metrics import reference_coefficients
@@ -50,6 +52,7 @@ from ebf_identifier.live_view import LiveView
 from ebf_identifier.live_view import monitor_snapshot
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
+from ebf_identifier.nodes.drain import drain
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
 from ebf_identifier import roles
@@ -159,8 +162,57 @@ class GraphNode:
         self._rclpy.try_shutdown(context=self.context)
 
 
+#: messages a wakeup of the monitor takes from one subscription at most
+_DRAIN_MAX = 1000
+#: s the monitor sleeps between two wakeups while it watches a run: in fast mode (a thousand
+#: samples and estimates a second) each wakeup then takes a few of them instead of one, and
+#: an estimate's receive time is late by at most this much (the flight of a run is measured
+#: on them; 0.1 % of a 5 s flight)
+MONITOR_PAUSE = 0.005
+
+
+class RawMessages(Mapping):
+    """Serialized messages of one type by index; each is deserialized when it is first
+    looked at (and kept). The monitor receives every sample and estimate of a run but looks
+    at few of them while it runs: in fast mode converting each into a Python message as it
+    came cost the orchestrator more CPU than the identifier's own work
+    (bench/profile_graph.py)."""
+
+    def __init__(self, msg_class):
+        from rclpy.serialization import deserialize_message
+        self._deserialize = deserialize_message
+        self._class = msg_class
+        self._raw: dict[int, bytes] = {}
+        self._msgs: dict[int, object] = {}
+
+    def put(self, index: int, data: bytes) -> None:
+        """Keep ``data`` as message ``index`` (a later one of the same index replaces it)."""
+        self._raw[index] = data
+        self._msgs.pop(index, None)
+
+    def __getitem__(self, index):
+        msg = self._msgs.get(index)
+        if msg is None:
+            msg = self._msgs[index] = self._deserialize(self._raw[index], self._class)
+        return msg
+
+    def __contains__(self, index) -> bool:
+        return index in self._raw
+
+    def __iter__(self):
+        return iter(self._raw)
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+
 class _Monitor(GraphNode):
-    """In-process rclpy node that collects status, samples and estimates of the run."""
+    """In-process rclpy node that collects status, samples and estimates of the run.
+
+    Samples and estimates come raw (their bytes, :class:`RawMessages`; only the index is
+    read, :func:`~ebf_identifier.cdr.read_index`), each wakeup taking every one received
+    (:func:`~ebf_identifier.nodes.drain.drain`).
+    """
 
     def __init__(self, domain_id: int):
         from ebf_identifier_msgs.msg import IdentifierEstimate
@@ -170,8 +222,8 @@ class _Monitor(GraphNode):
         from ebf_identifier import topics
         from ebf_identifier.nodes import qos
         super().__init__(domain_id, 'orchestrator_monitor')
-        self.samples: dict[int, object] = {}
-        self.estimates: dict[int, object] = {}
+        self.samples = RawMessages(PlantSample)
+        self.estimates = RawMessages(IdentifierEstimate)
         self.sample_count = 0
         self.estimate_count = 0
         self.estimate_times: list[float] = []     # steady-clock receive times, s
@@ -180,20 +232,32 @@ class _Monitor(GraphNode):
         self.diagnostics: dict[str, object] = {}     # latest status by name, for the view
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
                                       qos.DIAGNOSTICS)
-        self.node.create_subscription(PlantSample, topics.SAMPLE, self._on_sample,
-                                      qos.STREAM_DEEP)
-        self.node.create_subscription(IdentifierEstimate, topics.ESTIMATE, self._on_estimate,
-                                      qos.STREAM_DEEP)
+        self._sample_sub = self.node.create_subscription(
+            PlantSample, topics.SAMPLE, self._on_samples, qos.STREAM_DEEP, raw=True)
+        self._estimate_sub = self.node.create_subscription(
+            IdentifierEstimate, topics.ESTIMATE, self._on_estimates, qos.STREAM_DEEP, raw=True)
         self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
 
-    def _on_sample(self, msg):
-        self.sample_count += 1
-        self.samples[msg.index] = msg
+    def _on_samples(self, data):
+        self._on_sample(data)
+        drain(self._sample_sub, self._on_sample, _DRAIN_MAX)
 
-    def _on_estimate(self, msg):
-        self.estimate_count += 1
-        self.estimate_times.append(time.monotonic())
-        self.estimates[msg.index] = msg
+    def _on_estimates(self, data):
+        self._on_estimate(data)
+        drain(self._estimate_sub, self._on_estimate, _DRAIN_MAX)
+
+    def _on_sample(self, data):
+        index = read_index(data)
+        if index is not None:      # bytes that are no sample: not one of the run's
+            self.sample_count += 1
+            self.samples.put(index, data)
+
+    def _on_estimate(self, data):
+        index = read_index(data)
+        if index is not None:
+            self.estimate_count += 1
+            self.estimate_times.append(time.monotonic())
+            self.estimates.put(index, data)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
@@ -513,6 +577,8 @@ def _watch(procs, monitor, total, timeout, t_start, stop, view, ended=None) -> N
     seen, t_seen = -1, 0.0
     while stop.signum is None:
         monitor.spin(0.05)
+        # let messages gather: the next wakeup takes them all (one wait-set rebuild)
+        time.sleep(MONITOR_PAUSE)
         bad = procs.failed()
         if bad and stop.signum is None:
             name, code = bad

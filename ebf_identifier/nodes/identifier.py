@@ -97,7 +97,7 @@ from rcl_interfaces.msg import SetParametersResult
 from ebf_identifier import topics
 from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import estimate_from_msg
-from ebf_identifier.conversions import estimate_msg
+from ebf_identifier.conversions import estimate_cdr
 from ebf_identifier.conversions import identifiability_msg
 from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.admission import check_early
@@ -187,7 +187,6 @@ class IdentifierNode(Node):
         self._lag_n = 0
         self.pub_estimate = self.create_publisher(
             IdentifierEstimate, topics.relative(topics.ESTIMATE), qos.STREAM)
-        self._estimate_out = IdentifierEstimate()
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
         # the monitor's reports: a companion topic at its own (lower) rate, so the 100 Hz
@@ -304,8 +303,8 @@ class IdentifierNode(Node):
             return
         self.last_index = sample.index
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
-        # one message filled for every estimate: publish() has copied it when it returns
-        self.pub_estimate.publish(estimate_msg(est, msg.header.frame_id, self._estimate_out))
+        # its CDR bytes, written from the arrays (no Python message; raw publishing)
+        self.pub_estimate.publish(estimate_cdr(est, msg.header.frame_id))
         self.estimates_out += 1
         report = self.core.identifiability
         if report is not None and report is not self._published_report:

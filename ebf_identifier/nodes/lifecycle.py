@@ -22,6 +22,9 @@ The node class's contract (duck-typed):
 - ``node.run(spin) -> int`` (optional) does the node's job, calling ``spin(timeout_s)`` to run
   callbacks, and returns the exit code (0 done, 1 failed). Without ``run`` the node spins
   until it is stopped: stopping is how it ends, exit 0 (identifier, recorder).
+- ``node.spin_pause`` (optional, s): without ``run``, sleep this long after each callback,
+  so that messages gather and one wakeup takes them all (the recorder: a wait-set rebuild
+  per message cost more than writing it; its messages keep their DDS receive times).
 - ``node.stopped_code(signum) -> int`` (optional): the exit code when a stop signal ended
   ``run``; default ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
 - ``node.close()`` (optional) runs before ``destroy_node()`` (last diagnostics, closing a
@@ -32,6 +35,7 @@ import re
 import signal
 import sys
 import threading
+import time
 from typing import Optional
 
 import rclpy
@@ -123,8 +127,11 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
 
         run = getattr(node, 'run', None)
         if run is None:
+            pause = float(getattr(node, 'spin_pause', 0.0))
             while True:
                 spin(0.1)
+                if pause:
+                    time.sleep(pause)
         code = int(run(spin) or 0)
     except ConfigError as exc:
         print(f'{prog}: invalid scenario: {exc}', file=sys.stderr)

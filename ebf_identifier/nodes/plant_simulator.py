@@ -65,15 +65,17 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
+from ebf_identifier.cdr import read_index
 from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import description_msg
 from ebf_identifier.conversions import new_run_id
-from ebf_identifier.conversions import sample_msg
+from ebf_identifier.conversions import sample_cdr
 from ebf_identifier.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
+from ebf_identifier.nodes.drain import drain
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
@@ -161,9 +163,9 @@ class PlantSimulator(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
         self._t_start = None
         self._tick = None
+        self._estimates = None
         if fast:
-            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
-                                     self.on_estimate, qos.STREAM)
+            self._subscribe_estimates()
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
         self.get_logger().info(
@@ -200,7 +202,8 @@ class PlantSimulator(Node):
         if measured is None:
             self.dropped += 1                  # a dropped sample (sensors.drop_rate)
         else:
-            self.pub_sample.publish(sample_msg(measured, self.scenario.name, self.run_id))
+            # its CDR bytes, written from the arrays (no Python message; raw publishing)
+            self.pub_sample.publish(sample_cdr(measured, self.scenario.name, self.run_id))
             self.flow.sent(self._next.index)
             self.published += 1
         if self.sim.finished:
@@ -240,8 +243,7 @@ class PlantSimulator(Node):
         if self.mode == 'realtime':
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
-            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
-                                     self.on_estimate, qos.STREAM)
+            self._subscribe_estimates()
             self._tick = self.create_timer(self.scenario.dt, self.on_tick, clock=self._steady)
             self._watchdog = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
             self.on_tick()
@@ -269,19 +271,38 @@ class PlantSimulator(Node):
                          f'program finished: {self.published} samples published and '
                          f'acknowledged')
 
-    def on_estimate(self, msg):
-        """An estimate acknowledges its sample (fast mode) and is kept for a restart."""
+    def _subscribe_estimates(self):
+        """The estimates, raw: of each only its index is read (:func:`on_estimate`)."""
+        self._estimates = self.create_subscription(
+            IdentifierEstimate, topics.relative(topics.ESTIMATE), self._on_estimates, qos.STREAM,
+            raw=True)
+
+    def _on_estimates(self, data: bytes):
+        """One wakeup: this estimate and every other one already received (one wait-set
+        rebuild of the executor for a burst, as the identifier's sample reader)."""
+        self.on_estimate(data)
+        drain(self._estimates, self.on_estimate, qos.STREAM_DEPTH)
+
+    def on_estimate(self, data: bytes):
+        """An estimate (its serialized bytes) acknowledges its sample (fast mode) and is
+        kept for a restart. Only its index is read: the node needs no more of it, and
+        converting ~15 arrays into a message cost more than the rest of its work."""
+        index = read_index(data)
+        if index is None:
+            self.get_logger().warning(f'ignored an estimate of {len(data)} bytes that does not '
+                                      'decode', throttle_duration_sec=1.0)
+            return
         rogue = self.flow.rogue
-        if not self.flow.ack(msg.index):
+        if not self.flow.ack(index):
             if self.flow.rogue > rogue:
                 self.get_logger().warning(
-                    f'ignored an estimate of sample {msg.index}, which this node did not send '
+                    f'ignored an estimate of sample {index}, which this node did not send '
                     f'(last sent {self.flow.last_sent}; {self.flow.rogue} such in all)',
                     throttle_duration_sec=1.0)
             return
-        self._last_estimate = msg
+        self._last_estimate = data
         if self.watch.ack(self._now()):
-            self.get_logger().info(f'estimates again (sample {msg.index}); '
+            self.get_logger().info(f'estimates again (sample {index}); '
                                    f'{self.trickled} samples trickled out meanwhile')
         if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
             self._pump()

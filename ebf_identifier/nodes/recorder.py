@@ -60,6 +60,7 @@ from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
 from ebf_identifier.nodes import lifecycle
+from ebf_identifier.nodes.drain import drain
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
@@ -68,6 +69,13 @@ from ebf_identifier.paths import fresh_path
 #: History depth of the recording subscriptions (reader side): 200 s of a 100 Hz stream, so a
 #: recorder that falls behind loses nothing (see ebf_identifier.nodes.qos).
 RECORD_DEPTH = KEEP_EVERYTHING_DEPTH
+
+#: Messages one wakeup takes from a subscription at most (then timers and the other topics).
+DRAIN_MAX = 1000
+
+#: s between two wakeups of the recorder (lifecycle's ``spin_pause``): at a thousand
+#: samples and estimates a second, each wakeup takes ten or more instead of one
+SPIN_PAUSE = 0.005
 
 #: How often (s) a pending chunk is checked for its flush period when no message arrives.
 FLUSH_CHECK_PERIOD = 0.25
@@ -149,6 +157,9 @@ class Recorder(Node):
         self._publishers_seen: dict[str, list] = {}
         self._skipped: set[str] = set()
         self._have_description = False
+        #: s lifecycle.main sleeps after each callback: messages gather and one wakeup
+        #: takes them all (drain); a message's log_time is its DDS receive time all the same
+        self.spin_pause = SPIN_PAUSE
         self._discovery_timer = self.create_timer(period, self._discover)
         self._flush_timer = self.create_timer(FLUSH_CHECK_PERIOD, self.bag.flush_if_due)
         self.get_logger().info(
@@ -216,8 +227,14 @@ class Recorder(Node):
         self._policies[topic] = policies
         self._add_to_bag(topic, type_name, infos)   # before a message can arrive
 
-        def callback(data: bytes, info: dict) -> None:
+        def one(data: bytes, info: dict) -> None:
             self._on_message(topic, type_name, cls, data, info)
+
+        def callback(data: bytes, info: dict) -> None:
+            # this message and every other one already received: one executor wakeup for
+            # a burst (ebf_identifier.nodes.drain)
+            one(data, info)
+            drain(self._subscriptions_by_topic[topic], one, DRAIN_MAX, with_info=True)
 
         self._subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, callback, qos_profile(*policies, RECORD_DEPTH), raw=True)
