@@ -16,6 +16,7 @@ control program's argument, the integrators' -- is ``seconds(t_ns)``: the plant 
 node, the identifier node and these functions compute from bit-identical times.
 """
 
+from collections import deque
 from dataclasses import dataclass
 from dataclasses import replace
 
@@ -28,7 +29,7 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.integrators import make_integrator
 
-__all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'run_joint', 'run_sampled',
+__all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'SampleQueue', 'run_joint', 'run_sampled',
            'simulate_plant', 'true_states_at']
 
 
@@ -108,6 +109,69 @@ class PlantSimulation:
         yield self.current()
         while not self.finished:
             yield self.advance()
+
+
+class SampleQueue:
+    """The samples of a :class:`PlantSimulation` in order, some of them computed ahead.
+
+    :meth:`take` returns the next sample (the first is the simulation's current one);
+    :meth:`fill` computes up to ``count`` more ahead of time, e.g. while a node waits for
+    its subscribers, so that fewer are computed while the graph runs. The samples are those
+    of the simulation stepped one at a time, whenever they are computed. The plant leaving
+    its envelope while computing ahead stops the filling; :meth:`take` raises the
+    :class:`PlantLeftEnvelope` when its sample is due, after every sample before it.
+
+    :param limit: samples held ahead at most.
+    """
+
+    def __init__(self, sim: PlantSimulation, limit: int = 100_000):
+        self.sim = sim
+        self.limit = limit
+        self._ahead: deque = deque()
+        self._error: PlantLeftEnvelope | None = None
+        self._started = False
+
+    def __len__(self) -> int:
+        """Samples computed ahead and not taken yet."""
+        return len(self._ahead)
+
+    @property
+    def exhausted(self) -> bool:
+        """Nothing more to compute: the program's last sample is computed, or the plant
+        left its envelope."""
+        return self._error is not None or (self._started and self.sim.finished)
+
+    def _compute(self) -> PlantSample:
+        if not self._started:
+            self._started = True
+            return self.sim.current()
+        return self.sim.advance()
+
+    def fill(self, count: int) -> int:
+        """Compute up to ``count`` samples ahead; return how many."""
+        done = 0
+        while done < count and len(self._ahead) < self.limit and not self.exhausted:
+            try:
+                self._ahead.append(self._compute())
+            except PlantLeftEnvelope as exc:
+                self._error = exc
+                break
+            done += 1
+        return done
+
+    def take(self) -> PlantSample:
+        """The next sample.
+
+        :raises PlantLeftEnvelope: its state is outside the model's envelope.
+        :raises IndexError: past the program's last sample.
+        """
+        if self._ahead:
+            return self._ahead.popleft()
+        if self._error is not None:
+            raise self._error
+        if self._started and self.sim.finished:
+            raise IndexError(f'no sample after the last one ({self.sim.index})')
+        return self._compute()
 
 
 def true_states_at(scenario, index) -> tuple:

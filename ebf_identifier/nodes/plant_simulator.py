@@ -73,6 +73,7 @@ from ebf_identifier.conversions import sample_cdr
 from ebf_identifier.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
+from ebf_identifier.core.simulate import SampleQueue
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.drain import drain
@@ -86,6 +87,9 @@ from ebf_identifier.protocols import TIMEOUT
 from ebf_identifier.protocols import WAIT
 
 MODES = ('realtime', 'fast')
+#: s of each 0.05 s wait tick spent computing samples ahead, and samples computed at a time
+AHEAD_BUDGET = 0.04
+AHEAD_CHUNK = 16
 #: s the end of a run waits for the subscribers to acknowledge the last samples and status
 FLUSH_TIMEOUT = 2.0
 
@@ -128,6 +132,8 @@ class PlantSimulator(Node):
                         'the window', read_only=True), low=0.01)
 
         self.sim = PlantSimulation(self.scenario)
+        #: the samples, computed ahead while the node waits for its subscribers
+        self.samples = SampleQueue(self.sim)
         check_sample_bounds(self.sim.plant.n, self.sim.plant.m, self.scenario.name,
                             f'scenario {self.scenario.name}')
         # realistic sensors (scenario sensors.*): the published copy only, seeded
@@ -196,9 +202,9 @@ class PlantSimulator(Node):
 
     def _publish_next(self) -> bool:
         """Publish the pending sample and compute the one after; False at the end."""
+        last = self._next.index >= self.sim.samples_total - 1
         measured = self.sensors.measure(self._next, self.sim.plant.x_ref, self.sim.plant.u_ref,
-                                        self._sensor_rng,
-                                        keep=self._next.index == 0 or self.sim.finished)
+                                        self._sensor_rng, keep=self._next.index == 0 or last)
         if measured is None:
             self.dropped += 1                  # a dropped sample (sensors.drop_rate)
         else:
@@ -206,16 +212,24 @@ class PlantSimulator(Node):
             self.pub_sample.publish(sample_cdr(measured, self.scenario.name, self.run_id))
             self.flow.sent(self._next.index)
             self.published += 1
-        if self.sim.finished:
+        if last:
             self._next = None
             return False
         try:
-            self._next = self.sim.advance()
+            self._next = self.samples.take()
         except PlantLeftEnvelope as exc:
             self._next = None
             self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
             return False
         return True
+
+    def _compute_ahead(self):
+        """While waiting: compute samples ahead for most of a wait tick (the plant's
+        integration was about half of this node's work per sample in fast mode)."""
+        until = self._now() + AHEAD_BUDGET
+        while not self.samples.exhausted and self._now() < until:
+            if not self.samples.fill(AHEAD_CHUNK):
+                break
 
     # ------------------------------------------------------------------ callbacks
     def on_wait(self):
@@ -226,6 +240,7 @@ class PlantSimulator(Node):
             f'on {topics.SAMPLE}': self.pub_sample.get_subscription_count(),
             f'on {topics.ESTIMATE}': self.count_subscribers(topics.relative(topics.ESTIMATE))})
         if state == WAIT:
+            self._compute_ahead()
             return
         self._wait_timer.cancel()
         if state == TIMEOUT:
@@ -233,11 +248,13 @@ class PlantSimulator(Node):
                          f'no subscribers after {self.wait_timeout} s: {self.gate.reason}')
             return
         try:
-            self._next = self.sim.current()
+            self._next = self.samples.take()
         except PlantLeftEnvelope as exc:
             self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
             return
         self._status(RunStatus.RUNNING)
+        self.get_logger().info(f'subscribers there: running ({len(self.samples) + 1} samples '
+                               'computed while waiting)')
         self._t_start = self._now()
         self.watch.start(self._t_start)
         if self.mode == 'realtime':
