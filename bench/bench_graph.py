@@ -16,7 +16,8 @@ Goals, each printed as a ratio measured in this run: p50 latency at most 1.3x th
 p99 at most 1.2x; whole-graph fast-mode throughput at least 0.6x the relay's; the 100 s
 flight with the recorder in under 6 s (issue 17; the earlier goals were p50 within 1.5x and
 the identifier node's throughput at least 0.5x). Run: ``tools/env.sh python
-bench/bench_graph.py``; where the identifier's time goes: ``bench/profile_identifier.py``.
+bench/bench_graph.py``; where the identifier's time goes: ``bench/profile_identifier.py``;
+the whole graph's, process by process: ``bench/profile_graph.py`` (docs/graph_performance.md).
 """
 
 import os
