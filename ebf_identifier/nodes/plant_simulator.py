@@ -37,6 +37,12 @@ identifier that outlives this node identifies a restarted plant as a new run.
 The plant leaving its validity envelope (or becoming non-finite) stops the run before
 that sample is published: status FAILED with the reason, exit code 1.
 
+Cost per sample (docs/graph_performance.md): while it waits for its subscribers the node
+integrates the plant ahead (:class:`~ebf_identifier.core.simulate.SampleQueue`, the same
+samples; the sensor model still runs as each is published); samples go out as CDR bytes
+written from their arrays (:func:`~ebf_identifier.conversions.sample_cdr`); estimates come
+in raw, and only their index is read (:func:`~ebf_identifier.cdr.read_index`).
+
 Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions are
 matched to its sample publisher and ``wait_for_estimate_subscribers`` subscriptions to the
 estimate topic exist (the orchestrator sets them: identifier, monitor, recorder), then
