@@ -37,6 +37,12 @@ identifier that outlives this node identifies a restarted plant as a new run.
 The plant leaving its validity envelope (or becoming non-finite) stops the run before
 that sample is published: status FAILED with the reason, exit code 1.
 
+Cost per sample (docs/graph_performance.md): while it waits for its subscribers the node
+integrates the plant ahead (:class:`~ebf_identifier.core.simulate.SampleQueue`, the same
+samples; the sensor model still runs as each is published); samples go out as CDR bytes
+written from their arrays (:func:`~ebf_identifier.conversions.sample_cdr`); estimates come
+in raw, and only their index is read (:func:`~ebf_identifier.cdr.read_index`).
+
 Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions are
 matched to its sample publisher and ``wait_for_estimate_subscribers`` subscriptions to the
 estimate topic exist (the orchestrator sets them: identifier, monitor, recorder), then
@@ -65,15 +71,18 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ebf_identifier import topics
+from ebf_identifier.cdr import read_index
 from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import description_msg
 from ebf_identifier.conversions import new_run_id
-from ebf_identifier.conversions import sample_msg
+from ebf_identifier.conversions import sample_cdr
 from ebf_identifier.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
+from ebf_identifier.core.simulate import SampleQueue
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
+from ebf_identifier.nodes.drain import drain
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
@@ -84,6 +93,9 @@ from ebf_identifier.protocols import TIMEOUT
 from ebf_identifier.protocols import WAIT
 
 MODES = ('realtime', 'fast')
+#: s of each 0.05 s wait tick spent computing samples ahead, and samples computed at a time
+AHEAD_BUDGET = 0.04
+AHEAD_CHUNK = 16
 #: s the end of a run waits for the subscribers to acknowledge the last samples and status
 FLUSH_TIMEOUT = 2.0
 
@@ -126,6 +138,8 @@ class PlantSimulator(Node):
                         'the window', read_only=True), low=0.01)
 
         self.sim = PlantSimulation(self.scenario)
+        #: the samples, computed ahead while the node waits for its subscribers
+        self.samples = SampleQueue(self.sim)
         check_sample_bounds(self.sim.plant.n, self.sim.plant.m, self.scenario.name,
                             f'scenario {self.scenario.name}')
         # realistic sensors (scenario sensors.*): the published copy only, seeded
@@ -161,9 +175,9 @@ class PlantSimulator(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
         self._t_start = None
         self._tick = None
+        self._estimates = None
         if fast:
-            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
-                                     self.on_estimate, qos.STREAM)
+            self._subscribe_estimates()
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
         self.get_logger().info(
@@ -194,25 +208,34 @@ class PlantSimulator(Node):
 
     def _publish_next(self) -> bool:
         """Publish the pending sample and compute the one after; False at the end."""
+        last = self._next.index >= self.sim.samples_total - 1
         measured = self.sensors.measure(self._next, self.sim.plant.x_ref, self.sim.plant.u_ref,
-                                        self._sensor_rng,
-                                        keep=self._next.index == 0 or self.sim.finished)
+                                        self._sensor_rng, keep=self._next.index == 0 or last)
         if measured is None:
             self.dropped += 1                  # a dropped sample (sensors.drop_rate)
         else:
-            self.pub_sample.publish(sample_msg(measured, self.scenario.name, self.run_id))
+            # its CDR bytes, written from the arrays (no Python message; raw publishing)
+            self.pub_sample.publish(sample_cdr(measured, self.scenario.name, self.run_id))
             self.flow.sent(self._next.index)
             self.published += 1
-        if self.sim.finished:
+        if last:
             self._next = None
             return False
         try:
-            self._next = self.sim.advance()
+            self._next = self.samples.take()
         except PlantLeftEnvelope as exc:
             self._next = None
             self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
             return False
         return True
+
+    def _compute_ahead(self):
+        """While waiting: compute samples ahead for most of a wait tick (the plant's
+        integration was about half of this node's work per sample in fast mode)."""
+        until = self._now() + AHEAD_BUDGET
+        while not self.samples.exhausted and self._now() < until:
+            if not self.samples.fill(AHEAD_CHUNK):
+                break
 
     # ------------------------------------------------------------------ callbacks
     def on_wait(self):
@@ -223,6 +246,7 @@ class PlantSimulator(Node):
             f'on {topics.SAMPLE}': self.pub_sample.get_subscription_count(),
             f'on {topics.ESTIMATE}': self.count_subscribers(topics.relative(topics.ESTIMATE))})
         if state == WAIT:
+            self._compute_ahead()
             return
         self._wait_timer.cancel()
         if state == TIMEOUT:
@@ -230,18 +254,19 @@ class PlantSimulator(Node):
                          f'no subscribers after {self.wait_timeout} s: {self.gate.reason}')
             return
         try:
-            self._next = self.sim.current()
+            self._next = self.samples.take()
         except PlantLeftEnvelope as exc:
             self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
             return
         self._status(RunStatus.RUNNING)
+        self.get_logger().info(f'subscribers there: running ({len(self.samples) + 1} samples '
+                               'computed while waiting)')
         self._t_start = self._now()
         self.watch.start(self._t_start)
         if self.mode == 'realtime':
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
-            self.create_subscription(IdentifierEstimate, topics.relative(topics.ESTIMATE),
-                                     self.on_estimate, qos.STREAM)
+            self._subscribe_estimates()
             self._tick = self.create_timer(self.scenario.dt, self.on_tick, clock=self._steady)
             self._watchdog = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
             self.on_tick()
@@ -269,19 +294,38 @@ class PlantSimulator(Node):
                          f'program finished: {self.published} samples published and '
                          f'acknowledged')
 
-    def on_estimate(self, msg):
-        """An estimate acknowledges its sample (fast mode) and is kept for a restart."""
+    def _subscribe_estimates(self):
+        """The estimates, raw: of each only its index is read (:func:`on_estimate`)."""
+        self._estimates = self.create_subscription(
+            IdentifierEstimate, topics.relative(topics.ESTIMATE), self._on_estimates, qos.STREAM,
+            raw=True)
+
+    def _on_estimates(self, data: bytes):
+        """One wakeup: this estimate and every other one already received (one wait-set
+        rebuild of the executor for a burst, as the identifier's sample reader)."""
+        self.on_estimate(data)
+        drain(self._estimates, self.on_estimate, qos.STREAM_DEPTH)
+
+    def on_estimate(self, data: bytes):
+        """An estimate (its serialized bytes) acknowledges its sample (fast mode) and is
+        kept for a restart. Only its index is read: the node needs no more of it, and
+        converting ~15 arrays into a message cost more than the rest of its work."""
+        index = read_index(data)
+        if index is None:
+            self.get_logger().warning(f'ignored an estimate of {len(data)} bytes that does not '
+                                      'decode', throttle_duration_sec=1.0)
+            return
         rogue = self.flow.rogue
-        if not self.flow.ack(msg.index):
+        if not self.flow.ack(index):
             if self.flow.rogue > rogue:
                 self.get_logger().warning(
-                    f'ignored an estimate of sample {msg.index}, which this node did not send '
+                    f'ignored an estimate of sample {index}, which this node did not send '
                     f'(last sent {self.flow.last_sent}; {self.flow.rogue} such in all)',
                     throttle_duration_sec=1.0)
             return
-        self._last_estimate = msg
+        self._last_estimate = data
         if self.watch.ack(self._now()):
-            self.get_logger().info(f'estimates again (sample {msg.index}); '
+            self.get_logger().info(f'estimates again (sample {index}); '
                                    f'{self.trickled} samples trickled out meanwhile')
         if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
             self._pump()
