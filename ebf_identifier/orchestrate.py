@@ -52,7 +52,7 @@ from ebf_identifier.live_view import LiveView
 from ebf_identifier.live_view import monitor_snapshot
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
-from ebf_identifier.nodes.drain import drain
+from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
 from ebf_identifier import roles
@@ -211,7 +211,7 @@ class _Monitor(GraphNode):
 
     Samples and estimates come raw (their bytes, :class:`RawMessages`; only the index is
     read, :func:`~ebf_identifier.cdr.read_index`), each wakeup taking every one received
-    (:func:`~ebf_identifier.nodes.drain.drain`).
+    (:func:`~ebf_identifier.nodes.drain.subscribe`).
     """
 
     def __init__(self, domain_id: int):
@@ -232,19 +232,11 @@ class _Monitor(GraphNode):
         self.diagnostics: dict[str, object] = {}     # latest status by name, for the view
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
                                       qos.DIAGNOSTICS)
-        self._sample_sub = self.node.create_subscription(
-            PlantSample, topics.SAMPLE, self._on_samples, qos.STREAM_DEEP, raw=True)
-        self._estimate_sub = self.node.create_subscription(
-            IdentifierEstimate, topics.ESTIMATE, self._on_estimates, qos.STREAM_DEEP, raw=True)
+        subscribe(self.node, PlantSample, topics.SAMPLE, self._on_sample, qos.STREAM_DEEP,
+                  _DRAIN_MAX, raw=True)
+        subscribe(self.node, IdentifierEstimate, topics.ESTIMATE, self._on_estimate,
+                  qos.STREAM_DEEP, _DRAIN_MAX, raw=True)
         self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
-
-    def _on_samples(self, data):
-        self._on_sample(data)
-        drain(self._sample_sub, self._on_sample, _DRAIN_MAX)
-
-    def _on_estimates(self, data):
-        self._on_estimate(data)
-        drain(self._estimate_sub, self._on_estimate, _DRAIN_MAX)
 
     def _on_sample(self, data):
         index = read_index(data)

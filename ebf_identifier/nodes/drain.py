@@ -5,11 +5,11 @@ in fast mode, with hundreds of messages a second on each stream, that rebuild co
 than what most callbacks do (bench/profile_graph.py). A callback that drains its reader --
 ``take_message`` on the subscription's handle, as the executor takes the first one -- lets
 one wakeup serve a burst; after at most ``limit`` messages the executor runs timers and the
-other subscriptions again. The identifier's sample reader
-(:mod:`~ebf_identifier.nodes.sample_reader`) does the same with its pre-check.
+other subscriptions again. :func:`subscribe` creates such a subscription (the identifier's
+sample reader, the plant simulator's estimates, the recorder, the orchestrator's monitor).
 """
 
-__all__ = ['drain']
+__all__ = ['drain', 'subscribe']
 
 
 def drain(subscription, on_message, limit: int, with_info: bool = False) -> int:
@@ -30,3 +30,26 @@ def drain(subscription, on_message, limit: int, with_info: bool = False) -> int:
         else:
             on_message(taken[0])
     return limit
+
+
+def subscribe(node, msg_type, topic: str, on_message, qos_profile, limit: int, *,
+              raw: bool = False, with_info: bool = False):
+    """``node.create_subscription`` whose callback hands ``on_message`` the message the
+    executor took, then every other one the reader already holds: at most ``limit`` in one
+    wakeup (:func:`drain`).
+
+    :param on_message: ``(msg)``, or ``(msg, info)`` with ``with_info``.
+    :return: the subscription.
+    """
+    subscription = None
+    # rclpy passes the message info to a callback of two parameters only
+    if with_info:
+        def callback(msg, info) -> None:
+            on_message(msg, info)
+            drain(subscription, on_message, limit - 1, with_info=True)
+    else:
+        def callback(msg) -> None:
+            on_message(msg)
+            drain(subscription, on_message, limit - 1)
+    subscription = node.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
+    return subscription

@@ -82,7 +82,7 @@ from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import SampleQueue
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
-from ebf_identifier.nodes.drain import drain
+from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
@@ -296,15 +296,10 @@ class PlantSimulator(Node):
 
     def _subscribe_estimates(self):
         """The estimates, raw: of each only its index is read (:func:`on_estimate`)."""
-        self._estimates = self.create_subscription(
-            IdentifierEstimate, topics.relative(topics.ESTIMATE), self._on_estimates, qos.STREAM,
-            raw=True)
-
-    def _on_estimates(self, data: bytes):
-        """One wakeup: this estimate and every other one already received (one wait-set
-        rebuild of the executor for a burst, as the identifier's sample reader)."""
-        self.on_estimate(data)
-        drain(self._estimates, self.on_estimate, qos.STREAM_DEPTH)
+        # one wakeup takes every estimate already received (one wait-set rebuild of the
+        # executor for a burst, as the identifier's sample reader)
+        self._estimates = subscribe(self, IdentifierEstimate, topics.relative(topics.ESTIMATE),
+                                    self.on_estimate, qos.STREAM, qos.STREAM_DEPTH, raw=True)
 
     def on_estimate(self, data: bytes):
         """An estimate (its serialized bytes) acknowledges its sample (fast mode) and is

@@ -60,7 +60,7 @@ from ebf_identifier.bag import offered_profile
 from ebf_identifier.bag import type_hash as installed_type_hash
 from ebf_identifier.errors import UserError
 from ebf_identifier.nodes import lifecycle
-from ebf_identifier.nodes.drain import drain
+from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
@@ -230,14 +230,10 @@ class Recorder(Node):
         def one(data: bytes, info: dict) -> None:
             self._on_message(topic, type_name, cls, data, info)
 
-        def callback(data: bytes, info: dict) -> None:
-            # this message and every other one already received: one executor wakeup for
-            # a burst (ebf_identifier.nodes.drain)
-            one(data, info)
-            drain(self._subscriptions_by_topic[topic], one, DRAIN_MAX, with_info=True)
-
-        self._subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, qos_profile(*policies, RECORD_DEPTH), raw=True)
+        # each wakeup takes every message already received (ebf_identifier.nodes.drain)
+        self._subscriptions_by_topic[topic] = subscribe(
+            self, cls, topic, one, qos_profile(*policies, RECORD_DEPTH), DRAIN_MAX, raw=True,
+            with_info=True)
 
     def _add_to_bag(self, topic: str, type_name: str, infos: list) -> None:
         """Add ``topic`` to the bag with its publishers' offers, which stay as they are then."""

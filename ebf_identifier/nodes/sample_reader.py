@@ -13,10 +13,10 @@ conversion of the bytes into a Python message (measured with cProfile in the nod
 - a sample that passes is deserialized (``rclpy.serialization.deserialize_message``, the
   conversion rclpy does for a typed subscription) and handed to the node's usual callback, so
   good samples take exactly the path they took before (bit-identical estimates);
-- each wakeup drains the reader: after the sample the executor took, it takes up to
-  :data:`DRAIN_MAX` more (``take_message`` on the subscription's handle, as the executor
-  does), so one wait-set rebuild serves a burst; then the executor runs timers and the other
-  subscriptions again.
+- each wakeup drains the reader: after the sample the executor took, it takes the others
+  the reader holds, :data:`DRAIN_MAX` in all (:func:`~ebf_identifier.nodes.drain.subscribe`:
+  ``take_message`` on the subscription's handle, as the executor does), so one wait-set
+  rebuild serves a burst; then the executor runs timers and the other subscriptions again.
 
 - the reader's history is :data:`READER_DEPTH` deep (the writers' 1000, four times): what
   a flood of 5 kHz fills while the node gets no CPU for 0.8 s, where 1000 (0.2 s) lost good
@@ -36,6 +36,7 @@ from ebf_identifier import topics
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.cdr_check import precheck
 from ebf_identifier.nodes import qos
+from ebf_identifier.nodes.drain import subscribe
 
 __all__ = ['DRAIN_MAX', 'READER_DEPTH', 'SampleReader']
 
@@ -58,18 +59,8 @@ class SampleReader:
 
     def __init__(self, node, on_sample, on_rejected, expect):
         self._on_sample, self._on_rejected, self._expect = on_sample, on_rejected, expect
-        self.subscription = node.create_subscription(
-            PlantSample, topics.relative(topics.SAMPLE), self._on_raw, _READER, raw=True)
-
-    def _on_raw(self, data: bytes, info: dict) -> None:
-        self._one(data, info)
-        handle = self.subscription.handle
-        for _ in range(DRAIN_MAX - 1):
-            with handle:
-                taken = handle.take_message(PlantSample, True)
-            if taken is None:
-                return
-            self._one(*taken)
+        self.subscription = subscribe(node, PlantSample, topics.relative(topics.SAMPLE),
+                                      self._one, _READER, DRAIN_MAX, raw=True, with_info=True)
 
     def _one(self, data: bytes, info: dict) -> None:
         n, m, current_run = self._expect()
