@@ -13,6 +13,7 @@ The estimate conversions iterate the record's field metadata
 """
 
 import array
+import functools
 import os
 
 from builtin_interfaces.msg import Time
@@ -112,19 +113,14 @@ def sample_msg(sample, frame_id: str, run_id: int = 0) -> PlantSample:
     return msg
 
 
-#: CDR templates (ebf_identifier.cdr) by (type, strings, lengths): a run has one or two
-_TEMPLATES: dict = {}
 _SAMPLE_ARRAYS = ('x', 'u', 'x_abs', 'u_abs')
 
 
+@functools.lru_cache(maxsize=64)
 def _template(msg_class, strings: tuple, counts: tuple) -> Template:
-    key = (msg_class, strings, counts)
-    template = _TEMPLATES.get(key)
-    if template is None:
-        if len(_TEMPLATES) >= 64:
-            _TEMPLATES.clear()
-        template = _TEMPLATES[key] = Template(msg_class, dict(strings), dict(counts))
-    return template
+    """The CDR template (ebf_identifier.cdr) of a type, strings and lengths: a run has one
+    or two."""
+    return Template(msg_class, dict(strings), dict(counts))
 
 
 def sample_cdr(sample, frame_id: str, run_id: int = 0) -> bytes:
@@ -201,13 +197,7 @@ def estimate_cdr(est: Estimate, frame_id: str) -> bytes:
     :raises ValueError: an array whose size disagrees with n, m (from H's shape).
     """
     n, m = est.n, est.m
-    key = (frame_id, est.method, n, m)
-    writer = _ESTIMATE_WRITERS.get(key)
-    if writer is None:
-        if len(_ESTIMATE_WRITERS) >= 64:
-            _ESTIMATE_WRITERS.clear()
-        writer = _ESTIMATE_WRITERS[key] = _estimate_writer(frame_id, est.method, n, m)
-    template, scalars, arrays = writer
+    template, scalars, arrays = _estimate_writer(frame_id, est.method, n, m)
     t_ns = int(est.t_ns)
     stamp = {'header.stamp.sec': t_ns // NS_PER_S, 'header.stamp.nanosec': t_ns % NS_PER_S,
              'n': n, 'm': m}
@@ -216,12 +206,10 @@ def estimate_cdr(est: Estimate, frame_id: str) -> bytes:
                          [getattr(est, name) for name in arrays])
 
 
-#: (frame_id, method, n, m) -> (template, its scalars: (stamp key, None) or (record name,
-#: dtype), its arrays: record names)
-_ESTIMATE_WRITERS: dict = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _estimate_writer(frame_id: str, method: str, n: int, m: int) -> tuple:
+    """``(template, its scalars: (stamp key, None) or (record name, dtype), its arrays:
+    record names)`` of the estimates of one layout."""
     counts = {s.msg: int(np.prod(s.dims(n, m))) for s in FIELDS if s.shape != 'scalar'}
     template = Template(IdentifierEstimate, {'header.frame_id': frame_id, 'method': method},
                         counts)
