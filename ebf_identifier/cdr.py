@@ -21,13 +21,16 @@ uint32 count, then the elements (no alignment for an empty one). Nested messages
 stamps) are their fields in order. Supported: the fields these messages have -- integers,
 float64, strings, sequences of float64 (bounded or not) and nested messages of those.
 
-:func:`read_index` reads the ``index`` of a serialized sample or estimate (after the
-header) in place: what the plant simulator needs of an estimate to acknowledge its sample.
+:func:`read_index` (:func:`ebf_identifier.core.cdr_check.read_index`, re-exported) reads the
+``index`` of a serialized sample or estimate (after the header) in place: what the plant
+simulator needs of an estimate to acknowledge its sample.
 """
 
 import struct
 
 import numpy as np
+
+from ebf_identifier.core.cdr_check import read_index
 
 __all__ = ['Template', 'fields_of', 'read_index']
 
@@ -155,17 +158,3 @@ class Template:
         dotted name."""
         return self.pack([values[name] for name in self.scalar_names],
                          [values[name] for name in self.array_names])
-
-
-def read_index(data) -> int | None:
-    """The ``uint64 index`` that follows the header (stamp, frame_id) of a serialized
-    ``PlantSample`` or ``IdentifierEstimate``; None for bytes too short or not classic CDR."""
-    buf = memoryview(data).cast('B')
-    if len(buf) < _BODY + 12 or bytes(buf[:2]) not in (b'\x00\x01', b'\x00\x00'):
-        return None
-    order = '<' if buf[1] == 1 else '>'
-    length = struct.unpack_from(order + 'I', buf, _BODY + 8)[0]
-    pos = _BODY + ((12 + length + 7) & ~7)
-    if pos + 8 > len(buf):
-        return None
-    return struct.unpack_from(order + 'Q', buf, pos)[0]

@@ -34,7 +34,7 @@ import numpy as np
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
 
-__all__ = ['SampleBytes', 'parse', 'precheck', 'serialize']
+__all__ = ['SampleBytes', 'parse', 'precheck', 'read_index', 'serialize']
 
 #: Encapsulation identifiers (the first two bytes) of classic CDR, by byte order.
 _ENCAPSULATION = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -66,6 +66,37 @@ def _undecodable(size: int, what: str) -> SampleRejected:
                           f'({what})')
 
 
+def _head(buf, order: str) -> tuple:
+    """``(sec, nanosec, index, end of index)`` of the header and index that begin a
+    serialized ``PlantSample`` or ``IdentifierEstimate`` (offsets from the body's start).
+
+    :raises SampleRejected: ``'shape'``, bytes too short for them.
+    """
+    size = len(buf)
+    end = size - _HEADER
+    if end < 12:
+        raise _undecodable(size, 'header past the end')
+    sec, nanosec, length = _STAMP[order].unpack_from(buf, _HEADER)
+    pos = (12 + length + 7) & ~7
+    if pos + 8 > end:
+        raise _undecodable(size, 'index past the end')
+    return sec, nanosec, _U64[order].unpack_from(buf, _HEADER + pos)[0], pos + 8
+
+
+def read_index(data) -> int | None:
+    """The ``uint64 index`` that follows the header (stamp, frame_id) of a serialized
+    ``PlantSample`` or ``IdentifierEstimate``, read in place; None for bytes too short or
+    not classic CDR."""
+    buf = memoryview(data).cast('B')
+    order = _ENCAPSULATION.get(bytes(buf[:2])) if len(buf) >= _HEADER else None
+    if order is None:
+        return None
+    try:
+        return _head(buf, order)[2]
+    except SampleRejected:
+        return None
+
+
 def _layout(data):
     """``(buf, order, index, t_ns, run_id, [(offset, count)] * 4)`` of serialized sample
     ``data``, offsets into ``buf``; None for another encapsulation (see :func:`parse`)."""
@@ -78,14 +109,7 @@ def _layout(data):
         return None
     end = size - _HEADER
     u32 = _U32[order]
-    if end < 12:
-        raise _undecodable(size, 'header past the end')
-    sec, nanosec, length = _STAMP[order].unpack_from(buf, _HEADER)
-    pos = (12 + length + 7) & ~7
-    if pos + 8 > end:
-        raise _undecodable(size, 'index past the end')
-    index = _U64[order].unpack_from(buf, _HEADER + pos)[0]
-    pos += 8
+    sec, nanosec, index, pos = _head(buf, order)
     fields = []
     for name in _ARRAYS:
         pos = (pos + 3) & ~3
