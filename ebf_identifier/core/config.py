@@ -405,8 +405,15 @@ class IdentifierConfig:
         # as bisect_right's insertion point (minus one); in C calls, for the ~9 schedules of
         # Table 2 several times cheaper than a Python loop over them
         mags = list(map(abs, x.tolist() + u.tolist()))
-        bands = tuple(map(bisect.bisect_right, self._lowers, map(mags.__getitem__,
-                                                                  self._signals)))
+        return self.gains_in_bands(tuple(map(bisect.bisect_right, self._lowers,
+                                             map(mags.__getitem__, self._signals))))
+
+    def gains_in_bands(self, bands: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """Gamma and Lambda in force where each schedule's magnitude has ``bands``, its
+        ``bisect_right`` insertion point into the schedule's lower bounds (what :meth:`gains`
+        computes; the compiled update finds them in a kernel)."""
+        if not self._table:
+            return self.gamma_base, self.lambda_base
         cached = self._gain_cache.get(bands)
         if cached is not None:
             return cached

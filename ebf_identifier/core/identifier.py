@@ -475,8 +475,9 @@ class Identifier:
         kernel call (``sample``) also makes the divergence guard's test and the estimate's
         outputs of the state as it is now (kept in ``_fused`` for :meth:`_guard` and
         :meth:`_outputs`, which recompute them if the guard replaced the state), and finds
-        the schedules' bands, by which the configuration's gains are looked up (1 us instead
-        of 2.6 for Table 2's nine)."""
+        the schedules' bands, by which the configuration looks its gains up
+        (:meth:`~.config.IdentifierConfig.gains_in_bands`; 1 us instead of 2.6 for Table 2's
+        nine)."""
         cfg = self.config
         if self.kernels is None:
             return cfg.gains(x, u)
@@ -484,8 +485,8 @@ class Identifier:
         if key is None or key[0] is not cfg:
             rows, bands = schedule_tables(cfg)
             key = self._band_key = (cfg, rows, bands, np.empty(self._n + self._m),
-                                    np.empty(len(rows), dtype=np.int64), {})
-        _, rows, bands, xu, points, cache = key
+                                    np.empty(len(rows), dtype=np.int64))
+        _, rows, bands, xu, points = key
         xu[:self._n] = x
         xu[self._n:] = u
         s = self._s
@@ -493,15 +494,7 @@ class Identifier:
         lyapunov, inside = self.kernels.sample(s, xu, self._peak, cfg.error_floor, cfg.P,
                                                rows, bands, cfg.bound, points, out)
         self._fused = (s, out, lyapunov, inside)
-        if not cfg.schedules:
-            return cfg.gains(x, u)
-        bands_key = points.tobytes()
-        found = cache.get(bands_key)
-        if found is None:
-            if len(cache) >= 256:
-                cache.clear()
-            found = cache[bands_key] = cfg.gains(x, u)
-        return found
+        return cfg.gains_in_bands(tuple(points.tolist()))
 
     def _packed_gains(self, gamma, lam) -> np.ndarray:
         """``[Gamma | Lambda]`` for the kernels, kept while the same arrays come back (the
