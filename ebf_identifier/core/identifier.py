@@ -92,6 +92,7 @@ from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.estimate import percent_error
+from ebf_identifier.core.identifiability import Identifiability
 from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.compiled import kernels
@@ -206,9 +207,11 @@ class Identifier:
         self._checkpoints: list[tuple[np.ndarray, np.ndarray]] = []
         self._checkpoint_index = -1
         #: the identifiability monitor (:mod:`.identifiability`; None: off), its last report
+        #: (:attr:`identifiability`), the ``(index, t_ns)`` of a report due and not made yet,
         #: and the keep masks of the elements it freezes (None: none frozen)
         self.monitor = self._make_monitor(config)
-        self.identifiability = None
+        self._identifiability = None
+        self._report_due = None
         self._frozen = None
         self._no_frozen = (np.zeros((n, n)), np.zeros((n, m)))
         for a in self._no_frozen:
@@ -339,6 +342,8 @@ class Identifier:
     # ------------------------------------------------------------------ samples
     def _advance(self, index, t_ns, x, u) -> Estimate:
         """Take one checked sample: integrate from the previous one, then evaluate outputs."""
+        if self._report_due is not None:    # of the window as it was at the previous sample
+            self._make_report()
         if self._s is None:
             s = np.empty(self._sl.stop)
             s[self._sy] = x
@@ -391,12 +396,34 @@ class Identifier:
         return None if mon is None or not mon.enabled else Monitor(
             mon, config.n, config.m, config.varying())
 
+    @property
+    def identifiability(self) -> Identifiability | None:
+        """The monitor's last report (None: none yet, or no monitor).
+
+        A report falls due at a sample (at the monitor's rate) and is made when it is first
+        looked at, or at the next sample at the latest: the same report of the same window
+        either way. So a node can publish the sample's estimate before it pays for the
+        report's eigen-decompositions (0.4 to 0.7 ms on a cold cache, twice a second), which
+        would otherwise lie on the path of one sample in fifty. A monitor that freezes
+        unexcited elements reports at once: its masks act on this sample's estimate.
+        """
+        if self._report_due is not None:
+            self._make_report()
+        return self._identifiability
+
+    def _make_report(self) -> None:
+        index, t_ns = self._report_due
+        self._report_due = None
+        self._identifiability = self.monitor.report(index, t_ns)
+        self._frozen = self.monitor.keep_masks(self._identifiability)
+
     def _watch(self, index, t_ns, x, u) -> None:
         """Feed the monitor; at its rate, its report (and the elements it freezes)."""
         self.monitor.add(t_ns, x, u)
         if self.monitor.due(t_ns):
-            self.identifiability = self.monitor.report(index, t_ns)
-            self._frozen = self.monitor.keep_masks(self.identifiability)
+            self._report_due = (index, t_ns)
+            if self.monitor.config.freeze_unexcited:
+                self._make_report()
 
     def _restart_at(self, x) -> None:
         """Start the integration again at sample state ``x``: y, x_linear = x; G, H kept."""

@@ -156,3 +156,36 @@ def test_bad_monitor_settings_name_the_field(kw, match):
 def test_monitor_floor_length_is_checked():
     with pytest.raises(ValueError, match='monitor.floor'):
         Monitor(MonitorConfig(floor=(1.0, 2.0)), 2, 1, ['g21'])
+
+
+def test_a_due_report_is_made_when_looked_at_and_is_the_report_of_its_own_sample():
+    """The identifier defers a due report (no freezing) until it is looked at, or the next
+    sample: a node publishes the estimate first. Looking at every sample, at some, or never
+    gives the same reports, each of the window at its own sample (monitor_reports)."""
+    sc = load_scenario('config/spring_stiffness_input_step.yaml').with_parameters(
+        **{'simulation.duration': 3.0})
+    s = simulate_plant(sc)
+    mon = sc.identifier.monitor
+    expected = {r.index: r for r in monitor_reports(mon, sc.identifier.varying(), s['t_ns'],
+                                                    s['x'], s['u'])}
+    assert len(expected) > 3 and not mon.freeze_unexcited
+    for look_every in (1, 7, None):
+        ident = sc.make_identifier()
+        made = []
+        report = ident.monitor.report
+        ident.monitor.report = lambda index, t_ns: made.append(index) or report(index, t_ns)
+        seen = {}
+        for k in range(len(s['index'])):
+            before = len(made)
+            ident.update(int(s['t_ns'][k]), s['x'][k], s['u'][k], index=k)
+            if k in expected:
+                assert len(made) == before      # not made inside update
+            if look_every and k % look_every == 0 and ident.identifiability is not None:
+                seen[ident.identifiability.index] = ident.identifiability
+        final = ident.identifiability
+        seen[final.index] = final
+        assert made == sorted(expected)         # every due report made once, in order
+        for index, r in seen.items():
+            want = expected[index]
+            assert r.t_ns == want.t_ns and np.array_equal(r.status, want.status)
+            assert np.array_equal(r.excitation, want.excitation)
