@@ -25,8 +25,19 @@ bytes), then the body, whose alignment is counted from its own start: a primitiv
 
 Bytes after ``run_id`` are allowed (the serializer may pad). Another encapsulation (e.g.
 XCDR2) is left to the full path (:func:`precheck` returns without a verdict).
+
+:func:`read_sample` goes one step further for the identifier's good samples: the same checks,
+then the fields themselves, as deserializing the bytes would give them, so that a good sample
+is decoded once, not three times (pre-check, ``deserialize_message``, conversion to arrays).
+In realtime every sample meets a cold cache (the process slept 10 ms, and other work took
+the core), and there the three cost about 350 us a sample against about 150 for one
+(docs/graph_performance.md). It decodes only what it is sure of, and leaves the rest to the
+full path: a ``frame_id`` that is empty, not NUL-terminated, holds a NUL, is longer than
+``SampleHeader.MAX_FRAME_ID`` or is not UTF-8 (where Fast CDR's bounds and rclpy's decoding
+decide).
 """
 
+import functools
 import struct
 
 import numpy as np
@@ -34,7 +45,8 @@ import numpy as np
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
 
-__all__ = ['SampleBytes', 'parse', 'precheck', 'read_index', 'serialize']
+__all__ = ['MAX_FRAME_ID', 'SampleBytes', 'parse', 'precheck', 'read_index', 'read_sample',
+           'serialize']
 
 #: Encapsulation identifiers (the first two bytes) of classic CDR, by byte order.
 _ENCAPSULATION = {b'\x00\x01': '<', b'\x00\x00': '>'}
@@ -43,6 +55,8 @@ _ARRAYS = ('x', 'u', 'x_abs', 'u_abs')
 _STAMP = {o: struct.Struct(o + 'iII') for o in _ENCAPSULATION.values()}
 _U32 = {o: struct.Struct(o + 'I') for o in _ENCAPSULATION.values()}
 _U64 = {o: struct.Struct(o + 'Q') for o in _ENCAPSULATION.values()}
+#: Bytes of a ``frame_id`` at most (``SampleHeader.MAX_FRAME_ID``, ``string<=255``).
+MAX_FRAME_ID = 255
 
 
 class SampleBytes:
@@ -52,13 +66,15 @@ class SampleBytes:
     :ivar t_ns: the stamp, ns.
     :ivar run_id: the run id (0: unspecified).
     :ivar x, u, x_abs, u_abs: float64 arrays, shapes ``(len,)``, read-only views of the bytes.
+    :ivar frame_id: ``header.frame_id`` (the scenario's name; None: not decoded, :func:`parse`).
     """
 
-    __slots__ = ('index', 't_ns', 'run_id', 'x', 'u', 'x_abs', 'u_abs')
+    __slots__ = ('index', 't_ns', 'run_id', 'x', 'u', 'x_abs', 'u_abs', 'frame_id')
 
-    def __init__(self, index, t_ns, run_id, x, u, x_abs, u_abs):
+    def __init__(self, index, t_ns, run_id, x, u, x_abs, u_abs, frame_id=None):
         self.index, self.t_ns, self.run_id = index, t_ns, run_id
         self.x, self.u, self.x_abs, self.u_abs = x, u, x_abs, u_abs
+        self.frame_id = frame_id
 
 
 def _undecodable(size: int, what: str) -> SampleRejected:
@@ -163,6 +179,76 @@ def precheck(data, n: int, m: int, current_run: int = 0) -> None:
         buf, order, index, _, run_id, (x, u, x_abs, u_abs) = layout
         check_early(index, _view(buf, order, x), _view(buf, order, u), n, m, run_id=run_id,
                     current_run=current_run, x_abs_len=x_abs[1], u_abs_len=u_abs[1])
+
+
+@functools.lru_cache(maxsize=64)
+def _plan(order: str, length: int, n: int, m: int):
+    """Where every field of a sample lies whose ``frame_id`` takes ``length`` bytes (with
+    its NUL) and whose x, u, x_abs, u_abs have lengths n, m, n, m: ``(struct of the stamp,
+    length, index, the four counts and run_id; offsets of the four arrays; bytes needed)``.
+    The counts read at these places are what :func:`_layout` would read there, so when they
+    are n, m, n, m this is its layout."""
+    fields = [(0, 'i'), (4, 'I'), (8, 'I')]
+    pos = (12 + length + 7) & ~7
+    fields.append((pos, 'Q'))
+    pos += 8
+    arrays = []
+    for count in (n, m, n, m):
+        pos = (pos + 3) & ~3
+        fields.append((pos, 'I'))
+        pos += 4
+        if count:
+            pos = (pos + 7) & ~7
+        arrays.append((_HEADER + pos, count))
+        pos += 8 * count
+    pos = (pos + 7) & ~7
+    fields.append((pos, 'Q'))
+    fmt, at = order, 0
+    for offset, code in fields:
+        fmt += f'{offset - at}x{code}' if offset > at else code
+        at = offset + struct.calcsize('<' + code)
+    return struct.Struct(fmt), tuple(arrays), _HEADER + pos + 8
+
+
+def read_sample(data, n: int, m: int, current_run: int = 0) -> SampleBytes | None:
+    """Serialized sample ``data`` checked as :func:`precheck` checks it, and decoded: the
+    fields deserializing it would give (``frame_id`` included), the arrays views of the
+    bytes. None: the fast path does not decode these bytes (another encapsulation, or a
+    ``frame_id`` it leaves to the full path: see the module); deserialize them.
+
+    :raises SampleRejected: as :func:`precheck`.
+    """
+    buf = memoryview(data).cast('B')
+    size = len(buf)
+    order = _ENCAPSULATION.get(bytes(buf[:2])) if size >= _HEADER + 12 else None
+    if order is None:
+        precheck(data, n, m, current_run)
+        return None
+    length = _U32[order].unpack_from(buf, _HEADER + 8)[0]
+    plan = _plan(order, length, n, m) if length <= MAX_FRAME_ID + 1 else None
+    if plan is None or size < plan[2]:
+        precheck(data, n, m, current_run)
+        return None
+    sec, nanosec, _, index, cx, cu, cxa, cua, run_id = plan[0].unpack_from(buf, _HEADER)
+    if (cx, cu, cxa, cua) != (n, m, n, m):
+        precheck(data, n, m, current_run)    # the lengths it has: the rejection that says so
+        return None
+    fx, fu, fxa, fua = plan[1]
+    x = np.frombuffer(buf, dtype=order + 'f8', count=n, offset=fx[0])
+    u = np.frombuffer(buf, dtype=order + 'f8', count=m, offset=fu[0])
+    check_early(index, x, u, n, m, run_id=run_id, current_run=current_run,
+                x_abs_len=cxa, u_abs_len=cua)
+    name = bytes(buf[_HEADER + 12:_HEADER + 12 + length])
+    if not name or name[-1] != 0 or 0 in name[:-1]:
+        return None
+    try:
+        frame_id = name[:-1].decode()
+    except UnicodeDecodeError:
+        return None
+    return SampleBytes(index, sec * 1_000_000_000 + nanosec, run_id, x, u,
+                       np.frombuffer(buf, dtype=order + 'f8', count=n, offset=fxa[0]),
+                       np.frombuffer(buf, dtype=order + 'f8', count=m, offset=fua[0]),
+                       frame_id)
 
 
 def serialize(index: int, t_ns: int, frame_id: str, x, u, x_abs=None, u_abs=None,

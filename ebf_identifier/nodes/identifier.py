@@ -85,7 +85,6 @@ from diagnostic_msgs.msg import KeyValue
 from ebf_identifier_msgs.msg import Identifiability
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
-from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
@@ -99,8 +98,8 @@ from ebf_identifier.conversions import check_sample_bounds
 from ebf_identifier.conversions import estimate_from_msg
 from ebf_identifier.conversions import estimate_cdr
 from ebf_identifier.conversions import identifiability_msg
-from ebf_identifier.conversions import sample_from_msg
 from ebf_identifier.core.admission import check_early
+from ebf_identifier.core.cdr_check import SampleBytes
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
@@ -230,9 +229,9 @@ class IdentifierNode(Node):
         return self.scenario.make_identifier(
             self._core_config(config or self.scenario.identifier), self.samples_total)
 
-    def _on_sample_info(self, msg: PlantSample, info) -> None:
+    def _on_sample_info(self, sample: SampleBytes, info) -> None:
         # two arguments: rclpy then passes the message info (source/receive timestamps)
-        self.on_sample(msg, info)
+        self.on_sample(sample, info)
 
     def _expected(self) -> tuple[int, int, int]:
         """What a sample must match now: ``(n, m, run id)`` (for the byte pre-check)."""
@@ -254,14 +253,13 @@ class IdentifierNode(Node):
                 self._lag_sum += lag
                 self._lag_n += 1
 
-    def on_sample(self, msg: PlantSample, info=None):
-        """One sample in, one estimate out (or a counted rejection)."""
+    def on_sample(self, msg: SampleBytes, info=None):
+        """One sample in, one estimate out (or a counted rejection).
+
+        :param msg: the sample, decoded and through the cheap checks of its run, lengths and
+            values by the sample reader (:func:`~ebf_identifier.nodes.sample_reader.decode_sample`).
+        """
         self._received(info)
-        try:
-            self._early_check(msg)
-        except SampleRejected as exc:
-            self._count_rejected(exc)
-            return
         if not self.core.started and not self.join.closed and (
                 len(self.join) or self._joining(msg) or self._description_pending()):
             if self.join.since is None:
@@ -276,20 +274,20 @@ class IdentifierNode(Node):
             return
         self._process(msg)
 
-    def _early_check(self, msg: PlantSample) -> None:
-        """The cheap checks, before a sample is held or converted: run, lengths, finiteness.
+    def _early_check(self, msg: SampleBytes) -> None:
+        """The cheap checks again, for a sample held before the description came: run,
+        lengths, finiteness.
 
         :raises SampleRejected: ``'foreign_run'``, ``'shape'``, ``'non_finite'``.
         """
-        # rclpy gives float64[] as array('d'): a view, no copy
-        check_early(msg.index, np.frombuffer(msg.x), np.frombuffer(msg.u),
-                    self.core.config.n, self.core.config.m, msg.run_id, self.run_id)
+        check_early(msg.index, msg.x, msg.u, self.core.config.n, self.core.config.m,
+                    msg.run_id, self.run_id, msg.x_abs.size, msg.u_abs.size)
 
     def _count_rejected(self, exc: SampleRejected) -> None:
         self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1
         self.last_problem = str(exc)
 
-    def _joining(self, first: PlantSample) -> bool:
+    def _joining(self, first: SampleBytes) -> bool:
         """Whether a first sample ``first`` means joining a run that is going on."""
         return self.resume_enabled and first.index > 0
 
@@ -298,24 +296,23 @@ class IdentifierNode(Node):
         return (self.plant_dt is None
                 and self.count_publishers(topics.relative(topics.DESCRIPTION)) > 0)
 
-    def _process(self, msg: PlantSample):
+    def _process(self, msg: SampleBytes):
         try:
             if self.run_id and msg.run_id != self.run_id:   # held before the description
                 self._early_check(msg)
-            sample = sample_from_msg(msg, self.core.config.n, self.core.config.m)
-            est = self.core.update(sample.t_ns, sample.x, sample.u, index=sample.index)
+            est = self.core.update(msg.t_ns, msg.x, msg.u, index=msg.index)
         except SampleRejected as exc:
             self._count_rejected(exc)
             return
-        self.last_index = sample.index
+        self.last_index = msg.index
         np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         # its CDR bytes, written from the arrays (no Python message; raw publishing)
-        self.pub_estimate.publish(estimate_cdr(est, msg.header.frame_id))
+        self.pub_estimate.publish(estimate_cdr(est, msg.frame_id))
         self.estimates_out += 1
         report = self.core.identifiability
         if report is not None and report is not self._published_report:
             self._published_report = report
-            self.pub_identifiability.publish(identifiability_msg(report, msg.header.frame_id))
+            self.pub_identifiability.publish(identifiability_msg(report, msg.frame_id))
         if self.core.divergences > self._div_reported:
             now = self._now()
             if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
@@ -554,9 +551,9 @@ def _shape_mismatch(msg: PlantDescription, config) -> str:
             f'this identifier has {config.n}, {config.m}: its samples are rejected')
 
 
-def _sample_bytes(msg: PlantSample) -> int:
-    """Bytes of a sample message's arrays (what the join buffer bounds)."""
-    return 8 * (len(msg.x) + len(msg.u) + len(msg.x_abs) + len(msg.u_abs)) + 64
+def _sample_bytes(msg: SampleBytes) -> int:
+    """Bytes of a sample's arrays (what the join buffer bounds)."""
+    return 8 * (msg.x.size + msg.u.size + msg.x_abs.size + msg.u_abs.size) + 64
 
 
 def main(args=None):

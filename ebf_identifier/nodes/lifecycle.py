@@ -11,6 +11,12 @@
   SIGHUP only set a flag; the ``spin`` handed to the node raises :class:`Stopped` at its next
   call, a point of the node's choosing with a valid context, and the ``finally`` can still
   use ROS.
+- Garbage collection. Once the node is built, every object made so far (modules, the node,
+  its entities, the message classes: some hundred thousand) is frozen out of the collector
+  (``gc.freeze()``), which would otherwise walk them all again in each of its older
+  collections: at 100 Hz these came once every few seconds and held one sample back by 1.5
+  to 2.5 ms (measured in the identifier with ``gc.callbacks``). What the node allocates per
+  sample is freed by reference counting, as before.
 - Errors. A bad ``--ros-args`` or parameter file, a bad scenario (``ConfigError``) or node
   setting (``UserError``, rclpy's parameter exceptions) ends as one line
   ``<prog>: invalid scenario: ...`` / ``<prog>: error: ...`` on stderr and exit code 2, never
@@ -31,6 +37,7 @@ The node class's contract (duck-typed):
   bag); an error there is one line and exit 1.
 """
 
+import gc
 import re
 import signal
 import sys
@@ -119,6 +126,8 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
             raise UserError(f'invalid parameter: {_one_line(exc)}') from None
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
+        gc.collect()
+        gc.freeze()
 
         def spin(timeout: float) -> None:
             if _STOP.is_set():

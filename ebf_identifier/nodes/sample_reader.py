@@ -10,9 +10,14 @@ conversion of the bytes into a Python message (measured with cProfile in the nod
   CDR bytes, and :func:`~ebf_identifier.core.cdr_check.precheck` runs the admission's cheap
   checks (run id, lengths, finiteness) on them in place; a refused sample costs microseconds
   and never becomes a message;
-- a sample that passes is deserialized (``rclpy.serialization.deserialize_message``, the
-  conversion rclpy does for a typed subscription) and handed to the node's usual callback, so
-  good samples take exactly the path they took before (bit-identical estimates);
+- a sample that passes is decoded in the same pass
+  (:func:`~ebf_identifier.core.cdr_check.read_sample`: its fields, views of the bytes), and
+  handed to the node as a :class:`~ebf_identifier.core.cdr_check.SampleBytes`. Bytes the
+  fast path leaves alone (another encapsulation, an unusual ``frame_id``) are deserialized
+  (``rclpy.serialization.deserialize_message``, the conversion rclpy does for a typed
+  subscription) into the same record, so Fast CDR's bounds and rclpy's decoding decide
+  them as before (``tests/unit/test_cdr_check.py`` holds the two paths equal, field by field,
+  on good and mangled bytes);
 - each wakeup drains the reader: after the sample the executor took, it takes the others
   the reader holds, :data:`DRAIN_MAX` in all (:func:`~ebf_identifier.nodes.drain.subscribe`:
   ``take_message`` on the subscription's handle, as the executor does), so one wait-set
@@ -29,16 +34,20 @@ subscription would raise out of the executor).
 """
 
 from ebf_identifier_msgs.msg import PlantSample
+import numpy as np
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
 from ebf_identifier import topics
+from ebf_identifier.conversions import ns_from_stamp
 from ebf_identifier.core.admission import SampleRejected
-from ebf_identifier.core.cdr_check import precheck
+from ebf_identifier.core.admission import check_early
+from ebf_identifier.core.cdr_check import SampleBytes
+from ebf_identifier.core.cdr_check import read_sample
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.drain import subscribe
 
-__all__ = ['DRAIN_MAX', 'READER_DEPTH', 'SampleReader']
+__all__ = ['DRAIN_MAX', 'READER_DEPTH', 'SampleReader', 'decode_sample', 'record_of']
 
 #: Samples taken in one wakeup of the executor at most (then timers and other callbacks run;
 #: 500 samples take a few ms even when they are all good ones).
@@ -49,10 +58,41 @@ _READER = QoSProfile(history=qos.STREAM.history, depth=READER_DEPTH,
                      reliability=qos.STREAM.reliability, durability=qos.STREAM.durability)
 
 
+def record_of(msg: PlantSample) -> SampleBytes:
+    """A ``PlantSample`` message as the record :func:`decode_sample` gives (arrays: views of
+    the message's)."""
+    return SampleBytes(int(msg.index), ns_from_stamp(msg.header.stamp), int(msg.run_id),
+                       np.frombuffer(msg.x), np.frombuffer(msg.u), np.frombuffer(msg.x_abs),
+                       np.frombuffer(msg.u_abs), msg.header.frame_id)
+
+
+def decode_sample(data: bytes, n: int, m: int, current_run: int = 0) -> SampleBytes:
+    """Serialized sample ``data`` checked (run, lengths, finiteness) and decoded: in one pass
+    (:func:`~ebf_identifier.core.cdr_check.read_sample`), or else by Fast CDR and the same
+    checks on the message.
+
+    :raises SampleRejected: ``'foreign_run'``, ``'shape'`` (also for bytes that do not
+        decode), ``'non_finite'``.
+    """
+    record = read_sample(data, n, m, current_run)
+    if record is not None:
+        return record
+    try:
+        msg = deserialize_message(data, PlantSample)
+    except RuntimeError:  # rclpy's RMWError: Fast CDR could not decode it
+        raise SampleRejected('shape', f'sample of {len(data)} bytes does not decode '
+                             'as PlantSample (Fast CDR)') from None
+    record = record_of(msg)
+    check_early(record.index, record.x, record.u, n, m, run_id=record.run_id,
+                current_run=current_run, x_abs_len=record.x_abs.size,
+                u_abs_len=record.u_abs.size)
+    return record
+
+
 class SampleReader:
     """A raw subscription to ``/ebf/plant/sample`` on ``node``.
 
-    :param on_sample: ``(msg: PlantSample, info: dict)``, for each sample the pre-check passes.
+    :param on_sample: ``(sample: SampleBytes, info: dict)``, for each sample the checks pass.
     :param on_rejected: ``(exc: SampleRejected, info: dict)``, for each sample it refuses.
     :param expect: ``() -> (n, m, current_run)``: what samples must match now.
     """
@@ -63,15 +103,9 @@ class SampleReader:
                                       self._one, _READER, DRAIN_MAX, raw=True, with_info=True)
 
     def _one(self, data: bytes, info: dict) -> None:
-        n, m, current_run = self._expect()
         try:
-            precheck(data, n, m, current_run)
-            try:
-                msg = deserialize_message(data, PlantSample)
-            except RuntimeError:  # rclpy's RMWError: Fast CDR could not decode it
-                raise SampleRejected('shape', f'sample of {len(data)} bytes does not decode '
-                                     'as PlantSample (Fast CDR)') from None
+            sample = decode_sample(data, *self._expect())
         except SampleRejected as exc:
             self._on_rejected(exc, info)
             return
-        self._on_sample(msg, info)
+        self._on_sample(sample, info)

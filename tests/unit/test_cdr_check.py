@@ -20,7 +20,10 @@ from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
 from ebf_identifier.core.cdr_check import parse
 from ebf_identifier.core.cdr_check import precheck
+from ebf_identifier.core.cdr_check import read_sample
 from ebf_identifier.core.cdr_check import serialize
+from ebf_identifier.nodes.sample_reader import decode_sample
+from ebf_identifier.nodes.sample_reader import record_of
 from ebf_identifier.scenario_io import load_scenario
 from tests.unit.test_hostile_inputs import SAMPLES
 from tests.unit.test_hostile_inputs import _stamp
@@ -173,3 +176,86 @@ def test_a_megabyte_x_is_refused_without_a_copy():
     with pytest.raises(SampleRejected, match='got 131072 and 0') as info:
         precheck(data, 2, 1)
     assert info.value.reason == 'shape'
+
+
+def _reference(data: bytes, n: int, m: int, current_run: int = 0):
+    """The path before read_sample: pre-check, Fast CDR, the cheap checks on the message."""
+    precheck(data, n, m, current_run)
+    try:
+        msg = deserialize_message(data, PlantSample)
+    except RuntimeError:
+        raise SampleRejected('shape', f'sample of {len(data)} bytes does not decode '
+                             'as PlantSample (Fast CDR)') from None
+    check_early(msg.index, np.frombuffer(msg.x), np.frombuffer(msg.u), n, m, msg.run_id,
+                current_run, len(msg.x_abs), len(msg.u_abs))
+    return record_of(msg)
+
+
+def _outcome(call):
+    """A rejection's (reason, words), or the record's every field, arrays as their bits."""
+    try:
+        r = call()
+    except SampleRejected as exc:
+        return exc.reason, str(exc)
+    return (r.index, r.t_ns, r.run_id, r.frame_id) + tuple(
+        np.asarray(a, dtype=np.float64).tobytes() for a in (r.x, r.u, r.x_abs, r.u_abs))
+
+
+def _random_sample(rng, n, m, run) -> PlantSample:
+    msg = PlantSample()
+    names = ['spring_stiffness_step', '', 'é' * 127, 'f' * 255, 'ab\u00e9\u4e2d', 'x' * 254]
+    msg.header.frame_id = names[int(rng.integers(len(names)))]
+    msg.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+    msg.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    msg.index, msg.run_id = int(rng.integers(0, 2**64, dtype=np.uint64)), run
+    special = np.array([0.0, -0.0, 5e-324, 1.7976931348623157e308, np.nan, np.inf])
+    msg.x = np.where(rng.random(n) < 0.1, special[rng.integers(0, 4, n)], rng.normal(size=n))
+    msg.u = rng.normal(size=m)
+    msg.x_abs = np.where(rng.random(n) < 0.3, special[rng.integers(0, 6, n)], rng.normal(size=n))
+    msg.u_abs = rng.normal(size=m)
+    return msg
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_one_pass_decoding_gives_what_deserializing_gives_on_good_and_mangled_bytes(seed):
+    """read_sample (through the reader's decode_sample) against pre-check + Fast CDR + checks:
+    the same record, bit for bit, or the same rejection, on serialized samples and on those
+    bytes truncated, extended and with bytes overwritten (headers, lengths, frame_id)."""
+    rng = np.random.default_rng(seed)
+    fast = 0
+    for trial in range(60):
+        n, m = int(rng.integers(1, 7)), int(rng.integers(0, 6))
+        run = int(rng.choice([0, RUN]))
+        data = serialize_message(_random_sample(rng, n, m, run))
+        variants = [data]
+        for _ in range(8):
+            b = bytearray(data)
+            kind = rng.integers(4)
+            if kind == 0:
+                b = b[:int(rng.integers(0, len(b)))]
+            elif kind == 1:
+                b += bytes(rng.integers(0, 256, int(rng.integers(1, 9)), dtype=np.uint8))
+            else:
+                # mostly the first 40 bytes: encapsulation, stamp, frame_id length and text
+                at = int(rng.integers(0, min(len(b), 40) if kind == 2 else len(b)))
+                b[at] = int(rng.choice([0, 0xff, 0x80, int(rng.integers(256))]))
+            variants.append(bytes(b))
+        for v in variants:
+            for expect in ((n, m, run), (n, m, RUN), (n + 1, m, 0)):
+                got = _outcome(lambda: decode_sample(v, *expect))
+                assert got == _outcome(lambda: _reference(v, *expect))
+                fast += read_sample(v, *expect) is not None if len(got) > 2 else 0
+    assert fast > 60          # the one-pass decoder took the good samples itself
+
+
+def test_one_pass_decoding_leaves_unusual_names_to_fast_cdr():
+    msg = PlantSample()
+    msg.x, msg.u, msg.x_abs, msg.u_abs = [1.0, 2.0], [0.5], [1.0, 2.0], [0.5]
+    msg.header.frame_id = 'abc'
+    good = serialize_message(msg)
+    assert read_sample(good, 2, 1).frame_id == 'abc'
+    for name in (b'a\x00c\x00', b'\xff\xfe\xfd\x00', b'abcd'):     # NUL inside, not UTF-8, no NUL
+        data = good[:16] + name + good[20:]
+        assert read_sample(data, 2, 1) is None
+        assert _outcome(lambda: decode_sample(data, 2, 1)) == \
+            _outcome(lambda: _reference(data, 2, 1))
