@@ -7,9 +7,15 @@ than what most callbacks do (bench/profile_graph.py). A callback that drains its
 one wakeup serve a burst; after at most ``limit`` messages the executor runs timers and the
 other subscriptions again. :func:`subscribe` creates such a subscription (the identifier's
 sample reader, the plant simulator's estimates, the recorder, the orchestrator's monitor).
+
+:class:`OwnWaitSet` waits on one subscription alone, without the executor: what the
+identifier's main loop blocks on (:mod:`~ebf_identifier.nodes.lifecycle`), so that a sample
+is taken as it arrives without the executor's rebuild of a wait set of every entity.
 """
 
-__all__ = ['drain', 'subscribe']
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+__all__ = ['OwnWaitSet', 'drain', 'subscribe']
 
 
 def drain(subscription, on_message, limit: int, with_info: bool = False) -> int:
@@ -53,3 +59,27 @@ def subscribe(node, msg_type, topic: str, on_message, qos_profile, limit: int, *
             drain(subscription, on_message, limit - 1)
     subscription = node.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
     return subscription
+
+
+class OwnWaitSet:
+    """A wait set of one subscription, as ``rclpy.wait_for_message`` builds one.
+
+    rclpy's executors build a wait set of every entity of the node at each wakeup (its
+    subscriptions, timers, the six parameter services, QoS event handlers) and run the
+    callback as a task: about 0.4 ms a wakeup on a cold cache, which is most of what the
+    identifier added to a sample's latency beyond its own work (docs/graph_performance.md).
+    This one holds the subscription only and is made once; :meth:`wait` is a few calls.
+    """
+
+    def __init__(self, subscription, context):
+        self._subscription, self._context = subscription, context
+        self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
+
+    def wait(self, timeout: float) -> bool:
+        """Block until the subscription holds a message, or ``timeout`` s; whether it does."""
+        handle, wait_set = self._subscription.handle, self._wait_set
+        with handle, self._context.handle:
+            wait_set.clear_entities()
+            wait_set.add_subscription(handle)
+            wait_set.wait(int(timeout * 1e9))
+            return handle.pointer in wait_set.get_ready_entities('subscription')

@@ -216,6 +216,11 @@ class IdentifierNode(Node):
                     f'the sample reader {reader} is not bounded in memory (the profile bounds '
                     'another name): a flood of huge samples can grow this process')
 
+    def wait_samples(self, timeout: float) -> None:
+        """The main loop's wait (:mod:`~ebf_identifier.nodes.lifecycle`): samples taken as
+        they arrive, on a wait set of the sample reader alone."""
+        self.sample_reader.wait_and_take(timeout)
+
     def _now(self) -> float:
         """The steady clock, s."""
         return self._steady.now().nanoseconds * 1e-9

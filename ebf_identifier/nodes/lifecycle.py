@@ -31,6 +31,11 @@ The node class's contract (duck-typed):
 - ``node.spin_pause`` (optional, s): without ``run``, sleep this long after each callback,
   so that messages gather and one wakeup takes them all (the recorder: a wait-set rebuild
   per message cost more than writing it; its messages keep their DDS receive times).
+- ``node.wait_samples(timeout_s)`` (optional): without ``run``, the main loop blocks in this
+  instead of the executor (the identifier: a wait set of its sample reader alone, which takes
+  the samples as they come), for at most :data:`SERVICE_PERIOD`, then runs whatever else is
+  ready (timers, parameter services, other subscriptions) with a non-blocking
+  ``spin_once``: after every burst of samples, and every :data:`SERVICE_PERIOD` at least.
 - ``node.stopped_code(signum) -> int`` (optional): the exit code when a stop signal ended
   ``run``; default ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
 - ``node.close()`` (optional) runs before ``destroy_node()`` (last diagnostics, closing a
@@ -65,6 +70,10 @@ __all__ = ['Stopped', 'STOP_SIGNALS', 'main', 'stop_requested']
 
 #: Signals that request a stop.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+#: s at most between two turns of the executor for a node with ``wait_samples``: its
+#: timers, parameter services and other subscriptions wait at most this long
+SERVICE_PERIOD = 0.01
 
 _STOP = threading.Event()
 _SIGNUM: list = []
@@ -135,7 +144,12 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
             executor.spin_once(timeout_sec=timeout)
 
         run = getattr(node, 'run', None)
-        if run is None:
+        wait_samples = getattr(node, 'wait_samples', None)
+        if run is None and wait_samples is not None:
+            while True:
+                wait_samples(SERVICE_PERIOD)
+                spin(0.0)
+        elif run is None:
             pause = float(getattr(node, 'spin_pause', 0.0))
             while True:
                 spin(0.1)

@@ -45,6 +45,8 @@ from ebf_identifier.core.admission import check_early
 from ebf_identifier.core.cdr_check import SampleBytes
 from ebf_identifier.core.cdr_check import read_sample
 from ebf_identifier.nodes import qos
+from ebf_identifier.nodes.drain import OwnWaitSet
+from ebf_identifier.nodes.drain import drain
 from ebf_identifier.nodes.drain import subscribe
 
 __all__ = ['DRAIN_MAX', 'READER_DEPTH', 'SampleReader', 'decode_sample', 'record_of']
@@ -101,6 +103,15 @@ class SampleReader:
         self._on_sample, self._on_rejected, self._expect = on_sample, on_rejected, expect
         self.subscription = subscribe(node, PlantSample, topics.relative(topics.SAMPLE),
                                       self._one, _READER, DRAIN_MAX, raw=True, with_info=True)
+        self._own = OwnWaitSet(self.subscription, node.context)
+
+    def wait_and_take(self, timeout: float) -> int:
+        """Wait at most ``timeout`` s for samples on a wait set of this reader alone
+        (:class:`~ebf_identifier.nodes.drain.OwnWaitSet`), and take every one it holds (at
+        most :data:`DRAIN_MAX`), as the executor's callback would; how many were taken."""
+        if not self._own.wait(timeout):
+            return 0
+        return drain(self.subscription, self._one, DRAIN_MAX, with_info=True)
 
     def _one(self, data: bytes, info: dict) -> None:
         try:
