@@ -2,7 +2,9 @@
 
 1. Realtime latency: samples published at 100 Hz; latency = source timestamp of the answer
    (the estimate, or the relayed message) minus the sample's publication time, both on the
-   system clock of this machine. p50 and p99, identifier node against the bare relay.
+   system clock of this machine. p50 and p99, identifier node against the bare relay, and an
+   identifier with the compiled kernels (``EBF_COMPILED=1``, in a namespace of its own). The
+   three take turns, 250 samples at a time, so that a neighbour's load falls on all three.
 2. Fast throughput: a flow-controlled driver (8 samples in flight, as the plant simulator's
    fast mode) pushes samples through the identifier node and through the relay; samples per
    second, and the whole graph (plant_simulator + identifier + monitor, no recorder) from
@@ -43,6 +45,8 @@ from tests.integration.graph import RclpyGraph  # noqa: E402
 
 DOMAIN = 77
 SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'
+#: the namespace of the identifier with the compiled kernels
+COMPILED_NS = '/compiled'
 
 
 def samples(n):
@@ -81,14 +85,14 @@ class Driver:
         self.pub.publish(msg)
 
     def realtime(self, msgs, rate=100.0):
+        """Publish ``msgs`` at ``rate``; the latencies of their answers (ms)."""
         t0 = time.monotonic()
         for k, msg in enumerate(msgs):
             while time.monotonic() < t0 + k / rate:
                 self.graph.spin(0.0005)
             self.publish(msg)
-        self.graph.spin_until(lambda: len(self.latency) >= len(msgs), 5.0)
-        lat = np.array([self.latency[m.index] for m in msgs if m.index in self.latency]) * 1e3
-        return np.percentile(lat, 50), np.percentile(lat, 99), len(lat)
+        self.graph.spin_until(lambda: all(m.index in self.latency for m in msgs), 5.0)
+        return [self.latency[m.index] * 1e3 for m in msgs if m.index in self.latency]
 
     def fast(self, msgs, window=8):
         self.latency.clear()
@@ -103,6 +107,16 @@ class Driver:
             if time.monotonic() - t0 > 120:
                 break
         return len(self.latency) / (time.monotonic() - t0)
+
+
+def take_turns(drivers, msgs, block=250):
+    """Each driver in turn publishes the next ``block`` of ``msgs`` in realtime:
+    ``[(p50, p99, answers)]`` of each (ms)."""
+    lat = [[] for _ in drivers]
+    for start in range(0, len(msgs), block):
+        for k, d in enumerate(drivers):
+            lat[k] += d.realtime(msgs[start:start + block])
+    return [(np.percentile(v, 50), np.percentile(v, 99), len(v)) for v in lat]
 
 
 def rss_mb(proc):
@@ -120,13 +134,21 @@ def main():
         relay = procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')])
         ident = procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
                                            '--ros-args', '--params-file', str(SCENARIO)])
+        compiled = procs.start('identifier_compiled', [
+            str(get_executable_path('ebf_identifier', 'identifier')), '--ros-args',
+            '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO)],
+            env=dict(procs.env, EBF_COMPILED='1'))
         d_relay = Driver(graph, '/bench/in', '/bench/out', PlantSample)
         d_ident = Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate)
-        d_relay.wait_ready()
-        d_ident.wait_ready()
-        r50, r99, rn = d_relay.realtime(msgs[:1000])
-        i50, i99, inn = d_ident.realtime(msgs[:1000])
-        mem = {'bare relay (bare rclpy node)': rss_mb(relay), 'identifier': rss_mb(ident)}
+        d_comp = Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),
+                        topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate)
+        for d in (d_relay, d_ident, d_comp):
+            d.wait_ready()
+        (r50, r99, rn), (i50, i99, inn), (c50, c99, cn) = take_turns(
+            (d_relay, d_ident, d_comp), msgs[:1000])
+        mem = {'bare relay (bare rclpy node)': rss_mb(relay), 'identifier': rss_mb(ident),
+               'identifier, compiled kernels': rss_mb(compiled)}
+        procs.stop('identifier_compiled')
         r_rate = d_relay.fast(msgs[1000:])
         i_rate = d_ident.fast(msgs[1000:])
         procs.stop('identifier')
@@ -152,8 +174,11 @@ def main():
     print('realtime latency at 100 Hz, sample publication -> answer publication (ms)')
     print(f'  bare relay   p50 {r50:6.3f}  p99 {r99:6.3f}  ({rn} samples)')
     print(f'  identifier   p50 {i50:6.3f}  p99 {i99:6.3f}  ({inn} samples)')
+    print(f'  compiled     p50 {c50:6.3f}  p99 {c99:6.3f}  ({cn} samples; EBF_COMPILED=1)')
     print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.3), '
           f'p99 {i99 / r99:.2f} (goal <= 1.2)')
+    print(f'  ratio compiled / relay:   p50 {c50 / r50:.2f} (goal <= 1.3), '
+          f'p99 {c99 / r99:.2f} (goal <= 1.2)')
     print('fast mode throughput (samples/s, 8 in flight)')
     print(f'  bare relay                 {r_rate:8.0f}')
     print(f'  identifier node            {i_rate:8.0f}   ratio {i_rate / r_rate:.2f}')

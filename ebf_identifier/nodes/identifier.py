@@ -166,6 +166,7 @@ class IdentifierNode(Node):
         self.plant_dt = None
         self.dt_mismatch = ''
         self.core = self._make_core()
+        self._warm_kernels()
         check_sample_bounds(self.core.config.n, self.core.config.m,
                             what=f'scenario {self.scenario.name}')
         self.samples_in = 0
@@ -220,6 +221,18 @@ class IdentifierNode(Node):
         """The main loop's wait (:mod:`~ebf_identifier.nodes.lifecycle`): samples taken as
         they arrive, on a wait set of the sample reader alone."""
         self.sample_reader.wait_and_take(timeout)
+
+    def _warm_kernels(self) -> None:
+        """With the compiled kernels (``EBF_COMPILED=1``): compile them, or load them from
+        numba's cache, now, on a throwaway identifier fed a few samples of zeros, not at the
+        first samples of the run (which waited 0.7 s for it)."""
+        if getattr(self.core, 'kernels', None) is None:
+            return
+        warm = self._make_core()
+        n, m = self.core.config.n, self.core.config.m
+        step = round((self.scenario.dt or 0.01) * 1e9)
+        for k in range(8):        # Hamming's start-up steps, then its own
+            warm.update(k * step, np.zeros(n), np.zeros(m), index=k)
 
     def _now(self) -> float:
         """The steady clock, s."""
