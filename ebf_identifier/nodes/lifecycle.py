@@ -33,9 +33,10 @@ The node class's contract (duck-typed):
   per message cost more than writing it; its messages keep their DDS receive times).
 - ``node.wait_samples(timeout_s)`` (optional): without ``run``, the main loop blocks in this
   instead of the executor (the identifier: a wait set of its sample reader alone, which takes
-  the samples as they come), for at most :data:`SERVICE_PERIOD`, then runs whatever else is
-  ready (timers, parameter services, other subscriptions) with a non-blocking
-  ``spin_once``: after every burst of samples, and every :data:`SERVICE_PERIOD` at least.
+  the samples as they come), for at most :data:`SERVICE_PERIOD`, and runs whatever else is
+  ready (timers, parameter services, other subscriptions) with a non-blocking ``spin_once``
+  once every :data:`SERVICE_PERIOD`: in realtime after each sample (they come 10 ms apart),
+  in fast mode after the burst that ends the period, not after each one.
 - ``node.stopped_code(signum) -> int`` (optional): the exit code when a stop signal ended
   ``run``; default ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
 - ``node.close()`` (optional) runs before ``destroy_node()`` (last diagnostics, closing a
@@ -138,17 +139,26 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
         gc.collect()
         gc.freeze()
 
-        def spin(timeout: float) -> None:
+        def check_stop() -> None:
             if _STOP.is_set():
                 raise Stopped(_SIGNUM[0] if _SIGNUM else signal.SIGINT)
+
+        def spin(timeout: float) -> None:
+            check_stop()
             executor.spin_once(timeout_sec=timeout)
 
         run = getattr(node, 'run', None)
         wait_samples = getattr(node, 'wait_samples', None)
         if run is None and wait_samples is not None:
+            turned = time.monotonic()
             while True:
                 wait_samples(SERVICE_PERIOD)
-                spin(0.0)
+                now = time.monotonic()
+                if now - turned >= SERVICE_PERIOD:
+                    spin(0.0)
+                    turned = now
+                else:
+                    check_stop()
         elif run is None:
             pause = float(getattr(node, 'spin_pause', 0.0))
             while True:
