@@ -43,20 +43,25 @@ from ebf_identifier import topics
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag.history import history_from_bag
 from ebf_identifier.bag.history import history_from_messages
+from ebf_identifier.cdr import read_index
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.discovery import Discovery
 from ebf_identifier.errors import UserError
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
+from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import ESTIMATE_SILENCE
 from ebf_identifier.orchestrate import GraphNode
+from ebf_identifier.orchestrate import MONITOR_PAUSE
+from ebf_identifier.orchestrate import RawMessages
 from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import RunStopped
 from ebf_identifier.orchestrate import STOP_TIMEOUT
 from ebf_identifier.orchestrate import incomplete
 from ebf_identifier.orchestrate import node_environment
 from ebf_identifier.orchestrate import summarise
+from ebf_identifier.orchestrate import _DRAIN_MAX
 from ebf_identifier.orchestrate import _new_run_dir
 from ebf_identifier.orchestrate import _tail
 from ebf_identifier.paths import atomic_write
@@ -170,7 +175,14 @@ class FleetResult:
 
 
 class _FleetMonitor(GraphNode):
-    """In-process rclpy node: every member's status, samples and estimates."""
+    """In-process rclpy node: every member's status, samples and estimates.
+
+    As the run's monitor (:class:`~ebf_identifier.orchestrate.RawMessages`): samples and
+    estimates come raw, only their index read in place
+    (:func:`~ebf_identifier.cdr.read_index`), each wakeup taking every one received
+    (:func:`~ebf_identifier.nodes.drain.subscribe`); one is deserialized when it is looked
+    at (the results of a fleet without a bag).
+    """
 
     def __init__(self, domain_id: int, namespaces):
         from ebf_identifier_msgs.msg import IdentifierEstimate
@@ -178,28 +190,32 @@ class _FleetMonitor(GraphNode):
         from ebf_identifier_msgs.msg import RunStatus
         from ebf_identifier.nodes import qos
         super().__init__(domain_id, roles.MONITOR)
-        self.samples = {ns: {} for ns in namespaces}
-        self.estimates = {ns: {} for ns in namespaces}
+        self.samples = {ns: RawMessages(PlantSample) for ns in namespaces}
+        self.estimates = {ns: RawMessages(IdentifierEstimate) for ns in namespaces}
         self.status = {ns: None for ns in namespaces}
         self.estimate_times: list[float] = []
         # partial, not a lambda with a default: rclpy passes the message info to a callback
-        # that takes two arguments
+        # that takes two arguments (the status's; the drains call theirs with the bytes only)
         for ns in namespaces:
-            self.node.create_subscription(PlantSample, topics.in_namespace(topics.SAMPLE, ns),
-                                          functools.partial(self._on_sample, ns),
-                                          qos.STREAM_DEEP)
-            self.node.create_subscription(
-                IdentifierEstimate, topics.in_namespace(topics.ESTIMATE, ns),
-                functools.partial(self._on_estimate, ns), qos.STREAM_DEEP)
+            subscribe(self.node, PlantSample, topics.in_namespace(topics.SAMPLE, ns),
+                      functools.partial(self._on_sample, self.samples[ns]), qos.STREAM_DEEP,
+                      _DRAIN_MAX, raw=True)
+            subscribe(self.node, IdentifierEstimate, topics.in_namespace(topics.ESTIMATE, ns),
+                      functools.partial(self._on_estimate, self.estimates[ns]),
+                      qos.STREAM_DEEP, _DRAIN_MAX, raw=True)
             self.node.create_subscription(RunStatus, topics.in_namespace(topics.STATUS, ns),
                                           functools.partial(self._on_status, ns), qos.LATCHED)
 
-    def _on_sample(self, ns, msg):
-        self.samples[ns][msg.index] = msg
+    def _on_sample(self, samples, data):
+        index = read_index(data)
+        if index is not None:      # bytes that are no sample: not one of the member's
+            samples.put(index, data)
 
-    def _on_estimate(self, ns, msg):
-        self.estimate_times.append(time.monotonic())
-        self.estimates[ns][msg.index] = msg
+    def _on_estimate(self, estimates, data):
+        index = read_index(data)
+        if index is not None:
+            self.estimate_times.append(time.monotonic())
+            estimates.put(index, data)
 
     def _on_status(self, ns, msg):
         self.status[ns] = msg
@@ -348,6 +364,8 @@ def _watch(procs, monitor, members, timeout, t_start, stop, echo) -> None:
     seen, t_seen, t_say = -1, 0.0, time.monotonic()
     while stop.signum is None and all(s is not None for s in sims):
         monitor.spin(0.05)
+        # let messages gather: the next wakeup takes them all (as the run's monitor does)
+        time.sleep(MONITOR_PAUSE)
         bad = procs.failed()
         if bad:
             raise _node_failed(procs, bad)
@@ -397,14 +415,12 @@ def _latencies(member, bag, dt: float) -> None:
     """Latency (sample publication -> estimate publication) and the plant's lateness, ms."""
     sample_topic = topics.in_namespace(topics.SAMPLE, member.namespace)
     estimate_topic = topics.in_namespace(topics.ESTIMATE, member.namespace)
-    from ebf_identifier_msgs.msg import IdentifierEstimate
-    from ebf_identifier_msgs.msg import PlantSample
-    from rclpy.serialization import deserialize_message
     sent, answered = {}, {}
     for msg in BagReader(bag).messages([sample_topic, estimate_topic]):
-        cls = PlantSample if msg.topic == sample_topic else IdentifierEstimate
-        index = int(deserialize_message(msg.data, cls).index)
-        (sent if cls is PlantSample else answered)[index] = msg.publish_time
+        # the index read in place: a sample's and an estimate's header are alike
+        index = read_index(msg.data)
+        if index is not None:
+            (sent if msg.topic == sample_topic else answered)[index] = msg.publish_time
     both = sorted(set(sent) & set(answered))
     if both:
         lat = np.array([answered[i] - sent[i] for i in both]) * 1e-6

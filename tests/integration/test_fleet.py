@@ -5,7 +5,8 @@ its own variation of the scenario, and one recorder records them all. Each membe
 samples and estimates, read from the one bag by its namespace, equal the offline core's run
 of that member's scenario file, field by field and bit for bit: a member that read another's
 samples, or a recorder that mixed two members' topics, fails it (the members' trajectories
-differ, which the test checks too).
+differ, which the test checks too). A second run, of two members without a recorder, checks
+the same of the results the fleet's monitor collected.
 """
 
 import numpy as np
@@ -102,3 +103,36 @@ def test_the_one_bag_holds_each_members_topics_and_the_summary_a_row_each(fleet)
     for row in rows:
         # samples, estimates, missed
         assert row.split()[4:7] == [str(fleet.members[0].samples_total)] * 2 + ['0'], row
+
+
+def test_without_a_bag_each_members_results_are_the_monitors_and_equal_its_offline_run(
+        tmp_path, domain, scenario_path):
+    """No recorder: each member's results are what the fleet's monitor received (kept as
+    bytes by index, deserialized when read), equal to the offline core's run of its
+    member's scenario field by field: a monitor that keyed the bytes by a wrong index, lost
+    some in its drains or mixed two members' topics fails it."""
+    n = 2
+    fleet = run_fleet(scenario_path, n, mode='fast', out_root=tmp_path, domain_id=domain,
+                      record=False, echo=lambda *a: None)
+    assert fleet.bag is None and fleet.ok, format_fleet(fleet)
+    xs = []
+    for member in fleet.members:
+        scenario = load_scenario(member.scenario_file)
+        samples = simulate_plant(scenario)
+        offline = run_sampled(scenario, samples)
+        data, _, source = load_results(member.results)
+        assert source == 'live'
+        total = scenario.samples_total
+        assert np.array_equal(data['index'], np.arange(total)), member.name
+        assert np.array_equal(data['x'], offline.x) and np.array_equal(data['u'], offline.u)
+        assert np.array_equal(data['x_abs'], samples['x_abs']), member.name
+        for spec in FIELDS:
+            a, b = data[spec.name], np.asarray(getattr(offline, spec.name))
+            assert a.dtype == b.dtype and a.shape == b.shape, (member.name, spec.name)
+            assert np.array_equal(a, b, equal_nan=spec.dtype is float), (member.name,
+                                                                         spec.name)
+        assert (member.published, member.estimates, member.missed) == (total, total, 0)
+        xs.append(data['x'])
+    assert not np.array_equal(xs[0], xs[1])
+    # every estimate's receive time, once: the throughput is the monitor's
+    assert len(fleet.estimate_times) == n * total and fleet.throughput > 0
