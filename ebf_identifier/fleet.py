@@ -364,7 +364,9 @@ def _watch(procs, monitor, members, timeout, t_start, stop, echo) -> None:
     seen, t_seen, t_say = -1, 0.0, time.monotonic()
     while stop.signum is None and all(s is not None for s in sims):
         monitor.spin(0.05)
-        # let messages gather: the next wakeup takes them all (as the run's monitor does)
+        # let messages gather, as the run's monitor does: the next wakeup takes all of one
+        # stream's. A wakeup serves one of the 2 N streams, so an estimate's receive time is
+        # late by up to 2 N pauses (80 ms for N = 8; the throughput spans seconds)
         time.sleep(MONITOR_PAUSE)
         bad = procs.failed()
         if bad:

@@ -6,7 +6,8 @@ than what most callbacks do (bench/profile_graph.py). A callback that drains its
 ``take_message`` on the subscription's handle, as the executor takes the first one -- lets
 one wakeup serve a burst; after at most ``limit`` messages the executor runs timers and the
 other subscriptions again. :func:`subscribe` creates such a subscription (the identifier's
-sample reader, the plant simulator's estimates, the recorder, the orchestrator's monitor).
+sample reader, the plant simulator's estimates, the recorder, the monitors of a run and of a
+fleet).
 """
 
 __all__ = ['drain', 'subscribe']
