@@ -18,7 +18,9 @@ sinusoid (``ebf_sinusoid``, dt = 10 ms: 100 Hz), recorded, on a private ROS doma
    N = 1's, measured in the same run. The sweep stops at the first N that does not hold
    (``--max`` at most).
 2. Fast mode: the total throughput (estimates per second of all members together, first
-   to last at the monitor) against N, and its ratio to N = 1's.
+   to last at the monitor) against N, and its ratio to N = 1's; and the CPU time this
+   process (the orchestrator: the fleet's monitor, then reading the bag) spent on the
+   point, per estimate.
 
 The largest N that holds 100 Hz is printed last. A machine shared with other work breaks
 earlier: the numbers are this machine's at the time of the run (see the README).
@@ -29,6 +31,7 @@ import os
 import pathlib
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -95,13 +98,17 @@ def main(argv=None) -> int:
         largest = n
     sizes = [int(s) for s in args.fast_sizes.split(',')]
     print(f'fast mode, {args.fast_seconds:g} s of {SCENARIO} per member: total throughput')
-    print(f'  {"N":>3} {"estimates/s":>11} {"ratio to N=1":>12} {"per member":>10}')
+    print(f'  {"N":>3} {"estimates/s":>11} {"ratio to N=1":>12} {"per member":>10} '
+          f'{"orchestrator CPU us/estimate":>28}')
     base = None
     for n in sizes:
+        cpu = time.process_time()
         result = point(tmp, n, 'fast', args.fast_seconds)
+        cpu = time.process_time() - cpu
         rate = result.throughput
         base = base or rate
-        print(f'  {n:3d} {rate:11.0f} {rate / base:12.2f} {rate / n:10.0f}'
+        per = cpu / max(len(result.estimate_times), 1) * 1e6
+        print(f'  {n:3d} {rate:11.0f} {rate / base:12.2f} {rate / n:10.0f} {per:28.0f}'
               + ('' if result.ok else '  (incomplete)'), flush=True)
     print(f'largest N that holds 100 Hz on this machine: {largest}'
           + ('' if largest < args.max else f' (the largest tried; --max {args.max})'))
