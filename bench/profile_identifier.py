@@ -36,14 +36,14 @@ DOMAIN = 78
 
 #: parts of the per-sample path: (label, file suffix, function name); inclusive time
 PARTS = (
-    ('executor: wait for work (rclpy)', 'rclpy/executors.py', '_wait_for_ready_callbacks'),
-    ('executor: run one callback', 'rclpy/executors.py', '_execute'),
-    ('  take + deserialize a sample', 'sample_reader.py', '_one'),
-    ('  on_sample (whole)', 'identifier.py', 'on_sample'),
-    ('    sample_from_msg', 'conversions.py', 'sample_from_msg'),
-    ('    core update', 'core/identifier.py', 'update'),
-    ('    estimate_msg (numpy -> message)', 'conversions.py', 'estimate_msg'),
-    ('    publish (message -> C, DDS write)', 'rclpy/publisher.py', 'publish'),
+    ('wait on the sample reader (own wait set)', 'drain.py', 'wait'),
+    ('executor: its turn every 10 ms (rclpy)', 'rclpy/executors.py', '_wait_for_ready_callbacks'),
+    ('  take, check and decode a sample', 'sample_reader.py', '_one'),
+    ('    decode (one pass)', 'sample_reader.py', 'decode_sample'),
+    ('    on_sample (whole)', 'identifier.py', 'on_sample'),
+    ('      core update', 'core/identifier.py', 'update'),
+    ('      estimate_cdr (numpy -> CDR bytes)', 'conversions.py', 'estimate_cdr'),
+    ('      publish (DDS write)', 'rclpy/publisher.py', 'publish'),
     ('  diagnostics', 'identifier.py', 'publish_diagnostics'),
 )
 
