@@ -84,6 +84,8 @@ def identifier() -> int:
     started = {}
 
     def collector(phase, info):
+        if not samples:          # start-up (imports, numba, the freeze): not the samples'
+            return
         if phase == 'start':
             started['t'] = time.perf_counter_ns()
         elif 't' in started:

@@ -10,7 +10,7 @@ the callback starts: the executor, or the identifier's own wait set), work (call
 ``publish`` of the answer: for the relay nothing, its decoding is in its wait), and the
 whole (source -> publish). Then the identifier's parts, in us: decoding, the core update,
 the estimate's bytes, and what comes now and then (diagnostics, the monitor's report,
-garbage collection; the one full collection at start, before ``gc.freeze``, is counted too).
+garbage collection, once the first sample has come).
 At 100 Hz every sample meets a cold cache (the process slept, others
 ran), and each part costs several times what a loop of it costs (docs/graph_performance.md).
 ``--pin CPU`` keeps the relay and the identifier on that CPU (``os.sched_setaffinity``), the
