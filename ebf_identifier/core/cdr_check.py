@@ -37,7 +37,6 @@ full path: a ``frame_id`` that is empty, not NUL-terminated, holds a NUL, is lon
 decide).
 """
 
-import functools
 import struct
 
 import numpy as np
@@ -174,40 +173,7 @@ def precheck(data, n: int, m: int, current_run: int = 0) -> None:
         message of :func:`~ebf_identifier.core.admission.check_early`; nothing when the sample
         passes (or is left to the full path).
     """
-    layout = _layout(data)
-    if layout is not None:
-        buf, order, index, _, run_id, (x, u, x_abs, u_abs) = layout
-        check_early(index, _view(buf, order, x), _view(buf, order, u), n, m, run_id=run_id,
-                    current_run=current_run, x_abs_len=x_abs[1], u_abs_len=u_abs[1])
-
-
-@functools.lru_cache(maxsize=64)
-def _plan(order: str, length: int, n: int, m: int):
-    """Where every field of a sample lies whose ``frame_id`` takes ``length`` bytes (with
-    its NUL) and whose x, u, x_abs, u_abs have lengths n, m, n, m: ``(struct of the stamp,
-    length, index, the four counts and run_id; offsets of the four arrays; bytes needed)``.
-    The counts read at these places are what :func:`_layout` would read there, so when they
-    are n, m, n, m this is its layout."""
-    fields = [(0, 'i'), (4, 'I'), (8, 'I')]
-    pos = (12 + length + 7) & ~7
-    fields.append((pos, 'Q'))
-    pos += 8
-    arrays = []
-    for count in (n, m, n, m):
-        pos = (pos + 3) & ~3
-        fields.append((pos, 'I'))
-        pos += 4
-        if count:
-            pos = (pos + 7) & ~7
-        arrays.append((_HEADER + pos, count))
-        pos += 8 * count
-    pos = (pos + 7) & ~7
-    fields.append((pos, 'Q'))
-    fmt, at = order, 0
-    for offset, code in fields:
-        fmt += f'{offset - at}x{code}' if offset > at else code
-        at = offset + struct.calcsize('<' + code)
-    return struct.Struct(fmt), tuple(arrays), _HEADER + pos + 8
+    read_sample(data, n, m, current_run)
 
 
 def read_sample(data, n: int, m: int, current_run: int = 0) -> SampleBytes | None:
@@ -218,37 +184,23 @@ def read_sample(data, n: int, m: int, current_run: int = 0) -> SampleBytes | Non
 
     :raises SampleRejected: as :func:`precheck`.
     """
-    buf = memoryview(data).cast('B')
-    size = len(buf)
-    order = _ENCAPSULATION.get(bytes(buf[:2])) if size >= _HEADER + 12 else None
-    if order is None:
-        precheck(data, n, m, current_run)
+    layout = _layout(data)
+    if layout is None:
         return None
-    length = _U32[order].unpack_from(buf, _HEADER + 8)[0]
-    plan = _plan(order, length, n, m) if length <= MAX_FRAME_ID + 1 else None
-    if plan is None or size < plan[2]:
-        precheck(data, n, m, current_run)
-        return None
-    sec, nanosec, _, index, cx, cu, cxa, cua, run_id = plan[0].unpack_from(buf, _HEADER)
-    if (cx, cu, cxa, cua) != (n, m, n, m):
-        precheck(data, n, m, current_run)    # the lengths it has: the rejection that says so
-        return None
-    fx, fu, fxa, fua = plan[1]
-    x = np.frombuffer(buf, dtype=order + 'f8', count=n, offset=fx[0])
-    u = np.frombuffer(buf, dtype=order + 'f8', count=m, offset=fu[0])
+    buf, order, index, t_ns, run_id, (x, u, x_abs, u_abs) = layout
+    x, u = _view(buf, order, x), _view(buf, order, u)
     check_early(index, x, u, n, m, run_id=run_id, current_run=current_run,
-                x_abs_len=cxa, u_abs_len=cua)
+                x_abs_len=x_abs[1], u_abs_len=u_abs[1])
+    length = _U32[order].unpack_from(buf, _HEADER + 8)[0]
     name = bytes(buf[_HEADER + 12:_HEADER + 12 + length])
-    if not name or name[-1] != 0 or 0 in name[:-1]:
+    if not name or len(name) > MAX_FRAME_ID + 1 or name[-1] != 0 or 0 in name[:-1]:
         return None
     try:
         frame_id = name[:-1].decode()
     except UnicodeDecodeError:
         return None
-    return SampleBytes(index, sec * 1_000_000_000 + nanosec, run_id, x, u,
-                       np.frombuffer(buf, dtype=order + 'f8', count=n, offset=fxa[0]),
-                       np.frombuffer(buf, dtype=order + 'f8', count=m, offset=fua[0]),
-                       frame_id)
+    return SampleBytes(index, t_ns, run_id, x, u, _view(buf, order, x_abs),
+                       _view(buf, order, u_abs), frame_id)
 
 
 def serialize(index: int, t_ns: int, frame_id: str, x, u, x_abs=None, u_abs=None,
