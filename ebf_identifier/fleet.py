@@ -198,7 +198,7 @@ class _FleetMonitor(GraphNode):
         # that takes two arguments (the status's; the drains call theirs with the bytes only)
         for ns in namespaces:
             subscribe(self.node, PlantSample, topics.in_namespace(topics.SAMPLE, ns),
-                      functools.partial(self._on_sample, self.samples[ns]), qos.STREAM_DEEP,
+                      self.samples[ns].add, qos.STREAM_DEEP,
                       _DRAIN_MAX, raw=True)
             subscribe(self.node, IdentifierEstimate, topics.in_namespace(topics.ESTIMATE, ns),
                       functools.partial(self._on_estimate, self.estimates[ns]),
@@ -206,16 +206,9 @@ class _FleetMonitor(GraphNode):
             self.node.create_subscription(RunStatus, topics.in_namespace(topics.STATUS, ns),
                                           functools.partial(self._on_status, ns), qos.LATCHED)
 
-    def _on_sample(self, samples, data):
-        index = read_index(data)
-        if index is not None:      # bytes that are no sample: not one of the member's
-            samples.put(index, data)
-
     def _on_estimate(self, estimates, data):
-        index = read_index(data)
-        if index is not None:
+        if estimates.add(data):
             self.estimate_times.append(time.monotonic())
-            estimates.put(index, data)
 
     def _on_status(self, ns, msg):
         self.status[ns] = msg

@@ -185,6 +185,16 @@ class RawMessages(Mapping):
         self._raw: dict[int, bytes] = {}
         self._msgs: dict[int, object] = {}
 
+    def add(self, data: bytes) -> bool:
+        """Keep serialized message ``data`` under its index (read in place,
+        :func:`~ebf_identifier.cdr.read_index`; a later one of the same index replaces it);
+        False, and nothing kept, for bytes that have no index (not one of the run's)."""
+        index = read_index(data)
+        if index is None:
+            return False
+        self.put(index, data)
+        return True
+
     def put(self, index: int, data: bytes) -> None:
         """Keep ``data`` as message ``index`` (a later one of the same index replaces it)."""
         self._raw[index] = data
@@ -239,17 +249,13 @@ class _Monitor(GraphNode):
         self.node.create_subscription(RunStatus, topics.STATUS, self._on_status, qos.LATCHED)
 
     def _on_sample(self, data):
-        index = read_index(data)
-        if index is not None:      # bytes that are no sample: not one of the run's
+        if self.samples.add(data):
             self.sample_count += 1
-            self.samples.put(index, data)
 
     def _on_estimate(self, data):
-        index = read_index(data)
-        if index is not None:
+        if self.estimates.add(data):
             self.estimate_count += 1
             self.estimate_times.append(time.monotonic())
-            self.estimates.put(index, data)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
