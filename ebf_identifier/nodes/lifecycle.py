@@ -47,7 +47,6 @@ import gc
 import re
 import signal
 import sys
-import threading
 import time
 from typing import Optional
 
@@ -76,7 +75,13 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: timers, parameter services and other subscriptions wait at most this long
 SERVICE_PERIOD = 0.01
 
-_STOP = threading.Event()
+#: the stop signal that arrived first (empty: none yet). A list, not a ``threading.Event``:
+#: the handler must take no lock. Python runs a handler between two bytecodes of the main
+#: thread, also inside another run of the handler, and a process can get one signal twice in
+#: a row (a SIGKILLed parent's threads die one by one, and the kernel hands the child on to
+#: the next one with its parent-death signal again: seen). ``Event.set`` holds a lock while it
+#: notifies, so a second SIGTERM there waited for that lock forever: a recorder that never
+#: stopped after its orchestrator was SIGKILLed, under load.
 _SIGNUM: list = []
 
 
@@ -89,13 +94,11 @@ class Stopped(Exception):
 
 
 def _request_stop(signum, frame):
-    if not _SIGNUM:
+    if not _SIGNUM:  # the first signal is the one reported (a nested run may add a second)
         _SIGNUM.append(signum)
-    _STOP.set()
 
 
 def _install_handlers() -> None:
-    _STOP.clear()
     _SIGNUM.clear()
     for sig in STOP_SIGNALS:
         signal.signal(sig, _request_stop)
@@ -103,7 +106,7 @@ def _install_handlers() -> None:
 
 def stop_requested() -> bool:
     """Whether a stop signal has arrived."""
-    return _STOP.is_set()
+    return bool(_SIGNUM)
 
 
 def _one_line(exc: BaseException, limit: int = 200) -> str:
@@ -140,8 +143,8 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
         gc.freeze()
 
         def check_stop() -> None:
-            if _STOP.is_set():
-                raise Stopped(_SIGNUM[0] if _SIGNUM else signal.SIGINT)
+            if _SIGNUM:
+                raise Stopped(_SIGNUM[0])
 
         def spin(timeout: float) -> None:
             check_stop()
