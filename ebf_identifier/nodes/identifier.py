@@ -263,6 +263,10 @@ class IdentifierNode(Node):
     def _received(self, info) -> None:
         """Count one sample in, and its lag."""
         self.samples_in += 1
+        self._lag(info)
+
+    def _lag(self, info) -> None:
+        """A sample's lag (receive - source timestamp) into the diagnostics' figures."""
         if info is not None:
             lag = (info.get('received_timestamp', 0) - info.get('source_timestamp', 0)) * 1e-6
             if 0.0 <= lag < 1e9:
@@ -277,7 +281,6 @@ class IdentifierNode(Node):
         :param msg: the sample, decoded and through the cheap checks of its run, lengths and
             values by the sample reader (:func:`~ebf_identifier.nodes.sample_reader.decode_sample`).
         """
-        self._received(info)
         if not self.core.started and not self.join.closed and (
                 len(self.join) or self._joining(msg) or self._description_pending()):
             if self.join.since is None:
@@ -287,10 +290,15 @@ class IdentifierNode(Node):
                     f'{RESUME_TOPIC}' if self._joining(msg) else
                     f'first sample {msg.index} before the plant description: waiting up to '
                     f'{self.resume_timeout} s for it (its dt)')
+            self._received(info)
             self.join.hold(self._now(), msg, _sample_bytes(msg))
             self._check_join()
             return
+        # counted first (the diagnostics a divergence publishes count this sample); its lag
+        # is for the diagnostics only, so it comes after the publish, as the largest error does
+        self.samples_in += 1
         self._process(msg)
+        self._lag(info)
 
     def _early_check(self, msg: SampleBytes) -> None:
         """The cheap checks again, for a sample held before the description came: run,
@@ -323,10 +331,10 @@ class IdentifierNode(Node):
             self._count_rejected(exc)
             return
         self.last_index = msg.index
-        np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         # its CDR bytes, written from the arrays (no Python message; raw publishing)
         self.pub_estimate.publish(estimate_cdr(est, msg.frame_id))
         self.estimates_out += 1
+        np.maximum(self.max_abs_error, np.abs(est.e), out=self.max_abs_error)
         report = self.core.identifiability
         if report is not None and report is not self._published_report:
             self._published_report = report
