@@ -5,6 +5,9 @@
    system clock of this machine. p50 and p99, identifier node against the bare relay, and an
    identifier with the compiled kernels (``EBF_COMPILED=1``, in a namespace of its own). The
    three take turns, 250 samples at a time, so that a neighbour's load falls on all three.
+   On a machine of two CPUs or more, the same again with the three on the last CPU only and
+   the driver on the others (``taskset -c`` style pinning, the realtime deployment's usual
+   setting): that keeps a process from waking on the other CPU than it slept on.
 2. Fast throughput: a flow-controlled driver (8 samples in flight, as the plant simulator's
    fast mode) pushes samples through the identifier node and through the relay; samples per
    second, and the whole graph (plant_simulator + identifier + monitor, no recorder) from
@@ -119,6 +122,51 @@ def take_turns(drivers, msgs, block=250):
     return [(np.percentile(v, 50), np.percentile(v, 99), len(v)) for v in lat]
 
 
+def pinned_latency(msgs, cpu):
+    """The realtime part again with the relay and both identifiers on CPU ``cpu`` only and
+    this driver on the others (``os.sched_setaffinity``, as ``taskset -c`` does): their
+    ``take_turns`` results. A process woken on the other CPU than it slept on finds a cold
+    cache there; pinned, none migrates (docs/graph_performance.md)."""
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    mine = os.sched_getaffinity(0)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_pinned_'))
+    procs = Processes(tmp, node_env(DOMAIN + 1))
+    pin = {'preexec_fn': lambda: os.sched_setaffinity(0, {cpu})}
+    exe = str(get_executable_path('ebf_identifier', 'identifier'))
+    os.sched_setaffinity(0, mine - {cpu})
+    graph = RclpyGraph(DOMAIN + 1, 'bench_driver_pinned')
+    try:
+        procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')], **pin)
+        procs.start('identifier', [exe, '--ros-args', '--params-file', str(SCENARIO)], **pin)
+        procs.start('identifier_compiled', [
+            exe, '--ros-args', '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO)],
+            env=dict(procs.env, EBF_COMPILED='1'), **pin)
+        drivers = (Driver(graph, '/bench/in', '/bench/out', PlantSample),
+                   Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate),
+                   Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),
+                          topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate))
+        for d in drivers:
+            d.wait_ready()
+        return take_turns(drivers, msgs)
+    finally:
+        graph.close()
+        procs.close()
+        os.sched_setaffinity(0, mine)
+
+
+def print_latency(results, where=''):
+    (r50, r99, rn), (i50, i99, inn), (c50, c99, cn) = results
+    print(f'realtime latency at 100 Hz, sample publication -> answer publication (ms){where}')
+    print(f'  bare relay   p50 {r50:6.3f}  p99 {r99:6.3f}  ({rn} samples)')
+    print(f'  identifier   p50 {i50:6.3f}  p99 {i99:6.3f}  ({inn} samples)')
+    print(f'  compiled     p50 {c50:6.3f}  p99 {c99:6.3f}  ({cn} samples; EBF_COMPILED=1)')
+    print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.3), '
+          f'p99 {i99 / r99:.2f} (goal <= 1.2)')
+    print(f'  ratio compiled / relay:   p50 {c50 / r50:.2f} (goal <= 1.3), '
+          f'p99 {c99 / r99:.2f} (goal <= 1.2)')
+
+
 def rss_mb(proc):
     return psutil.Process(proc.pid).memory_info().rss / 2 ** 20
 
@@ -144,8 +192,7 @@ def main():
                         topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate)
         for d in (d_relay, d_ident, d_comp):
             d.wait_ready()
-        (r50, r99, rn), (i50, i99, inn), (c50, c99, cn) = take_turns(
-            (d_relay, d_ident, d_comp), msgs[:1000])
+        latency = take_turns((d_relay, d_ident, d_comp), msgs[:1000])
         mem = {'bare relay (bare rclpy node)': rss_mb(relay), 'identifier': rss_mb(ident),
                'identifier, compiled kernels': rss_mb(compiled)}
         procs.stop('identifier_compiled')
@@ -171,14 +218,12 @@ def main():
     recorded = run_scenario('ebf_sinusoid', mode='fast', out_root=tmp / 'runs',
                             domain_id=DOMAIN, record=True, echo=lambda *a: None)
     flight = recorded.estimate_times[-1] - recorded.estimate_times[0]
-    print('realtime latency at 100 Hz, sample publication -> answer publication (ms)')
-    print(f'  bare relay   p50 {r50:6.3f}  p99 {r99:6.3f}  ({rn} samples)')
-    print(f'  identifier   p50 {i50:6.3f}  p99 {i99:6.3f}  ({inn} samples)')
-    print(f'  compiled     p50 {c50:6.3f}  p99 {c99:6.3f}  ({cn} samples; EBF_COMPILED=1)')
-    print(f'  ratio identifier / relay: p50 {i50 / r50:.2f} (goal <= 1.3), '
-          f'p99 {i99 / r99:.2f} (goal <= 1.2)')
-    print(f'  ratio compiled / relay:   p50 {c50 / r50:.2f} (goal <= 1.3), '
-          f'p99 {c99 / r99:.2f} (goal <= 1.2)')
+    cpus = sorted(os.sched_getaffinity(0))
+    pinned = pinned_latency(msgs[:1000], cpus[-1]) if len(cpus) > 1 else None
+    print_latency(latency)
+    if pinned is not None:
+        print_latency(pinned, f'; relay and identifiers on CPU {cpus[-1]} only, the driver '
+                              'on the others')
     print('fast mode throughput (samples/s, 8 in flight)')
     print(f'  bare relay                 {r_rate:8.0f}')
     print(f'  identifier node            {i_rate:8.0f}   ratio {i_rate / r_rate:.2f}')
