@@ -41,6 +41,9 @@ The node class's contract (duck-typed):
   ``run``; default ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
 - ``node.close()`` (optional) runs before ``destroy_node()`` (last diagnostics, closing a
   bag); an error there is one line and exit 1.
+
+Every node also takes ``cpu_affinity`` (:mod:`~ebf_identifier.nodes.affinity`), applied once
+it is built: the CPUs its process runs on.
 """
 
 import gc
@@ -60,6 +63,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.errors import UserError
+from ebf_identifier.nodes.affinity import declare_cpu_affinity
+from ebf_identifier.nodes.affinity import pin_process
 
 try:
     from rclpy._rclpy_pybind11 import RCLError
@@ -137,6 +142,10 @@ def main(node_class, args: Optional[list] = None, *, prog: str,
         except (InvalidParameterTypeException, InvalidParameterValueException,
                 ParameterUninitializedException, RCLError) as exc:
             raise UserError(f'invalid parameter: {_one_line(exc)}') from None
+        cpus = declare_cpu_affinity(node)
+        if cpus:
+            node.get_logger().info(f'cpu_affinity: {pin_process(cpus)} threads on CPU '
+                                   f'{", ".join(map(str, sorted(set(cpus))))}')
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         gc.collect()

@@ -1,0 +1,80 @@
+"""``cpu_affinity``: the CPUs a node's process runs on, a parameter of every node (Linux).
+
+A realtime node is usually kept on CPUs of its own, as ros2_control's controller manager
+does with its ``cpu_affinity``: a process that wakes on another CPU than the one it slept on
+finds that CPU's cache cold, and at 100 Hz on a 2-core machine that made one sample in five
+0.7 ms slower (docs/graph_performance.md, "Realtime latency"). ``taskset -c 1 ros2 run ...``
+does the same from outside; the parameter does it from the node's parameter file, with the
+rest of its settings:
+
+    ros2 run ebf_identifier identifier --ros-args --params-file S.yaml -p cpu_affinity:=[1]
+
+Empty (the default): the process keeps the CPUs it was started with. The node is already
+running its DDS threads when it reads its parameters, and Linux sets the CPUs of one thread
+at a time, so every thread of the process is moved (``/proc/self/task``); threads started
+later inherit their creator's CPUs.
+"""
+
+import os
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from ebf_identifier.errors import UserError
+
+__all__ = ['PARAMETER', 'declare_cpu_affinity', 'pin_process']
+
+#: the parameter's name on every node
+PARAMETER = 'cpu_affinity'
+
+
+def declare_cpu_affinity(node) -> list[int]:
+    """Declare ``cpu_affinity`` on ``node`` and return its CPUs ([]: not set).
+
+    :raises UserError: naming the parameter, for a value that is not a list of CPU numbers
+        this process may run on.
+    """
+    descriptor = ParameterDescriptor(
+        name=PARAMETER, type=ParameterType.PARAMETER_INTEGER_ARRAY, read_only=True,
+        description='CPUs this node\'s process runs on, e.g. [1] (empty: the ones it was '
+                    'started with; Linux)')
+    try:
+        value = node.declare_parameter(PARAMETER, Parameter.Type.INTEGER_ARRAY,
+                                       descriptor).value
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        got = ' '.join(str(exc).split())[:200]
+        raise UserError(f'{PARAMETER}: expected a list of CPU numbers like [1]; {got}') from None
+    cpus = [] if value is None else [int(c) for c in value]
+    if cpus:
+        check_cpus(cpus)
+    return cpus
+
+
+def check_cpus(cpus) -> None:
+    """:raises UserError: ``cpus`` holds a CPU this process may not run on (or affinity is
+    not available here), naming it and the ones it may."""
+    if not hasattr(os, 'sched_setaffinity'):
+        raise UserError(f'{PARAMETER}: CPU affinity is not available on this system; '
+                        'leave the parameter empty')
+    allowed = os.sched_getaffinity(0)
+    bad = sorted({c for c in cpus if c not in allowed})
+    if bad:
+        raise UserError(f'{PARAMETER}: CPU {", ".join(map(str, bad))} is not one this process '
+                        f'may run on ({", ".join(map(str, sorted(allowed)))}), got {list(cpus)}')
+
+
+def pin_process(cpus) -> int:
+    """Move every thread of this process onto ``cpus``; how many threads were moved."""
+    check_cpus(cpus)
+    cpus = set(cpus)
+    moved = 0
+    for entry in os.listdir('/proc/self/task'):
+        try:
+            os.sched_setaffinity(int(entry), cpus)
+        except ProcessLookupError:   # a thread that ended meanwhile
+            continue
+        moved += 1
+    return moved

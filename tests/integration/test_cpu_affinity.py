@@ -1,0 +1,73 @@
+"""``cpu_affinity`` on real node processes: every thread moves onto the CPUs asked for
+(the DDS threads too, which run before the parameter is read), and a CPU the process may
+not use stops the node with one line naming the parameter and the value."""
+
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+from ebf_identifier.ros2run import get_executable_path
+from tests.integration.graph import node_env
+from tests.integration.graph import REPO
+from tests.integration.graph import wait_until
+
+SCENARIO = REPO / 'config' / 'spring_stiffness_step.yaml'
+ALLOWED = sorted(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else []
+
+
+def _cpus_of_threads(pid: int) -> dict[int, str]:
+    """``{thread id: Cpus_allowed_list}`` of every thread of ``pid``."""
+    out = {}
+    for task in pathlib.Path(f'/proc/{pid}/task').iterdir():
+        try:
+            status = (task / 'status').read_text()
+        except OSError:   # the thread ended meanwhile
+            continue
+        for line in status.splitlines():
+            if line.startswith('Cpus_allowed_list:'):
+                out[int(task.name)] = line.split(':', 1)[1].strip()
+    return out
+
+
+def _node_argv(name: str, tmp_path) -> list[str]:
+    exe = str(get_executable_path('ebf_identifier', name))
+    if name == 'recorder':
+        return [exe, '--ros-args', '-p', f'output:={tmp_path / "bag"}']
+    return [exe, '--ros-args', '--params-file', str(SCENARIO)]
+
+
+@pytest.mark.skipif(len(ALLOWED) < 2, reason='needs 2 CPUs: on one, a pinned process looks '
+                                             'like one that was not moved')
+@pytest.mark.parametrize('name', ['identifier', 'recorder'])
+def test_every_thread_of_the_node_moves_onto_the_cpu_asked_for(procs, tmp_path, name):
+    cpu = ALLOWED[-1]
+    proc = procs.start(name, [*_node_argv(name, tmp_path), '-p', f'cpu_affinity:=[{cpu}]'])
+    # started with every CPU of this test (inherited): the node itself moves its threads
+    assert wait_until(lambda: 'cpu_affinity:' in procs.log(name) or proc.poll() is not None,
+                      timeout=120), procs.log(name)
+    assert proc.poll() is None, procs.log(name)
+    threads = _cpus_of_threads(proc.pid)
+    assert len(threads) > 3, threads       # the DDS threads were running before the parameter
+    assert set(threads.values()) == {str(cpu)}, threads
+    assert f'threads on CPU {cpu}' in procs.log(name)
+
+
+@pytest.mark.skipif(not ALLOWED, reason='no CPU affinity on this system')
+@pytest.mark.parametrize('value, says', [
+    (f'[{max(ALLOWED, default=0) + 1}]', f'CPU {max(ALLOWED, default=0) + 1} is not one this '
+                                         'process may run on'),
+    ('[-1]', 'CPU -1 is not one'),
+    ('1', 'expected a list of CPU numbers like [1]'),
+    ("['a']", 'expected a list of CPU numbers like [1]'),
+], ids=['beyond', 'negative', 'scalar', 'strings'])
+def test_a_bad_cpu_affinity_stops_the_node_naming_it(domain, value, says):
+    proc = subprocess.run(
+        [*_node_argv('identifier', None), '-p', f'cpu_affinity:={value}'],
+        env=node_env(domain), capture_output=True, text=True, stdin=subprocess.DEVNULL,
+        timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith('identifier: ')]
+    assert len(errors) == 1 and 'cpu_affinity' in errors[0] and says in errors[0], proc.stderr
+    assert 'Traceback' not in proc.stderr
