@@ -123,8 +123,9 @@ def take_turns(drivers, msgs, block=250):
 
 
 def pinned_latency(msgs, cpu):
-    """The realtime part again with the relay and both identifiers on CPU ``cpu`` only and
-    this driver on the others (``os.sched_setaffinity``, as ``taskset -c`` does): their
+    """The realtime part again with the relay and both identifiers on CPU ``cpu`` only (the
+    identifiers' ``cpu_affinity``; the relay's ``os.sched_setaffinity`` at its start, as
+    ``taskset -c`` does) and this driver on the others: their
     ``take_turns`` results. A process woken on the other CPU than it slept on finds a cold
     cache there; pinned, none migrates (docs/graph_performance.md)."""
     from ebf_identifier_msgs.msg import IdentifierEstimate
@@ -137,11 +138,14 @@ def pinned_latency(msgs, cpu):
     os.sched_setaffinity(0, mine - {cpu})
     graph = RclpyGraph(DOMAIN + 1, 'bench_driver_pinned')
     try:
+        # the relay (a bare rclpy node) from its start; the identifiers by their parameter
         procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')], **pin)
-        procs.start('identifier', [exe, '--ros-args', '--params-file', str(SCENARIO)], **pin)
+        affinity = f'cpu_affinity:=[{cpu}]'
+        procs.start('identifier', [exe, '--ros-args', '--params-file', str(SCENARIO),
+                                   '-p', affinity])
         procs.start('identifier_compiled', [
-            exe, '--ros-args', '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO)],
-            env=dict(procs.env, EBF_COMPILED='1'), **pin)
+            exe, '--ros-args', '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO),
+            '-p', affinity], env=dict(procs.env, EBF_COMPILED='1'))
         drivers = (Driver(graph, '/bench/in', '/bench/out', PlantSample),
                    Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate),
                    Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),

@@ -54,24 +54,48 @@ def declare_cpu_affinity(node) -> list[int]:
 
 
 def check_cpus(cpus) -> None:
-    """:raises UserError: ``cpus`` holds a CPU this process may not run on (or affinity is
-    not available here), naming it and the ones it may."""
+    """:raises UserError: ``cpus`` holds a number that is not a CPU of this machine (or CPU
+    affinity is not available here), naming it."""
     if not hasattr(os, 'sched_setaffinity'):
         raise UserError(f'{PARAMETER}: CPU affinity is not available on this system; '
                         'leave the parameter empty')
-    allowed = os.sched_getaffinity(0)
-    bad = sorted({c for c in cpus if c not in allowed})
+    count = os.cpu_count() or 1
+    bad = sorted({c for c in cpus if not 0 <= c < count})
     if bad:
-        raise UserError(f'{PARAMETER}: CPU {", ".join(map(str, bad))} is not one this process '
-                        f'may run on ({", ".join(map(str, sorted(allowed)))}), got {list(cpus)}')
+        raise UserError(f'{PARAMETER}: CPU {", ".join(map(str, bad))} is not a CPU of this '
+                        f'machine (it has CPU 0 to {count - 1}), got {list(cpus)}')
 
 
 def pin_process(cpus) -> int:
-    """Move every thread of this process onto ``cpus``; how many threads were moved."""
+    """Move every thread of this process onto ``cpus``; how many threads were moved.
+
+    Any CPU of the machine may be asked for, not only the ones the process was started on
+    (as with ``taskset``), as long as the system lets this process use it (its cgroup's
+    cpuset).
+
+    :raises UserError: the system does not let this process run on all of ``cpus``; the
+        process is left as it was.
+    """
     check_cpus(cpus)
     cpus = set(cpus)
-    moved = 0
+    before = os.sched_getaffinity(0)
+    try:
+        os.sched_setaffinity(0, cpus)
+        granted = os.sched_getaffinity(0)
+    except OSError as exc:
+        granted, reason = set(), exc.strerror
+    else:
+        reason = 'not in its cpuset?'
+    if granted != cpus:
+        os.sched_setaffinity(0, before)
+        refused = sorted(cpus - granted)
+        raise UserError(f'{PARAMETER}: the system does not let this process run on CPU '
+                        f'{", ".join(map(str, refused))} ({reason}), got {sorted(cpus)}')
+    moved = 1
+    main = os.getpid()   # the main thread's id is the process id
     for entry in os.listdir('/proc/self/task'):
+        if int(entry) == main:
+            continue
         try:
             os.sched_setaffinity(int(entry), cpus)
         except ProcessLookupError:   # a thread that ended meanwhile

@@ -41,10 +41,16 @@ def _node_argv(name: str, tmp_path) -> list[str]:
 @pytest.mark.skipif(len(ALLOWED) < 2, reason='needs 2 CPUs: on one, a pinned process looks '
                                              'like one that was not moved')
 @pytest.mark.parametrize('name', ['identifier', 'recorder'])
-def test_every_thread_of_the_node_moves_onto_the_cpu_asked_for(procs, tmp_path, name):
+@pytest.mark.parametrize('started_on', ['all', 'another'])
+def test_every_thread_of_the_node_moves_onto_the_cpu_asked_for(procs, tmp_path, name,
+                                                               started_on):
     cpu = ALLOWED[-1]
-    proc = procs.start(name, [*_node_argv(name, tmp_path), '-p', f'cpu_affinity:=[{cpu}]'])
-    # started with every CPU of this test (inherited): the node itself moves its threads
+    # started on every CPU of this test, or on another CPU only (taskset -c 0 style): the
+    # node itself moves its threads, also onto a CPU it was not started on
+    start = {} if started_on == 'all' else {
+        'preexec_fn': lambda: os.sched_setaffinity(0, {ALLOWED[0]})}
+    proc = procs.start(name, [*_node_argv(name, tmp_path), '-p', f'cpu_affinity:=[{cpu}]'],
+                       **start)
     assert wait_until(lambda: 'cpu_affinity:' in procs.log(name) or proc.poll() is not None,
                       timeout=120), procs.log(name)
     assert proc.poll() is None, procs.log(name)
@@ -56,9 +62,8 @@ def test_every_thread_of_the_node_moves_onto_the_cpu_asked_for(procs, tmp_path, 
 
 @pytest.mark.skipif(not ALLOWED, reason='no CPU affinity on this system')
 @pytest.mark.parametrize('value, says', [
-    (f'[{max(ALLOWED, default=0) + 1}]', f'CPU {max(ALLOWED, default=0) + 1} is not one this '
-                                         'process may run on'),
-    ('[-1]', 'CPU -1 is not one'),
+    (f'[0, {os.cpu_count()}]', f'CPU {os.cpu_count()} is not a CPU of this machine'),
+    ('[-1]', 'CPU -1 is not a CPU of this machine'),
     ('1', 'expected a list of CPU numbers like [1]'),
     ("['a']", 'expected a list of CPU numbers like [1]'),
 ], ids=['beyond', 'negative', 'scalar', 'strings'])
