@@ -49,6 +49,7 @@ from ebf_identifier.discovery import Discovery
 from ebf_identifier.errors import UserError
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
+from ebf_identifier.nodes.affinity import parameter_override
 from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import ESTIMATE_SILENCE
@@ -224,13 +225,15 @@ class _FleetMonitor(GraphNode):
 def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',
               domain_id: int | None = None, record: bool = True,
               discovery: Discovery | None = None, timeout: float | None = None,
-              echo=print) -> FleetResult:
+              echo=print, identifier_cpus=()) -> FleetResult:
     """Run ``n`` members of a scenario side by side on this machine; see the module docstring.
 
     :param n: members, 1 .. :data:`MAX_FLEET`.
     :param mode: ``'fast'`` (each plant paced by its own identifier) or ``'realtime'``.
     :param record: start the one recorder (else the members' data are what the monitor saw).
     :param timeout: s for the whole run (default: 3 x duration + 60 in realtime, 600 fast).
+    :param identifier_cpus: the CPUs every member's identifier runs on (its ``cpu_affinity``);
+        empty: those it is started with.
     :returns: the result; a member whose data are not whole says why in its ``problem``.
     :raises RunFailed: a node failed (naming it, with its last log lines), or a timeout.
     :raises RunStopped: a signal stopped the run before any estimate came.
@@ -272,7 +275,8 @@ def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',
         monitor = _FleetMonitor(domain_id, namespaces)
         t_start = time.monotonic()
         try:
-            _start(procs, monitor, members, mode, bag, run_dir, t_start + timeout, stop)
+            _start(procs, monitor, members, mode, bag, run_dir, t_start + timeout, stop,
+                   identifier_cpus)
             echo(f'fleet of {n} x {base.name} ({mode} mode, ROS domain {domain_id}, '
                  f'{discovery.describe()} discovery): {run_dir}')
             _watch(procs, monitor, members, timeout, t_start, stop, echo)
@@ -301,7 +305,8 @@ def _node_failed(procs, bad, when: str = '') -> RunFailed:
                      f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
 
 
-def _start(procs, monitor, members, mode, bag, run_dir, deadline, stop) -> None:
+def _start(procs, monitor, members, mode, bag, run_dir, deadline, stop,
+           identifier_cpus=()) -> None:
     """The recorder and every identifier; once the monitor sees them, every plant simulator.
 
     Each plant simulator waits for the subscriptions of its own member, as ``run`` does for
@@ -321,7 +326,8 @@ def _start(procs, monitor, members, mode, bag, run_dir, deadline, stop) -> None:
             '-p', f'output_root:={run_dir}']))
     for m in members:
         procs.start(f'{m.name}/identifier', ros2_run_command('ebf_identifier', 'identifier', [
-            '--ros-args', '-r', f'__ns:={m.namespace}', '--params-file', str(m.scenario_file)]))
+            '--ros-args', '-r', f'__ns:={m.namespace}', '--params-file', str(m.scenario_file),
+            *parameter_override(identifier_cpus)]))
     expected = {(m.namespace, 'identifier') for m in members}
     if record:
         expected.add(('/', 'recorder'))

@@ -52,6 +52,7 @@ from ebf_identifier.live_view import LiveView
 from ebf_identifier.live_view import monitor_snapshot
 from ebf_identifier.node_processes import NodeProcesses
 from ebf_identifier.node_processes import StopSignals
+from ebf_identifier.nodes.affinity import parameter_override
 from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.paths import fresh_dir
 from ebf_identifier.results import save_results
@@ -364,7 +365,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
                  timeout: float | None = None, echo=print,
                  foxglove: tuple[str, int] | None = None, live: bool = False,
                  role: str = 'all', discovery: Discovery | None = None,
-                 wait_for: tuple[str, ...] | None = None) -> RunResult:
+                 wait_for: tuple[str, ...] | None = None,
+                 identifier_cpus=()) -> RunResult:
     """Run a scenario end to end on a real graph; see the module docstring.
 
     :param scenario_path: scenario name or file.
@@ -384,6 +386,8 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
         (LOCALHOST or SUBNET, no peers).
     :param wait_for: plant role: the roles on other hosts it waits for (default identifier,
         recorder; :func:`ebf_identifier.roles.parse_wait_for`).
+    :param identifier_cpus: the CPUs the identifier node runs on, its ``cpu_affinity``
+        (:mod:`ebf_identifier.nodes.affinity`); empty: those it is started with.
     :raises RunFailed: a node failed (message with its last log lines), or the run timed out.
     :raises RunStopped: SIGINT, SIGTERM or SIGHUP came before the first estimate (the nodes
         are stopped and the bag is finished all the same).
@@ -420,7 +424,7 @@ def run_scenario(scenario_path, *, mode: str = 'fast', out_root='runs',
             if remote:
                 say(f'role plant: waiting for {", ".join(remote)} on ROS domain {domain_id}')
             _start_nodes(procs, monitor, params, mode, record, bag, run_dir,
-                         t_start + timeout, foxglove, role, remote)
+                         t_start + timeout, foxglove, role, remote, identifier_cpus)
             say(f'run {scenario.name} ({mode} mode, ROS domain {domain_id}, '
                 f'{discovery.describe()} discovery'
                 f'{"" if role == "all" else ", role " + role}): {run_dir}')
@@ -497,7 +501,7 @@ def node_environment(domain_id: int, discovery: Discovery) -> dict:
 
 
 def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
-                 foxglove=None, role='all', remote=()) -> None:
+                 foxglove=None, role='all', remote=(), identifier_cpus=()) -> None:
     """Recorder, identifier (, Foxglove bridge), then the plant simulator: those of ``role``.
 
     The plant simulator waits for its listeners (those of ``remote`` roles on other hosts
@@ -515,7 +519,8 @@ def _start_nodes(procs, monitor, params, mode, record, bag, run_dir, deadline,
         procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', params + [
             '-p', f'output:={bag}', '-p', f'output_root:={run_dir}']))
     if 'identifier' in nodes:
-        procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params))
+        procs.start('identifier', ros2_run_command('ebf_identifier', 'identifier', params
+                                                   + parameter_override(identifier_cpus)))
     if 'plant_simulator' not in nodes:
         return
     # who must be listening before the first sample: identifier, monitor (, recorder), and

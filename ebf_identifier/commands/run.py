@@ -22,6 +22,7 @@ from ebf_identifier.discovery import Discovery
 from ebf_identifier.discovery import parse_peers
 from ebf_identifier.errors import UserError
 from ebf_identifier.node_processes import die_with_parent
+from ebf_identifier.nodes.affinity import parse_cpus
 from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
 from ebf_identifier.orchestrate import RunFailed
 from ebf_identifier.orchestrate import format_summary
@@ -64,6 +65,10 @@ def add_arguments(parser):
                         help='N plant/identifier pairs side by side, in the namespaces '
                              '/fleet/p1 .. /fleet/pN, each its own variation of the scenario, '
                              'one recorder for all; a summary row per member')
+    parser.add_argument('--identifier-cpu', default=None, metavar='CPU[,CPU]',
+                        help="the CPUs the identifier node runs on (its cpu_affinity), e.g. 1 "
+                             "in realtime mode, the other nodes on the others (default: "
+                             "those it is started with)")
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--timeout', type=float, default=None, help='s for the whole run')
     parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_ADDRESS, default=None,
@@ -91,14 +96,16 @@ def main(args) -> int:
         raise UserError(f'--no-record: only with --role all (the recorder role is what '
                         f'records), got --role {args.role}')
     wait_for = None if args.wait_for is None else tuple(args.wait_for.split(','))
+    cpus = ([] if args.identifier_cpu is None
+            else parse_cpus(args.identifier_cpu, '--identifier-cpu'))
     if args.fleet is not None:
-        return _fleet(args, discovery)
+        return _fleet(args, discovery, cpus)
     try:
         result = run_scenario(args.scenario, mode=args.mode, out_root=args.out,
                               domain_id=args.domain_id, record=not args.no_record,
                               timeout=args.timeout, foxglove=_host_port(args.foxglove),
                               live=not args.no_live, role=args.role, discovery=discovery,
-                              wait_for=wait_for)
+                              wait_for=wait_for, identifier_cpus=cpus)
     except RunFailed as exc:
         raise RunFailed(one_line_failure(str(exc))) from None
     scenario = load_scenario(result.run_dir / 'scenario.yaml')
@@ -127,7 +134,7 @@ def main(args) -> int:
     return 0
 
 
-def _fleet(args, discovery) -> int:
+def _fleet(args, discovery, cpus=()) -> int:
     """``run --fleet N``: run, print the summary with a row per member (also written to
     ``summary.txt``); exit 1 if a member's data are not whole, 128 + signal after a signal.
 
@@ -144,7 +151,8 @@ def _fleet(args, discovery) -> int:
     try:
         result = run_fleet(args.scenario, args.fleet, mode=args.mode, out_root=args.out,
                            domain_id=args.domain_id, record=not args.no_record,
-                           discovery=discovery, timeout=args.timeout, echo=_print)
+                           discovery=discovery, timeout=args.timeout, echo=_print,
+                           identifier_cpus=cpus)
     except RunFailed as exc:
         raise RunFailed(one_line_failure(str(exc))) from None
     lines = [format_fleet(result), f'run folder: {result.run_dir}']

@@ -25,7 +25,8 @@ from rclpy.parameter import Parameter
 
 from ebf_identifier.errors import UserError
 
-__all__ = ['PARAMETER', 'declare_cpu_affinity', 'pin_process']
+__all__ = ['PARAMETER', 'check_cpus', 'declare_cpu_affinity', 'parameter_override',
+           'parse_cpus', 'pin_process']
 
 #: the parameter's name on every node
 PARAMETER = 'cpu_affinity'
@@ -53,17 +54,37 @@ def declare_cpu_affinity(node) -> list[int]:
     return cpus
 
 
-def check_cpus(cpus) -> None:
+def check_cpus(cpus, name: str = PARAMETER) -> None:
     """:raises UserError: ``cpus`` holds a number that is not a CPU of this machine (or CPU
-    affinity is not available here), naming it."""
+    affinity is not available here), naming it under ``name`` (the parameter, or an
+    option)."""
     if not hasattr(os, 'sched_setaffinity'):
-        raise UserError(f'{PARAMETER}: CPU affinity is not available on this system; '
-                        'leave the parameter empty')
+        raise UserError(f'{name}: CPU affinity is not available on this system; '
+                        'leave it out')
     count = os.cpu_count() or 1
     bad = sorted({c for c in cpus if not 0 <= c < count})
     if bad:
-        raise UserError(f'{PARAMETER}: CPU {", ".join(map(str, bad))} is not a CPU of this '
+        raise UserError(f'{name}: CPU {", ".join(map(str, bad))} is not a CPU of this '
                         f'machine (it has CPU 0 to {count - 1}), got {list(cpus)}')
+
+
+def parse_cpus(text: str, name: str) -> list[int]:
+    """CPU numbers from ``'1'`` or ``'0,1'`` (the command line's form), checked as
+    :func:`check_cpus` checks them.
+
+    :raises UserError: naming option ``name`` and the text.
+    """
+    try:
+        cpus = [int(part) for part in text.split(',')]
+    except ValueError:
+        raise UserError(f'{name}: expected CPU numbers like 1 or 0,1, got {text!r}') from None
+    check_cpus(cpus, name)
+    return cpus
+
+
+def parameter_override(cpus) -> list[str]:
+    """``['-p', 'cpu_affinity:=[...]']`` for a node's command line ([] for no CPUs)."""
+    return ['-p', f'{PARAMETER}:=[{", ".join(map(str, cpus))}]'] if cpus else []
 
 
 def pin_process(cpus) -> int:

@@ -4,6 +4,7 @@ not use stops the node with one line naming the parameter and the value."""
 
 import os
 import pathlib
+import sys
 import subprocess
 
 import pytest
@@ -76,3 +77,25 @@ def test_a_bad_cpu_affinity_stops_the_node_naming_it(domain, value, says):
     errors = [line for line in proc.stderr.splitlines() if line.startswith('identifier: ')]
     assert len(errors) == 1 and 'cpu_affinity' in errors[0] and says in errors[0], proc.stderr
     assert 'Traceback' not in proc.stderr
+
+
+@pytest.mark.skipif(not ALLOWED, reason='no CPU affinity on this system')
+@pytest.mark.parametrize('fleet', [[], ['--fleet', '2']], ids=['run', 'fleet'])
+def test_run_pins_the_identifier_and_only_the_identifier(tmp_path, domain, fleet):
+    # --identifier-cpu of `run` reaches every identifier the run starts as its cpu_affinity
+    cpu = ALLOWED[-1]
+    proc = subprocess.run(
+        [sys.executable, '-m', 'ebf_identifier', 'run', 'spring_stiffness_step', '--no-report',
+         '--no-record', '--out', str(tmp_path / 'runs'), '--domain-id', str(domain),
+         '--identifier-cpu', str(cpu), *fleet],
+        env=node_env(domain), cwd=REPO, capture_output=True, text=True,
+        stdin=subprocess.DEVNULL, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    (run_dir,) = (tmp_path / 'runs').iterdir()
+    logs = {p.relative_to(run_dir / 'logs').as_posix(): p.read_text(errors='replace')
+            for p in (run_dir / 'logs').rglob('*.log')}
+    identifiers = sorted(name for name in logs if name.endswith('identifier.log'))
+    assert len(identifiers) == (2 if fleet else 1), sorted(logs)
+    for name, text in logs.items():
+        pinned = 'cpu_affinity: ' in text and f'threads on CPU {cpu}' in text
+        assert pinned == (name in identifiers), (name, text[-500:])

@@ -3,6 +3,8 @@
 The run itself across two network namespaces is tests/integration/test_two_hosts.py.
 """
 
+import os
+
 import pytest
 
 from ebf_identifier import cli
@@ -131,6 +133,11 @@ def test_peers_parse_and_bad_peers_name_the_value():
     (['--role', 'recorder', '--no-record'], '--role recorder'),
     (['--role', 'identifier', '--wait-for', 'identifier'], '--role identifier'),
     (['--role', 'plant', '--wait-for', 'recorder'], "'recorder'"),
+    (['--identifier-cpu', 'one'], "--identifier-cpu: expected CPU numbers like 1 or 0,1, "
+                                  "got 'one'"),
+    (['--identifier-cpu', '0,,1'], "'0,,1'"),
+    (['--identifier-cpu', f'0,{os.cpu_count()}'], f'CPU {os.cpu_count()} is not a CPU of'),
+    (['--identifier-cpu', '-1', '--fleet', '2'], 'CPU -1 is not a CPU of'),
 ])
 def test_run_refuses_bad_role_options_in_one_line(capsys, monkeypatch, argv, named):
     monkeypatch.delenv('MAKELEVEL', raising=False)
