@@ -16,6 +16,7 @@ later inherit their creator's CPUs.
 """
 
 import os
+import threading
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
@@ -36,7 +37,7 @@ def declare_cpu_affinity(node) -> list[int]:
     """Declare ``cpu_affinity`` on ``node`` and return its CPUs ([]: not set).
 
     :raises UserError: naming the parameter, for a value that is not a list of CPU numbers
-        this process may run on.
+        of this machine.
     """
     descriptor = ParameterDescriptor(
         name=PARAMETER, type=ParameterType.PARAMETER_INTEGER_ARRAY, read_only=True,
@@ -113,9 +114,9 @@ def pin_process(cpus) -> int:
         raise UserError(f'{PARAMETER}: the system does not let this process run on CPU '
                         f'{", ".join(map(str, refused))} ({reason}), got {sorted(cpus)}')
     moved = 1
-    main = os.getpid()   # the main thread's id is the process id
+    me = threading.get_native_id()   # the thread sched_setaffinity(0) moved
     for entry in os.listdir('/proc/self/task'):
-        if int(entry) == main:
+        if int(entry) == me:
             continue
         try:
             os.sched_setaffinity(int(entry), cpus)
