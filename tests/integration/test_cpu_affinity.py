@@ -99,3 +99,44 @@ def test_run_pins_the_identifier_and_only_the_identifier(tmp_path, domain, fleet
     for name, text in logs.items():
         pinned = 'cpu_affinity: ' in text and f'threads on CPU {cpu}' in text
         assert pinned == (name in identifiers), (name, text[-500:])
+
+
+CPUSET = pathlib.Path('/sys/fs/cgroup/cpuset')   # the cgroup v1 cpuset hierarchy
+
+
+@pytest.fixture
+def cpuset(tmp_path, domain):
+    """A cpuset cgroup of this test holding only the first CPU; removed afterwards."""
+    if len(ALLOWED) < 2:
+        pytest.skip('needs 2 CPUs: a cpuset of one CPU must leave another to ask for')
+    if os.geteuid() != 0 or not (CPUSET / 'tasks').is_file():
+        pytest.skip('needs root and the cgroup v1 cpuset hierarchy to make a cpuset')
+    group = CPUSET / f'ebf_identifier_test_{os.getpid()}_{domain}'
+    group.mkdir()
+    try:
+        (group / 'cpuset.mems').write_text((CPUSET / 'cpuset.mems').read_text())
+        (group / 'cpuset.cpus').write_text(str(ALLOWED[0]))
+        yield group
+    finally:
+        # its processes are gone by now (the test waits for them); then the group goes
+        wait_until(lambda: not (group / 'tasks').read_text().strip(), timeout=60)
+        group.rmdir()
+
+
+def test_a_cpu_the_cpuset_refuses_stops_the_node_naming_it(cpuset, domain):
+    # the node may only use CPU ALLOWED[0] (its cgroup): asking for another is refused by the
+    # system, and the node says so instead of running on CPUs it was not given
+    tasks = str(cpuset / 'tasks')
+
+    def join_cpuset():
+        with open(tasks, 'w') as fh:
+            fh.write(str(os.getpid()))
+    proc = subprocess.run(
+        [*_node_argv('identifier', None), '-p', f'cpu_affinity:=[{ALLOWED[-1]}]'],
+        env=node_env(domain), capture_output=True, text=True, stdin=subprocess.DEVNULL,
+        preexec_fn=join_cpuset, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith('identifier: ')]
+    assert len(errors) == 1, proc.stderr
+    assert (f'cpu_affinity: the system does not let this process run on CPU {ALLOWED[-1]}'
+            in errors[0]), errors
