@@ -206,20 +206,27 @@ def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
     """An identifier envelope (identifier.limits.x_max) that the plant's largest excursion
     exceeds: those samples are rejected, the run completes (the later estimates open the
     flow-control window) and, with estimates missing, ``run`` fails naming the first one
-    and keeps the results."""
+    and keeps the results.
+
+    Three samples exceed it, fewer than the plant's window (8): the estimates of the samples
+    after them keep the window open. (With a long stretch of rejected samples the plant
+    stalls and lets one sample out every 0.1 s until an estimate comes, against its 10 s
+    ack timeout: a race with the machine's load, which this test is not about.)"""
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.orchestrate import RunFailed
     from ebf_identifier.orchestrate import run_scenario
     short = {'simulation.duration': 4.0}
     scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
     X = np.array([s.x for s in PlantSimulation(scenario)])
-    # a state whose peak is mid-run: a limit between its peak and its last 50 samples' peak
+    # a state whose peak is mid-run: a limit that only its three largest samples exceed
     A = np.abs(X)
     j = int(np.argmax(A.max(axis=0) / A[-50:].max(axis=0)))
     x_max = 10 * A.max(axis=0) + 1.0
-    x_max[j] = 0.5 * (A[:, j].max() + A[-50:, j].max())
-    assert A[:, j].max() > 1.05 * A[-50:, j].max(), 'no state peaks mid-run'
-    first_bad = int(np.flatnonzero(A[:, j] > x_max[j])[0])
+    largest = np.sort(A[:, j])
+    x_max[j] = 0.5 * (largest[-3] + largest[-4])
+    bad = np.flatnonzero(A[:, j] > x_max[j])
+    assert len(bad) == 3 and 0 < bad[0] and bad[-1] < len(X) - 50, bad
+    first_bad = int(bad[0])
     x_max = [float(v) for v in x_max]
     path = scenario_copy(tmp_path, 'spring_stiffness_step', **short,
                          **{'identifier.limits.x_max': x_max})
