@@ -122,37 +122,43 @@ def take_turns(drivers, msgs, block=250):
     return [(np.percentile(v, 50), np.percentile(v, 99), len(v)) for v in lat]
 
 
-def pinned_latency(msgs, cpu):
-    """The realtime part again with the relay and both identifiers on CPU ``cpu`` only (the
-    identifiers' ``cpu_affinity``; the relay's ``os.sched_setaffinity`` at its start, as
-    ``taskset -c`` does) and this driver on the others: their
-    ``take_turns`` results. A process woken on the other CPU than it slept on finds a cold
-    cache there; pinned, none migrates (docs/graph_performance.md)."""
+def start_trio(procs, graph, cpu=None):
+    """The relay, the identifier and the compiled identifier, and a driver of each, ready:
+    ``(processes, drivers)``. ``cpu``: all three on that CPU only (the identifiers by their
+    ``cpu_affinity``; the relay from its start, as ``taskset -c`` does)."""
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
-    mine = os.sched_getaffinity(0)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_pinned_'))
-    procs = Processes(tmp, node_env(DOMAIN + 1))
-    pin = {'preexec_fn': lambda: os.sched_setaffinity(0, {cpu})}
     exe = str(get_executable_path('ebf_identifier', 'identifier'))
+    pin = {} if cpu is None else {'preexec_fn': lambda: os.sched_setaffinity(0, {cpu})}
+    affinity = [] if cpu is None else ['-p', f'cpu_affinity:=[{cpu}]']
+    processes = (
+        procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')], **pin),
+        procs.start('identifier', [exe, '--ros-args', '--params-file', str(SCENARIO),
+                                   *affinity]),
+        procs.start('identifier_compiled', [
+            exe, '--ros-args', '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO),
+            *affinity], env=dict(procs.env, EBF_COMPILED='1')))
+    drivers = (Driver(graph, '/bench/in', '/bench/out', PlantSample),
+               Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate),
+               Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),
+                      topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate))
+    for d in drivers:
+        d.wait_ready()
+    return processes, drivers
+
+
+def pinned_latency(msgs, cpu):
+    """The realtime part again with the relay and both identifiers on CPU ``cpu`` only and
+    this driver on the others: their ``take_turns`` results. A process woken on the other
+    CPU than it slept on finds a cold cache there; pinned, none migrates
+    (docs/graph_performance.md)."""
+    mine = os.sched_getaffinity(0)
+    procs = Processes(pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_pinned_')),
+                      node_env(DOMAIN + 1))
     os.sched_setaffinity(0, mine - {cpu})
     graph = RclpyGraph(DOMAIN + 1, 'bench_driver_pinned')
     try:
-        # the relay (a bare rclpy node) from its start; the identifiers by their parameter
-        procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')], **pin)
-        affinity = f'cpu_affinity:=[{cpu}]'
-        procs.start('identifier', [exe, '--ros-args', '--params-file', str(SCENARIO),
-                                   '-p', affinity])
-        procs.start('identifier_compiled', [
-            exe, '--ros-args', '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO),
-            '-p', affinity], env=dict(procs.env, EBF_COMPILED='1'))
-        drivers = (Driver(graph, '/bench/in', '/bench/out', PlantSample),
-                   Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate),
-                   Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),
-                          topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate))
-        for d in drivers:
-            d.wait_ready()
-        return take_turns(drivers, msgs)
+        return take_turns(start_trio(procs, graph, cpu)[1], msgs)
     finally:
         graph.close()
         procs.close()
@@ -176,26 +182,12 @@ def rss_mb(proc):
 
 
 def main():
-    from ebf_identifier_msgs.msg import IdentifierEstimate
-    from ebf_identifier_msgs.msg import PlantSample
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_'))
     procs = Processes(tmp, node_env(DOMAIN))
     graph = RclpyGraph(DOMAIN, 'bench_driver')
     msgs = samples(3000)
     try:
-        relay = procs.start('relay', [sys.executable, str(REPO / 'bench' / 'relay.py')])
-        ident = procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
-                                           '--ros-args', '--params-file', str(SCENARIO)])
-        compiled = procs.start('identifier_compiled', [
-            str(get_executable_path('ebf_identifier', 'identifier')), '--ros-args',
-            '-r', f'__ns:={COMPILED_NS}', '--params-file', str(SCENARIO)],
-            env=dict(procs.env, EBF_COMPILED='1'))
-        d_relay = Driver(graph, '/bench/in', '/bench/out', PlantSample)
-        d_ident = Driver(graph, topics.SAMPLE, topics.ESTIMATE, IdentifierEstimate)
-        d_comp = Driver(graph, topics.in_namespace(topics.SAMPLE, COMPILED_NS),
-                        topics.in_namespace(topics.ESTIMATE, COMPILED_NS), IdentifierEstimate)
-        for d in (d_relay, d_ident, d_comp):
-            d.wait_ready()
+        (relay, ident, compiled), (d_relay, d_ident, d_comp) = start_trio(procs, graph)
         latency = take_turns((d_relay, d_ident, d_comp), msgs[:1000])
         mem = {'bare relay (bare rclpy node)': rss_mb(relay), 'identifier': rss_mb(ident),
                'identifier, compiled kernels': rss_mb(compiled)}
