@@ -34,10 +34,10 @@ PARAMETER = 'cpu_affinity'
 
 
 def declare_cpu_affinity(node) -> list[int]:
-    """Declare ``cpu_affinity`` on ``node`` and return its CPUs ([]: not set).
+    """Declare ``cpu_affinity`` on ``node`` and return its CPUs ([]: not set); whether they
+    are CPUs of this machine, :func:`pin_process` checks.
 
-    :raises UserError: naming the parameter, for a value that is not a list of CPU numbers
-        of this machine.
+    :raises UserError: naming the parameter, for a value that is not a list of integers.
     """
     descriptor = ParameterDescriptor(
         name=PARAMETER, type=ParameterType.PARAMETER_INTEGER_ARRAY, read_only=True,
@@ -49,10 +49,7 @@ def declare_cpu_affinity(node) -> list[int]:
     except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
         got = ' '.join(str(exc).split())[:200]
         raise UserError(f'{PARAMETER}: expected a list of CPU numbers like [1]; {got}') from None
-    cpus = [] if value is None else [int(c) for c in value]
-    if cpus:
-        check_cpus(cpus)
-    return cpus
+    return [] if value is None else [int(c) for c in value]
 
 
 def check_cpus(cpus, name: str = PARAMETER) -> None:
