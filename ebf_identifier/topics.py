@@ -17,11 +17,14 @@ RESUME = '/ebf/identifier/resume'
 DIAGNOSTICS = '/diagnostics'
 #: the identifiability monitor's reports (lower rate than the estimates)
 IDENTIFIABILITY = '/ebf/identifier/identifiability'
+#: each rejected sample of the current run (SampleRejection): the flow control's
+#: acknowledgement of a sample that has no estimate
+REJECTED = '/ebf/identifier/rejected'
 
 #: What the recorder records by default.
 RECORDED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, DIAGNOSTICS, IDENTIFIABILITY)
 #: The topics of one plant/identifier pair, which follow the nodes' namespace.
-NAMESPACED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, RESUME, IDENTIFIABILITY)
+NAMESPACED = (SAMPLE, DESCRIPTION, STATUS, ESTIMATE, RESUME, IDENTIFIABILITY, REJECTED)
 
 
 def relative(name: str) -> str:

@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IdentifierEstimate.msg"
   "msg/RunStatus.msg"
   "msg/Identifiability.msg"
+  "msg/SampleRejection.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -58,12 +58,18 @@ class SampleRejected(ValueError):
     :ivar reason: a short machine-readable code, one of :data:`REJECT_REASONS`.
     :ivar confirmable: a timeline rejection that a new timeline may confirm (:class:`Timeline`);
         never for a sample beyond the run's length.
+    :ivar index, run_id: the rejected sample's index and run id, where the check knew them
+        (None: bytes that do not decode, or a caller that did not say); a node acknowledges
+        a rejected sample of its run by them.
     """
 
-    def __init__(self, reason: str, message: str, confirmable: bool = False):
+    def __init__(self, reason: str, message: str, confirmable: bool = False, *,
+                 index: int | None = None, run_id: int | None = None):
         super().__init__(message)
         self.reason = reason
         self.confirmable = confirmable
+        self.index = index
+        self.run_id = run_id
 
 
 def check_stamp(t_ns) -> int:
@@ -149,16 +155,19 @@ def check_early(index: int, x: np.ndarray, u: np.ndarray, n: int, m: int, run_id
     """
     if current_run and run_id != current_run:
         raise SampleRejected('foreign_run', f'sample {index}: run id {run_id}, not the current '
-                             f'run\'s {current_run} (PlantDescription.run_id)')
+                             f'run\'s {current_run} (PlantDescription.run_id)',
+                             index=index, run_id=run_id)
     if x.shape != (n,) or u.shape != (m,):
         raise SampleRejected('shape', f'sample {index}: {what}expected x of length {n} and u '
-                             f'of length {m}, got {x.size} and {u.size}')
+                             f'of length {m}, got {x.size} and {u.size}',
+                             index=index, run_id=run_id)
     if not (np.isfinite(x).all() and np.isfinite(u).all()):
-        raise SampleRejected('non_finite', f'sample {index}: non-finite x or u')
+        raise SampleRejected('non_finite', f'sample {index}: non-finite x or u',
+                             index=index, run_id=run_id)
     for name, got, want in (('x_abs', x_abs_len, n), ('u_abs', u_abs_len, m)):
         if got is not None and got != want:
             raise SampleRejected('shape', f'sample {index}: expected {name} of length {want}, '
-                                 f'got {got}')
+                                 f'got {got}', index=index, run_id=run_id)
 
 
 def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, config,

@@ -25,7 +25,11 @@ Faults (docs/failure.md):
 - a bad sample (wrong length, non-finite, stamp or index not increasing, an implausible
   jump, beyond ``identifier.limits``, of another run) is rejected and changes nothing; it is
   counted by reason (``rejected_<reason>``, every reason always listed) and the status is
-  WARN. The cheap checks come first, before the sample is held or converted: run id, then
+  WARN. Each rejected sample of the current run (its run id the description's) is also
+  published on ``/ebf/identifier/rejected`` (``SampleRejection``: index, run id, reason,
+  message): a flow-controlled sender counts it as the sample's acknowledgement, so that a
+  stretch of rejected samples neither fills its window nor times its run out. The cheap
+  checks come first, before the sample is held or converted: run id, then
   lengths, then finiteness, on its serialized bytes
   (:mod:`~ebf_identifier.nodes.sample_reader`, which also drains the reader each wakeup); so
   a flood of NaN or wrong-length samples costs microseconds a sample and never reaches the
@@ -85,6 +89,7 @@ from diagnostic_msgs.msg import KeyValue
 from ebf_identifier_msgs.msg import Identifiability
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
+from ebf_identifier_msgs.msg import SampleRejection
 import numpy as np
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
@@ -194,6 +199,10 @@ class IdentifierNode(Node):
         # estimates keep their cost and layout (core.identifiability)
         self.pub_identifiability = self.create_publisher(
             Identifiability, topics.relative(topics.IDENTIFIABILITY), qos.STREAM)
+        # each rejected sample of the current run: a flow-controlled sender's acknowledgement
+        self.pub_rejected = self.create_publisher(
+            SampleRejection, topics.relative(topics.REJECTED), qos.STREAM)
+        self.rejections_published = 0
         self._published_report = None
         if self.resume_enabled:
             self.create_subscription(IdentifierEstimate, topics.relative(RESUME_TOPIC),
@@ -258,7 +267,7 @@ class IdentifierNode(Node):
     def _on_sample_rejected(self, exc: SampleRejected, info) -> None:
         """A sample the byte pre-check refused (:mod:`~ebf_identifier.nodes.sample_reader`)."""
         self._received(info)
-        self._count_rejected(exc)
+        self._count_rejected(exc, exc.index, exc.run_id)
 
     def _received(self, info) -> None:
         """Count one sample in, and its lag."""
@@ -309,9 +318,24 @@ class IdentifierNode(Node):
         check_early(msg.index, msg.x, msg.u, self.core.config.n, self.core.config.m,
                     msg.run_id, self.run_id, msg.x_abs.size, msg.u_abs.size)
 
-    def _count_rejected(self, exc: SampleRejected) -> None:
+    def _count_rejected(self, exc: SampleRejected, index: int | None,
+                        run_id: int | None) -> None:
+        """Count a rejected sample; one of the current run is published on
+        ``/ebf/identifier/rejected``, its acknowledgement for a flow-controlled sender.
+
+        Not one of another run, of no run id, or that did not decode (``index`` None): a
+        flood of such samples costs no message each, and no sender waits for them.
+        """
         self.rejected[exc.reason] = self.rejected.get(exc.reason, 0) + 1
         self.last_problem = str(exc)
+        if index is None or not run_id or run_id != self.run_id:
+            return
+        msg = SampleRejection(index=int(index), run_id=int(run_id), reason=exc.reason,
+                              message=str(exc))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.scenario.name
+        self.pub_rejected.publish(msg)
+        self.rejections_published += 1
 
     def _joining(self, first: SampleBytes) -> bool:
         """Whether a first sample ``first`` means joining a run that is going on."""
@@ -328,7 +352,7 @@ class IdentifierNode(Node):
                 self._early_check(msg)
             est = self.core.update(msg.t_ns, msg.x, msg.u, index=msg.index)
         except SampleRejected as exc:
-            self._count_rejected(exc)
+            self._count_rejected(exc, msg.index, msg.run_id)
             return
         self.last_index = msg.index
         # its CDR bytes, written from the arrays (no Python message; raw publishing)
@@ -515,7 +539,8 @@ class IdentifierNode(Node):
             level, message = DiagnosticStatus.OK, 'identifying'
         values = [
             ('samples_in', self.samples_in), ('estimates_out', self.estimates_out),
-            ('rejected', rejected), ('gaps', core.gaps),
+            ('rejected', rejected), ('rejections_published', self.rejections_published),
+            ('gaps', core.gaps),
             ('samples_missed', core.samples_missed), ('gap_restarts', core.gap_restarts),
             ('divergences', core.divergences),
             ('last_index', -1 if self.last_index is None else self.last_index),

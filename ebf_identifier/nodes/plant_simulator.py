@@ -16,9 +16,12 @@ Pacing (parameter ``mode``):
   schedule is computed, never accumulated, so there is no drift; a late timer callback
   publishes every sample that is due, so none is skipped.
 - ``fast``: as fast as the graph goes, with flow control: at most ``window`` samples are
-  published ahead of the last estimate received on ``/ebf/identifier/estimate`` (the
-  identifier's acknowledgement). With the reliable depth-1000 stream QoS and ``window`` well
-  below 1000, no subscriber that keeps up with the identifier loses a sample.
+  published ahead of the last sample acknowledged: by its estimate on
+  ``/ebf/identifier/estimate``, or, for a sample the identifier rejected, by its
+  ``SampleRejection`` on ``/ebf/identifier/rejected`` (of this run's id only). With the
+  reliable depth-1000 stream QoS and ``window`` well below 1000, no subscriber that keeps
+  up with the identifier loses a sample, and a stretch of rejected samples (a sensor fault,
+  an envelope the plant leaves) runs through at the graph's pace.
 
 Identifier restarts (docs/failure.md). The simulator keeps the last estimate it received
 (it subscribes to the estimates in both modes; in realtime mode from the first sample on).
@@ -64,6 +67,7 @@ from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import RunStatus
+from ebf_identifier_msgs.msg import SampleRejection
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
@@ -167,6 +171,8 @@ class PlantSimulator(Node):
                                 ack_timeout=self.ack_timeout if fast else None)
         self.published = 0
         self.trickled = 0
+        #: samples acknowledged by the identifier's rejection, not by an estimate
+        self.rejected = 0
         self.resume_published = 0
         self.exit_code = None
         self.failure = ''
@@ -178,6 +184,9 @@ class PlantSimulator(Node):
         self._estimates = None
         if fast:
             self._subscribe_estimates()
+            # a rejected sample's acknowledgement (one message per rejected sample)
+            self.create_subscription(SampleRejection, topics.relative(topics.REJECTED),
+                                     self.on_rejection, qos.STREAM)
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
         self.get_logger().info(
@@ -292,7 +301,8 @@ class PlantSimulator(Node):
         if self._next is None and self.exit_code is None and self.flow.all_acked:
             self._finish(0, RunStatus.FINISHED,
                          f'program finished: {self.published} samples published and '
-                         f'acknowledged')
+                         f'acknowledged' + (f' ({self.rejected} by their rejection)'
+                                            if self.rejected else ''))
 
     def _subscribe_estimates(self):
         """The estimates, raw: of each only its index is read (:func:`on_estimate`)."""
@@ -310,18 +320,43 @@ class PlantSimulator(Node):
             self.get_logger().warning(f'ignored an estimate of {len(data)} bytes that does not '
                                       'decode', throttle_duration_sec=1.0)
             return
+        if self._acknowledged(index, 'an estimate'):
+            self._last_estimate = data
+            self._pump_on()
+
+    def on_rejection(self, msg: SampleRejection):
+        """Fast mode: a sample of this run the identifier rejected is acknowledged by that,
+        as by an estimate; a stretch of them then neither fills the window nor ends the run
+        after ``ack_timeout``. (The run still lacks their estimates: the orchestrator's
+        completeness check names the first one missing.)"""
+        if msg.run_id != self.run_id:
+            return                        # of another run: another plant's
+        if self._acknowledged(msg.index, 'a rejection'):
+            self.rejected += 1
+            self.get_logger().warning(
+                f'sample {msg.index} rejected by the identifier ({msg.reason}): {msg.message}'
+                f' ({self.rejected} rejected in all)', throttle_duration_sec=1.0)
+            self._pump_on()
+
+    def _acknowledged(self, index: int, what: str) -> bool:
+        """Sample ``index`` acknowledged (by ``what``): the window moves, a stall ends (the
+        caller then pumps); False for an acknowledgement that does not count (not sent, or
+        already acknowledged)."""
         rogue = self.flow.rogue
         if not self.flow.ack(index):
             if self.flow.rogue > rogue:
                 self.get_logger().warning(
-                    f'ignored an estimate of sample {index}, which this node did not send '
+                    f'ignored {what} of sample {index}, which this node did not send '
                     f'(last sent {self.flow.last_sent}; {self.flow.rogue} such in all)',
                     throttle_duration_sec=1.0)
-            return
-        self._last_estimate = data
+            return False
         if self.watch.ack(self._now()):
-            self.get_logger().info(f'estimates again (sample {index}); '
+            self.get_logger().info(f'acknowledgements again (sample {index}); '
                                    f'{self.trickled} samples trickled out meanwhile')
+        return True
+
+    def _pump_on(self):
+        """Fast mode, running: publish what the window now lets out."""
         if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
             self._pump()
 

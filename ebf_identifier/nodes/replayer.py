@@ -26,7 +26,8 @@ Parameters (read once at start):
 - ``start_offset`` (double, s): skip the first seconds of the bag.
 - ``loop`` (bool): replay again and again until Ctrl-C.
 - ``mode`` (``timed`` | ``fast``).
-- ``window`` (int, 8): fast mode, samples ahead of the last estimate.
+- ``window`` (int, 8): fast mode, samples ahead of the last one acknowledged: by its
+  estimate, or by its rejection on ``/ebf/identifier/rejected`` (a bad sample in the bag).
 - ``exclude_estimates`` (bool): do not republish ``/ebf/identifier/estimate``; default true
   in fast mode, false in timed mode.
 - ``wait_for_subscribers`` (int, 0): start once that many subscriptions to the sample topic
@@ -87,6 +88,7 @@ PLAYER_DEPTH = 10
 
 SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
 ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
+REJECTION_TYPE = 'ebf_identifier_msgs/msg/SampleRejection'
 
 
 def playback_qos(topic: str, offers: list) -> tuple[QoSProfile, bool]:
@@ -155,6 +157,9 @@ class Replayer(Node):
         self.watch = StallWatch(ack_timeout=self.ack_timeout)
         self._sample_cls = None
         self.published = 0
+        #: fast mode: samples acknowledged by their rejection; the run id of the last sample
+        self.rejected = 0
+        self._run_id = None
         if self.mode == 'fast':
             if topic_names.SAMPLE not in self._pubs:
                 raise UserError(f'fast mode paces {topic_names.SAMPLE}, which is not replayed '
@@ -166,6 +171,9 @@ class Replayer(Node):
             self._estimates = self.create_subscription(
                 message_class(ESTIMATE_TYPE), topic_names.ESTIMATE, self._on_estimate,
                 project_qos.STREAM)
+            # a sample the identifier rejected is acknowledged by its rejection
+            self.create_subscription(message_class(REJECTION_TYPE), topic_names.REJECTED,
+                                     self._on_rejection, project_qos.STREAM)
         self.get_logger().info(
             f'replaying {self.reader.path} ({self.mode}'
             + (f', rate {self.rate:g}' if self.mode == 'timed' else f', window {self.window}')
@@ -228,6 +236,13 @@ class Replayer(Node):
         if self.flow is not None and self.flow.ack(msg.index):
             self.watch.ack(time.monotonic())
 
+    def _on_rejection(self, msg: Any) -> None:
+        # of the run being replayed only (the bag's samples' run id)
+        if (self.flow is not None and msg.run_id == self._run_id
+                and self.flow.ack(msg.index)):
+            self.rejected += 1
+            self.watch.ack(time.monotonic())
+
     # ------------------------------------------------------------------ replay
     def _wait_for_graph(self, spin: Callable[[float], None]) -> bool:
         # the sample topic; a bag without one: every replayed topic
@@ -273,7 +288,9 @@ class Replayer(Node):
                     f' in {passes} passes' if passes > 1 else '') + (
                     f' (skipped, type not installed: {", ".join(self.skipped)})'
                     if self.skipped else '') + (
-                    f'; {ignored} estimates of samples not replayed ignored' if ignored else ''))
+                    f'; {ignored} estimates of samples not replayed ignored' if ignored else '')
+                + (f'; {self.rejected} samples rejected by the identifier' if self.rejected
+                   else ''))
         return code
 
     def stopped_code(self, signum: int) -> int:
@@ -298,7 +315,8 @@ class Replayer(Node):
                     while (left := due - time.monotonic()) > 0:
                         spin(min(left, 0.05))
                 elif m.topic == topic_names.SAMPLE:
-                    index = deserialize_message(bytes(m.data), self._sample_cls).index
+                    sample = deserialize_message(bytes(m.data), self._sample_cls)
+                    index, self._run_id = sample.index, sample.run_id
                     if not self.watch.started:
                         self.watch.start(time.monotonic())
                     if self.flow.last_sent is not None and index <= self.flow.last_sent:

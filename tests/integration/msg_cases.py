@@ -13,9 +13,11 @@ from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import RunStatus
+from ebf_identifier_msgs.msg import SampleRejection
 
 TYPES = {'PlantSample': PlantSample, 'PlantDescription': PlantDescription,
-         'IdentifierEstimate': IdentifierEstimate, 'RunStatus': RunStatus}
+         'IdentifierEstimate': IdentifierEstimate, 'RunStatus': RunStatus,
+         'SampleRejection': SampleRejection}
 VARIANTS = ('empty', 'small', 'large')
 LARGE = 10_000
 _SPECIAL = [0.0, -0.0, 5e-324, 1e-300, 1e300, math.inf, -math.inf, math.pi, -1.5]

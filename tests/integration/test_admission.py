@@ -202,16 +202,96 @@ def test_plant_simulator_restarted_under_a_running_identifier_is_identified(
     assert graph.spin_until(lambda: listen.last_diag()[2].get('runs') == '1', 120.0)
 
 
+def test_each_rejected_sample_of_the_run_is_published_once_with_its_reason(procs, graph):
+    """``/ebf/identifier/rejected`` carries one ``SampleRejection`` per rejected sample of
+    the current run, in order, with its index, run id and reason: the acknowledgement a
+    flow-controlled sender counts. Samples of another run, of run id 0 beside a described
+    run, and bytes that do not decode get none (a flood of them costs no message each)."""
+    from ebf_identifier_msgs.msg import SampleRejection
+    from ebf_identifier.nodes import qos
+    got = []
+    sub = graph.node.create_subscription(SampleRejection, topics.REJECTED, got.append,
+                                         qos.STREAM_DEEP)
+    plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
+    assert graph.spin_until(lambda: sub.get_publisher_count() > 0, 120.0)
+    good = sample_stream(plant.scenario, 40)
+    expected = []
+    for k, s in enumerate(good):
+        if k % 7 == 3:                                      # this run's: each published
+            m = plant.msg(s)
+            m.x[k % len(m.x)] = math.nan if k % 2 else math.inf
+            plant.publish(m)
+            expected.append((s.index, 'non_finite'))
+        if k % 9 == 4:
+            m = plant.msg(s)
+            m.u.append(0.0)
+            plant.publish(m)
+            expected.append((s.index, 'shape'))
+        if k % 5 == 1:                                      # not this run's: none
+            m = plant.msg(s, run_id=STALE_RUN)
+            m.x[0] = math.nan
+            plant.publish(m)
+            plant.publish(plant.msg(s, run_id=0))
+        if k == 20:
+            plant.pub.publish(b'\x00\x01\x00\x00' + b'\xff' * 9)   # does not decode
+            plant.sent += 1
+        if k % 11 == 6:                                     # the core's checks
+            m = plant.msg(s)
+            m.x[0] = 1e9
+            plant.publish(m)
+            expected.append((s.index, 'envelope'))
+        plant.publish(plant.msg(s))
+    values = plant.settled()
+    assert values['rejections_published'] == str(len(expected)), values
+    assert graph.spin_until(lambda: len(got) >= len(expected), 60.0), (got, expected)
+    assert [(r.index, r.reason) for r in got] == expected
+    assert all(r.run_id == RUN and r.header.frame_id == plant.scenario.name
+               and f'sample {r.index}' in r.message for r in got)
+    rejected = sum(int(v) for k, v in values.items() if k.startswith('rejected_'))
+    assert rejected == len(expected) + 2 * 8 + 1, values      # every one is counted
+
+
+def test_a_long_stretch_of_rejected_samples_runs_through_at_the_graphs_pace(tmp_path, domain):
+    """Every sample from a point on beyond an identifier envelope (identifier.limits.x_max),
+    up to and including the last: many times the plant's window of 8. The identifier's
+    rejections acknowledge them, so the plant neither stalls nor times out (without them it
+    stalled after 8 and let one sample out every 0.1 s, and failed after its ack timeout of
+    10 s with "no estimate for 10.0 s"). The run ends as any run with estimates missing:
+    the one line naming the first, and the plant's log counts the rejected samples."""
+    from ebf_identifier.core.simulate import PlantSimulation
+    from ebf_identifier.orchestrate import RunFailed
+    from ebf_identifier.orchestrate import run_scenario
+    short = {'simulation.duration': 4.0}
+    scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
+    X = np.array([s.x for s in PlantSimulation(scenario)])
+    A = np.abs(X)
+    # a state, and a limit between its early peak and its late floor: beyond it from a
+    # point on, to the end
+    head, tail = len(X) // 4, len(X) // 2
+    j = int(np.argmax(A[tail:].min(axis=0) / A[:head].max(axis=0)))
+    x_max = 10 * A.max(axis=0) + 1.0
+    x_max[j] = 0.5 * (A[:head, j].max() + A[tail:, j].min())
+    bad = np.flatnonzero(A[:, j] > x_max[j])
+    assert len(bad) >= 10 * 8 and np.array_equal(bad, np.arange(bad[0], len(X))), bad
+    path = scenario_copy(tmp_path, 'spring_stiffness_step', **short,
+                         **{'identifier.limits.x_max': [float(v) for v in x_max]})
+    with pytest.raises(RunFailed, match=rf'^incomplete run: {len(X) - len(bad)} of {len(X)} '
+                       rf'samples have an estimate \(first missing: sample {bad[0]}\)'):
+        run_scenario(str(path), mode='fast', out_root=tmp_path / 'runs', domain_id=domain,
+                     record=False)
+    [log] = (tmp_path / 'runs').glob('*/logs/plant_simulator.log')
+    assert (f'program finished: {len(X)} samples published and acknowledged '
+            f'({len(bad)} by their rejection)') in log.read_text()
+
+
 def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
     """An identifier envelope (identifier.limits.x_max) that the plant's largest excursion
     exceeds: those samples are rejected, the run completes (the later estimates open the
     flow-control window) and, with estimates missing, ``run`` fails naming the first one
     and keeps the results.
 
-    Three samples exceed it, fewer than the plant's window (8): the estimates of the samples
-    after them keep the window open. (With a long stretch of rejected samples the plant
-    stalls and lets one sample out every 0.1 s until an estimate comes, against its 10 s
-    ack timeout: a race with the machine's load, which this test is not about.)"""
+    Three samples exceed it, in the middle of the run (a long stretch, to the end: the next
+    test)."""
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.orchestrate import RunFailed
     from ebf_identifier.orchestrate import run_scenario

@@ -28,7 +28,7 @@ def test_every_message_is_installed_with_its_type_hash():
     share = get_package_prefix('ebf_identifier_msgs') / 'share' / 'ebf_identifier_msgs' / 'msg'
     assert MSGS == sorted(['Identifiability.msg', 'IdentifierEstimate.msg',
                            'PlantDescription.msg', 'PlantSample.msg', 'RunStatus.msg',
-                           'SampleHeader.msg'])
+                           'SampleHeader.msg', 'SampleRejection.msg'])
     for name in MSGS:
         installed = share / name
         assert installed.read_text() == (REPO / 'msg_defs' / 'msg' / name).read_text()

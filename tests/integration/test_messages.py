@@ -61,7 +61,8 @@ def test_message_arrives_unchanged(received, type_name, variant):
         # 10,000 elements, or the bound of a bounded sequence (sequence<double, 64>)
         assert all(len(getattr(msgs[0], n)) == (int(t[:-1].split(', ')[1]) if ', ' in t
                                                  else 10_000) for n, t in arrays.items())
-        assert arrays or type_name == 'RunStatus'      # RunStatus has no array field
+        # RunStatus and SampleRejection have no array field (their strings are 10,000 long)
+        assert arrays or type_name in ('RunStatus', 'SampleRejection')
     if variant == 'empty':
         assert all(len(getattr(msgs[0], n)) == 0
                    for n, t in expected.get_fields_and_field_types().items()

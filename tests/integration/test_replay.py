@@ -181,3 +181,46 @@ def test_topic_of_a_type_not_installed_is_skipped_with_a_warning(tmp_path, procs
     assert [d for d, _ in got] == sent
     warning = next(line for line in log.splitlines() if 'WARN' in line and '/fake' in line)
     assert 'nonexistent_msgs/msg/Foo' in warning and 'not installed' in warning
+
+
+def test_fast_replay_into_an_identifier_that_rejects_the_bags_end_finishes(recorded, procs,
+                                                                          graph, tmp_path):
+    """The identifier's envelope (identifier.limits.x_max) is one the bag's samples leave
+    from a point on, to the last sample: many times the replayer's window of 8. Their
+    rejections (``/ebf/identifier/rejected``) acknowledge them, so the replay runs to the end
+    and exits 0 (acknowledged by estimates alone, it stopped at the first full window and
+    failed after its ack timeout), with estimates for exactly the samples before."""
+    import numpy as np
+    import yaml
+    from ebf_identifier_msgs.msg import IdentifierEstimate
+    from ebf_identifier_msgs.msg import PlantSample
+    from rclpy.serialization import deserialize_message
+    X = np.array([deserialize_message(d, PlantSample).x
+                  for d in _recorded(recorded.bag, topics.SAMPLE)])
+    A = np.abs(X)
+    head, tail = len(X) // 4, len(X) // 2
+    j = int(np.argmax(A[tail:].min(axis=0) / A[:head].max(axis=0)))
+    x_max = 10 * A.max(axis=0) + 1.0
+    x_max[j] = 0.5 * (A[:head, j].max() + A[tail:, j].min())
+    bad = np.flatnonzero(A[:, j] > x_max[j])
+    assert len(bad) >= 10 * 8 and np.array_equal(bad, np.arange(bad[0], len(X))), bad
+    doc = yaml.safe_load((recorded.run_dir / 'scenario.yaml').read_text())
+    params = doc['/**']['ros__parameters']
+    params.setdefault('identifier', {}).setdefault('limits', {})['x_max'] = [
+        float(v) for v in x_max]
+    path = tmp_path / 'tight.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    estimates = _raw_subscriber(graph, topics.ESTIMATE,
+                                'ebf_identifier_msgs/msg/IdentifierEstimate')
+    procs.start('identifier', python('-m', 'ebf_identifier.nodes.identifier', '--ros-args',
+                                     '--params-file', str(path)))
+    assert graph.spin_until(lambda: estimates.subscription.get_publisher_count() >= 1, 120), \
+        procs.log('identifier')
+    rep = _replayer(procs, f'bag:={recorded.bag}', 'mode:=fast', 'wait_for_subscribers:=1',
+                    'settle_time:=1.0')
+    assert graph.spin_until(lambda: rep.poll() is not None, 240), procs.log('replayer')
+    assert rep.poll() == 0, procs.log('replayer')
+    assert f'; {len(bad)} samples rejected by the identifier' in procs.log('replayer')
+    assert graph.spin_until(lambda: len(estimates) >= bad[0], 60), len(estimates)
+    assert [deserialize_message(d, IdentifierEstimate).index for d, _ in estimates] == list(
+        range(bad[0]))
