@@ -165,6 +165,23 @@ def message_fields(msg) -> dict:
     return out
 
 
+def envelope_left_for_good(X, window: int = 8) -> tuple:
+    """An ``identifier.limits.x_max`` that states ``X`` (samples x n) leave from a point on,
+    to the last sample, and those samples' indices: one state's limit lies between its
+    early peak and its late floor, the others' far above. Asserts that the stretch is a
+    trailing one, at least ten flow-control windows long. Returns ``(x_max as a list,
+    indices as an array)``."""
+    import numpy as np
+    A = np.abs(np.asarray(X, dtype=float))
+    head, tail = len(A) // 4, len(A) // 2
+    j = int(np.argmax(A[tail:].min(axis=0) / A[:head].max(axis=0)))
+    x_max = 10 * A.max(axis=0) + 1.0
+    x_max[j] = 0.5 * (A[:head, j].max() + A[tail:, j].min())
+    bad = np.flatnonzero(A[:, j] > x_max[j])
+    assert len(bad) >= 10 * window and np.array_equal(bad, np.arange(bad[0], len(A))), bad
+    return [float(v) for v in x_max], bad
+
+
 def scenario_copy(tmp_path, name, **changes) -> pathlib.Path:
     """A copy of a shipped scenario with some ``section.key`` values changed (or added)."""
     import yaml

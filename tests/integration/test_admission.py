@@ -9,6 +9,7 @@ import pytest
 
 from ebf_identifier import topics
 from ebf_identifier.scenario_io import load_scenario
+from tests.integration.graph import envelope_left_for_good
 from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
 from tests.integration.test_faults import exe
@@ -264,17 +265,9 @@ def test_a_long_stretch_of_rejected_samples_runs_through_at_the_graphs_pace(tmp_
     short = {'simulation.duration': 4.0}
     scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
     X = np.array([s.x for s in PlantSimulation(scenario)])
-    A = np.abs(X)
-    # a state, and a limit between its early peak and its late floor: beyond it from a
-    # point on, to the end
-    head, tail = len(X) // 4, len(X) // 2
-    j = int(np.argmax(A[tail:].min(axis=0) / A[:head].max(axis=0)))
-    x_max = 10 * A.max(axis=0) + 1.0
-    x_max[j] = 0.5 * (A[:head, j].max() + A[tail:, j].min())
-    bad = np.flatnonzero(A[:, j] > x_max[j])
-    assert len(bad) >= 10 * 8 and np.array_equal(bad, np.arange(bad[0], len(X))), bad
+    x_max, bad = envelope_left_for_good(X)
     path = scenario_copy(tmp_path, 'spring_stiffness_step', **short,
-                         **{'identifier.limits.x_max': [float(v) for v in x_max]})
+                         **{'identifier.limits.x_max': x_max})
     with pytest.raises(RunFailed, match=rf'^incomplete run: {len(X) - len(bad)} of {len(X)} '
                        rf'samples have an estimate \(first missing: sample {bad[0]}\)'):
         run_scenario(str(path), mode='fast', out_root=tmp_path / 'runs', domain_id=domain,

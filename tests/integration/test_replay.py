@@ -18,6 +18,7 @@ import pytest
 from ebf_identifier import topics
 from ebf_identifier.bag import BagReader
 from ebf_identifier.bag import BagWriter
+from tests.integration.graph import envelope_left_for_good
 from tests.integration.graph import message_fields
 from tests.integration.graph import python
 from tests.integration.graph import recorded_run
@@ -197,17 +198,10 @@ def test_fast_replay_into_an_identifier_that_rejects_the_bags_end_finishes(recor
     from rclpy.serialization import deserialize_message
     X = np.array([deserialize_message(d, PlantSample).x
                   for d in _recorded(recorded.bag, topics.SAMPLE)])
-    A = np.abs(X)
-    head, tail = len(X) // 4, len(X) // 2
-    j = int(np.argmax(A[tail:].min(axis=0) / A[:head].max(axis=0)))
-    x_max = 10 * A.max(axis=0) + 1.0
-    x_max[j] = 0.5 * (A[:head, j].max() + A[tail:, j].min())
-    bad = np.flatnonzero(A[:, j] > x_max[j])
-    assert len(bad) >= 10 * 8 and np.array_equal(bad, np.arange(bad[0], len(X))), bad
+    x_max, bad = envelope_left_for_good(X)
     doc = yaml.safe_load((recorded.run_dir / 'scenario.yaml').read_text())
     params = doc['/**']['ros__parameters']
-    params.setdefault('identifier', {}).setdefault('limits', {})['x_max'] = [
-        float(v) for v in x_max]
+    params.setdefault('identifier', {}).setdefault('limits', {})['x_max'] = x_max
     path = tmp_path / 'tight.yaml'
     path.write_text(yaml.safe_dump(doc))
     estimates = _raw_subscriber(graph, topics.ESTIMATE,
