@@ -14,9 +14,9 @@ Pacing (parameter ``mode``):
 - ``fast``: as fast as a live identifier takes them: ``/ebf/plant/sample`` messages are
   published at most ``window`` ahead of the last ``/ebf/identifier/estimate`` index received
   (the flow control of the plant simulator's fast mode, so no sample is lost); the other
-  topics go out in log-time order between them. The recorded estimates are not republished
-  (``exclude_estimates``, default true in fast mode): the acknowledgements must come from the
-  live identifier.
+  topics go out in log-time order between them. The recorded estimates, and recorded
+  rejections (``/ebf/identifier/rejected``), are not republished (``exclude_estimates``,
+  default true in fast mode): the acknowledgements must come from the live identifier.
 
 Parameters (read once at start):
 
@@ -28,8 +28,9 @@ Parameters (read once at start):
 - ``mode`` (``timed`` | ``fast``).
 - ``window`` (int, 8): fast mode, samples ahead of the last one acknowledged: by its
   estimate, or by its rejection on ``/ebf/identifier/rejected`` (a bad sample in the bag).
-- ``exclude_estimates`` (bool): do not republish ``/ebf/identifier/estimate``; default true
-  in fast mode, false in timed mode.
+- ``exclude_estimates`` (bool): do not republish ``/ebf/identifier/estimate`` (nor
+  ``/ebf/identifier/rejected``, the identifier's other answer); default true in fast mode,
+  false in timed mode.
 - ``wait_for_subscribers`` (int, 0): start once that many subscriptions to the sample topic
   exist (fast mode: at least 1, and an estimate publisher), then ``settle_time`` s more. A
   bag without samples: that many on every replayed topic.
@@ -141,9 +142,10 @@ class Replayer(Node):
         for topic in wanted:
             if topic not in infos:
                 self.get_logger().warning(f'{topic} is not in the bag {self.reader.path}')
-        if p['exclude_estimates'] and topic_names.ESTIMATE in wanted:
-            wanted.remove(topic_names.ESTIMATE)
-            self.get_logger().info(f'not replaying {topic_names.ESTIMATE} (exclude_estimates)')
+        for answer in (topic_names.ESTIMATE, topic_names.REJECTED):
+            if p['exclude_estimates'] and answer in wanted:
+                wanted.remove(answer)
+                self.get_logger().info(f'not replaying {answer} (exclude_estimates)')
         self._pubs: dict[str, Any] = {}
         self.skipped: list[str] = []
         for topic in wanted:
@@ -199,12 +201,14 @@ class Replayer(Node):
         if mode not in MODES:
             raise UserError(f"parameter 'mode': expected one of {list(MODES)}, got {mode!r}")
         self.declare_parameter('window', 8, d(
-            description='Fast mode: samples published ahead of the last estimate.',
+            description='Fast mode: samples published ahead of the last one acknowledged '
+                        '(by its estimate or its rejection).',
             read_only=True, integer_range=[IntegerRange(
                 from_value=1, to_value=project_qos.STREAM_DEPTH // 4, step=1)]))
         self.declare_parameter('exclude_estimates', mode == 'fast', d(
-            description=f'Do not republish {topic_names.ESTIMATE} (default: true in fast '
-                        'mode, where a live identifier makes new ones).', read_only=True))
+            description=f'Do not republish {topic_names.ESTIMATE} nor {topic_names.REJECTED} '
+                        '(default: true in fast mode, where a live identifier makes new ones).',
+            read_only=True))
         self.declare_parameter('wait_for_subscribers', 0, d(
             description=f'Subscriptions to {topic_names.SAMPLE} (a bag without it: to every '
                         'replayed topic) to wait for before starting.',

@@ -190,12 +190,33 @@ def test_fast_replay_into_an_identifier_that_rejects_the_bags_end_finishes(recor
     from a point on, to the last sample: many times the replayer's window of 8. Their
     rejections (``/ebf/identifier/rejected``) acknowledge them, so the replay runs to the end
     and exits 0 (acknowledged by estimates alone, it stopped at the first full window and
-    failed after its ack timeout), with estimates for exactly the samples before."""
+    failed after its ack timeout), with estimates for exactly the samples before.
+
+    The bag also holds a recorded rejection of every sample (of the run's id): in fast mode
+    they are not replayed (``exclude_estimates``), as the recorded estimates are not, so the
+    only acknowledgements are the live identifier's."""
     import numpy as np
     import yaml
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier_msgs.msg import SampleRejection
     from rclpy.serialization import deserialize_message
+    from rclpy.serialization import serialize_message
+    from ebf_identifier.nodes import qos
+    reader = BagReader(recorded.bag)
+    bag = tmp_path / 'with_rejections'
+    with BagWriter(bag) as writer:
+        for info in reader.topics():
+            writer.add_topic(info.name, info.type, info.offered_qos)
+        writer.add_topic(topics.REJECTED, 'ebf_identifier_msgs/msg/SampleRejection')
+        for m in reader.messages():
+            writer.write(m.topic, bytes(m.data), m.log_time, m.publish_time)
+            if m.topic == topics.SAMPLE:
+                sample = deserialize_message(bytes(m.data), PlantSample)
+                fake = SampleRejection(index=sample.index, run_id=sample.run_id,
+                                       reason='recorded', message='a recorded rejection')
+                writer.write(topics.REJECTED, serialize_message(fake), m.log_time + 1,
+                             m.log_time + 1)
     X = np.array([deserialize_message(d, PlantSample).x
                   for d in _recorded(recorded.bag, topics.SAMPLE)])
     x_max, bad = envelope_left_for_good(X)
@@ -206,15 +227,22 @@ def test_fast_replay_into_an_identifier_that_rejects_the_bags_end_finishes(recor
     path.write_text(yaml.safe_dump(doc))
     estimates = _raw_subscriber(graph, topics.ESTIMATE,
                                 'ebf_identifier_msgs/msg/IdentifierEstimate')
+    rejections = []
+    graph.node.create_subscription(SampleRejection, topics.REJECTED, rejections.append,
+                                   qos.STREAM_DEEP)
     procs.start('identifier', python('-m', 'ebf_identifier.nodes.identifier', '--ros-args',
                                      '--params-file', str(path)))
     assert graph.spin_until(lambda: estimates.subscription.get_publisher_count() >= 1, 120), \
         procs.log('identifier')
-    rep = _replayer(procs, f'bag:={recorded.bag}', 'mode:=fast', 'wait_for_subscribers:=1',
+    rep = _replayer(procs, f'bag:={bag}', 'mode:=fast', 'wait_for_subscribers:=1',
                     'settle_time:=1.0')
     assert graph.spin_until(lambda: rep.poll() is not None, 240), procs.log('replayer')
-    assert rep.poll() == 0, procs.log('replayer')
-    assert f'; {len(bad)} samples rejected by the identifier' in procs.log('replayer')
-    assert graph.spin_until(lambda: len(estimates) >= bad[0], 60), len(estimates)
+    log = procs.log('replayer')
+    assert rep.poll() == 0, log
+    assert f'not replaying {topics.REJECTED} (exclude_estimates)' in log
+    assert f'; {len(bad)} samples rejected by the identifier' in log
+    assert graph.spin_until(lambda: len(estimates) >= bad[0] and len(rejections) >= len(bad),
+                            60), (len(estimates), len(rejections))
     assert [deserialize_message(d, IdentifierEstimate).index for d, _ in estimates] == list(
         range(bad[0]))
+    assert [(r.index, r.reason) for r in rejections] == [(int(k), 'envelope') for k in bad]
