@@ -30,7 +30,6 @@ import argparse
 import os
 import pathlib
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -40,6 +39,7 @@ sys.path.insert(0, str(REPO))
 
 from ebf_identifier.fleet import run_fleet  # noqa: E402
 from tests.integration.graph import scenario_copy  # noqa: E402
+from tests.integration.graph import scratch  # noqa: E402
 
 DOMAIN = 79
 SCENARIO = 'ebf_sinusoid'
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
     parser.add_argument('--fast-seconds', type=float, default=20.0,
                         help='s of simulated time of each fast-mode point (default 20)')
     args = parser.parse_args(argv)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_fleet_'))
+    tmp = scratch('bench_fleet_')
     print(f'realtime, 100 Hz, {args.seconds:g} s of {SCENARIO} per member; latency = sample '
           f'publication -> estimate publication (ms), worst member')
     print(f'  {"N":>3} {"missed":>6} {"p50 ms":>7} {"p99 ms":>7} {"p99/N=1":>7} '

@@ -16,8 +16,9 @@ Run: ``tools/env.sh python bench/bench_foxglove.py``.
 import os
 import pathlib
 import sys
-import tempfile
 import threading
+
+import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -35,6 +36,7 @@ from tests.integration.foxglove_client import free_port  # noqa: E402
 from tests.integration.graph import node_env  # noqa: E402
 from tests.integration.graph import Processes  # noqa: E402
 from tests.integration.graph import RclpyGraph  # noqa: E402
+from tests.integration.graph import scratch  # noqa: E402
 from tests.integration.graph import wait_until  # noqa: E402
 
 DOMAIN = 78
@@ -49,7 +51,7 @@ def _reader(client, stop):
 
 def main():
     from ebf_identifier_msgs.msg import IdentifierEstimate
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_foxglove_'))
+    tmp = scratch('bench_foxglove_')
     procs = Processes(tmp, node_env(DOMAIN))
     graph = RclpyGraph(DOMAIN, 'bench_driver')
     msgs = samples(3 * PHASE)
@@ -92,6 +94,9 @@ def main():
     finally:
         graph.close()
         procs.close()
+    # Driver.realtime gives each answered sample's latency (ms)
+    phases = {name: (np.percentile(lat, 50), np.percentile(lat, 99), len(lat))
+              for name, lat in phases.items()}
     print('identifier latency at 100 Hz, sample publication -> estimate publication (ms)')
     for name, (p50, p99, count) in phases.items():
         print(f'  {name:24s} p50 {p50:6.3f}  p99 {p99:6.3f}  ({count} samples)')

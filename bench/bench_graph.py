@@ -28,7 +28,6 @@ the whole graph's, process by process: ``bench/profile_graph.py`` (docs/graph_pe
 import os
 import pathlib
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -45,6 +44,7 @@ from ebf_identifier.ros2run import get_executable_path  # noqa: E402
 from tests.integration.graph import node_env  # noqa: E402
 from tests.integration.graph import Processes  # noqa: E402
 from tests.integration.graph import RclpyGraph  # noqa: E402
+from tests.integration.graph import scratch  # noqa: E402
 
 DOMAIN = 77
 SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'
@@ -153,8 +153,7 @@ def pinned_latency(msgs, cpu):
     CPU than it slept on finds a cold cache there; pinned, none migrates
     (docs/graph_performance.md)."""
     mine = os.sched_getaffinity(0)
-    procs = Processes(pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_pinned_')),
-                      node_env(DOMAIN + 1))
+    procs = Processes(scratch('bench_graph_pinned_'), node_env(DOMAIN + 1))
     os.sched_setaffinity(0, mine - {cpu})
     graph = RclpyGraph(DOMAIN + 1, 'bench_driver_pinned')
     try:
@@ -182,7 +181,7 @@ def rss_mb(proc):
 
 
 def main():
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_graph_'))
+    tmp = scratch('bench_graph_')
     procs = Processes(tmp, node_env(DOMAIN))
     graph = RclpyGraph(DOMAIN, 'bench_driver')
     msgs = samples(3000)

@@ -165,6 +165,17 @@ def message_fields(msg) -> dict:
     return out
 
 
+def scratch(prefix: str) -> pathlib.Path:
+    """A fresh temporary folder (``prefix`` + random) for a benchmark's logs and bags,
+    removed with everything in it when the interpreter exits (a benchmark run writes a
+    100 s flight's bag and the nodes' logs; none should stay behind in the temp folder)."""
+    import atexit
+    import shutil
+    path = pathlib.Path(tempfile.mkdtemp(prefix=prefix))
+    atexit.register(shutil.rmtree, path, True)
+    return path
+
+
 def envelope_left_for_good(X, window: int = 8) -> tuple:
     """An ``identifier.limits.x_max`` that states ``X`` (samples x n) leave from a point on,
     to the last sample, and those samples' indices: one state's limit lies between its
