@@ -28,9 +28,11 @@ def _free_port() -> int:
 
 
 def _dask(*args, cwd):
-    # the dask command of this interpreter's environment, in a session of its own
+    # the dask command of this interpreter's environment, in a session of its own; its
+    # scratch space (dask's temporary-directory: lock files) under the test's folder
+    env = dict(os.environ, DASK_TEMPORARY_DIRECTORY=str(cwd))
     return subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_' + args[0]]
-                            + list(args[1:]), cwd=cwd, env=dict(os.environ),
+                            + list(args[1:]), cwd=cwd, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
 
