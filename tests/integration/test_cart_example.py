@@ -3,6 +3,8 @@ topic_adapter -> identifier (an identifier-only file, no scenario) -> recorder. 
 samples are the vehicle's states; the live estimates are the offline core's on them, bit for
 bit, none missing; the bag's report is identify's summary of the same samples."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -81,8 +83,14 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
     assert list(desc.time_sources) == ['header.stamp of /cart/joint_states'] * 4 + [
         'receive time of /cart/force']
     index = [s.index for s in samples]
-    # the vehicle waited for the adapter: the grid starts at its first message
-    assert index[0] == 0 and len(index) > 0.5 * DURATION / 0.01 and set(index) == seen['samples']
+    # the bag has every sample the adapter made, and this test heard the same ones
+    out, missed = map(int, re.search(r'(\d+) samples out, (\d+) grid times missed',
+                                     procs.log('topic_adapter')).groups())
+    assert out == len(index) > 0.5 * DURATION / 0.01 and set(index) == seen['samples']
+    # the grid starts at the vehicle's first message: every grid point up to the last sample
+    # is a sample or a miss the adapter counted (a vehicle tick late by more than the
+    # staleness, on a loaded machine, leaves one stale: grid point 0 too)
+    assert index == sorted(index) and index[-1] + 1 <= len(index) + missed, (index[:5], missed)
     x = np.array([s.x for s in samples])
     _, X, _ = simulate(DURATION)
     # the samples lie on the vehicle's trajectory: each close to some state it went through
