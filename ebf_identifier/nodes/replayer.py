@@ -237,15 +237,20 @@ class Replayer(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _on_estimate(self, msg: Any) -> None:
-        if self.flow is not None and self.flow.ack(msg.index):
-            self.watch.ack(time.monotonic())
+        self._acknowledged(msg.index)
 
     def _on_rejection(self, msg: Any) -> None:
         # of the run being replayed only (the bag's samples' run id)
-        if (self.flow is not None and msg.run_id == self._run_id
-                and self.flow.ack(msg.index)):
+        if msg.run_id == self._run_id and self._acknowledged(msg.index):
             self.rejected += 1
-            self.watch.ack(time.monotonic())
+
+    def _acknowledged(self, index: int) -> bool:
+        """Sample ``index`` acknowledged (fast mode): the window moves and the ack clock
+        restarts; False for one that does not count (:class:`AckWindow`)."""
+        if self.flow is None or not self.flow.ack(index):
+            return False
+        self.watch.ack(time.monotonic())
+        return True
 
     # ------------------------------------------------------------------ replay
     def _wait_for_graph(self, spin: Callable[[float], None]) -> bool:
