@@ -27,6 +27,10 @@ out, grid times missed by reason, values dropped (stamps not increasing), unread
 
 Subscriptions are best effort (``reliability: best_effort``, depth 100), which matches
 reliable and best-effort publishers alike; ``reliable`` for a graph that must lose nothing.
+With ``wait_for_subscribers`` = N (default 0) the node subscribes to the mapped topics only
+once N subscriptions (identifier, recorder, ...) have matched its sample publisher, so that
+none of them misses the first samples to DDS discovery; a source that waits for its own
+subscribers (as the example vehicle's ``wait_for_subscribers``) then starts after them.
 """
 
 import sys
@@ -119,18 +123,39 @@ class TopicAdapterNode(Node):
             PlantDescription, topics.relative(topics.DESCRIPTION), qos.LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
-        profile = qos_profile(reliability, 'volatile', 100)
-        for topic, kind in self.mapping.topics.items():
-            self.create_subscription(installed_class(kind), topic,
-                                     lambda msg, topic=topic: self.on_message(topic, msg),
-                                     profile)
-        if not header_topics:
-            self.create_timer(self.mapping.dt, self.on_tick)
+        self._inputs = (qos_profile(reliability, 'volatile', 100), not header_topics)
+        self.wait_subscribers = declare_node_parameter(self, 'wait_for_subscribers', 0, d(
+            description=f'Subscriptions matched to {topics.SAMPLE} to wait for before '
+                        'subscribing to the mapped topics (0: none).', read_only=True), low=0)
+        self._wait_timer = None
+        if self.wait_subscribers:
+            self._wait_timer = self.create_timer(0.05, self._on_wait)
+        else:
+            self._subscribe_inputs()
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(
             f'mapping {self.mapping.name}: n = {self.mapping.n}, m = {self.mapping.m} from '
             f'{len(self.mapping.topics)} topic(s) at dt = {self.mapping.dt} s; time: '
             f'{"; ".join(sorted(set(self.sources)))}')
+
+    def _subscribe_inputs(self) -> None:
+        """The mapped topics (and, with receive times only, the grid's timer)."""
+        profile, receive_time_only = self._inputs
+        for topic, kind in self.mapping.topics.items():
+            self.create_subscription(installed_class(kind), topic,
+                                     lambda msg, topic=topic: self.on_message(topic, msg),
+                                     profile)
+        if receive_time_only:
+            self.create_timer(self.mapping.dt, self.on_tick)
+
+    def _on_wait(self) -> None:
+        """``wait_for_subscribers``: subscribe once that many readers matched the samples."""
+        if self.pub_sample.get_subscription_count() < self.wait_subscribers:
+            return
+        self._wait_timer.cancel()
+        self.get_logger().info(f'{self.pub_sample.get_subscription_count()} subscriptions '
+                               f'matched on {topics.SAMPLE}: subscribing to the mapped topics')
+        self._subscribe_inputs()
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

@@ -53,8 +53,10 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
     procs.start('recorder', [exe('recorder'), '--ros-args', '-p',
                              f'output:={tmp_path / "bag"}'])
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(LIVE)])
+    # subscribes to the vehicle once the identifier, the recorder and this test have matched
+    # its samples; the vehicle waits for that subscription
     procs.start('topic_adapter', [exe('topic_adapter'), '--ros-args', '--params-file',
-                                  str(MAPPING)])
+                                  str(MAPPING), '-p', 'wait_for_subscribers:=3'])
     # the recorder subscribes once it has found a topic's publisher: all listening, and this
     # test's own subscriptions matched (the test compares what it heard with the bag)
     node = graph.node

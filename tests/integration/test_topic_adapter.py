@@ -30,11 +30,11 @@ def _mapping(tmp_path, signals: dict, states, inputs, **top) -> str:
     return str(path)
 
 
-def _start(procs, path):
+def _start(procs, path, *params):
     return procs.start('topic_adapter', [str(get_executable_path('ebf_identifier',
                                                                   'topic_adapter')),
                                          '--ros-args', '--params-file', path,
-                                         '-p', 'reliability:=reliable'])
+                                         '-p', 'reliability:=reliable', *params])
 
 
 def _listen(graph):
@@ -67,8 +67,9 @@ def test_samples_are_the_mapped_values_at_header_stamps(graph, procs, tmp_path):
               'unit': 'm/s', 'rule': 'linear'},
         'theta': {'topic': '/joints', 'type': 'sensor_msgs/JointState', 'field': 'position[1]',
                   'scale': 2.0, 'offset': -0.5, 'rule': 'latest'}}
-    _start(procs, _mapping(tmp_path, signals, ['v'], ['theta']))
     got = _listen(graph)
+    # it subscribes to the inputs once its sample publisher has matched this test's reader
+    _start(procs, _mapping(tmp_path, signals, ['v'], ['theta']), '-p', 'wait_for_subscribers:=1')
     odom = graph.node.create_publisher(Odometry, '/odom', 1000)
     joints = graph.node.create_publisher(JointState, '/joints', 1000)
     # a burst: the adapter must hear it, and this test must hear the adapter's samples
