@@ -6,8 +6,8 @@ Measured in this run, against baselines of the same run:
 
 1. Decoding: the mapped samples of a foreign bag (the cart-pendulum example's JointState and
    Float64MultiArray, written by rosbags), decoded with the bag's own schemas by
-   ``mcap_ros2`` and resampled (:func:`ebf_identifier.identify.samples_from_bag`), in samples
-   per second; beside the project's own reader (:class:`~ebf_identifier.bag.BagReader` +
+   ``mcap_ros2`` and resampled (:func:`ebf_identifier.offline.identify.samples_from_bag`), in samples
+   per second; beside the project's own reader (:class:`~ebf_identifier.io.bag.BagReader` +
    rclpy ``deserialize_message``) reading the same number of ``PlantSample`` messages from
    the bag ``identify`` wrote.
 2. Live: this process publishes ``sensor_msgs/JointState`` at ``--rate`` Hz (position[0] =
@@ -32,10 +32,10 @@ import yaml
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from ebf_identifier.bag import BagReader  # noqa: E402
-from ebf_identifier.bag.foreign import ForeignBag  # noqa: E402
-from ebf_identifier.identify import samples_from_bag  # noqa: E402
-from ebf_identifier.mapping_io import load_mapping  # noqa: E402
+from ebf_identifier.io.bag import BagReader  # noqa: E402
+from ebf_identifier.io.bag.foreign import ForeignBag  # noqa: E402
+from ebf_identifier.offline.identify import samples_from_bag  # noqa: E402
+from ebf_identifier.ros.mapping_file import load_mapping  # noqa: E402
 from tests.foreign_bags import cart_data  # noqa: E402
 from tests.foreign_bags import write_rosbags  # noqa: E402
 

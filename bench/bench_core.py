@@ -44,7 +44,7 @@ from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 GOAL_US = 20.0
 #: rounds of the per-sample timing (the least median of them is printed)

@@ -28,7 +28,7 @@ import numpy as np
 from ebf_identifier.core.ensemble import Ensemble
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 GOAL_S = 10.0
 SINGLE_SAMPLES = 2000

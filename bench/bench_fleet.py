@@ -3,7 +3,7 @@
     tools/env.sh python bench/bench_fleet.py                  # realtime up to the break, fast
     tools/env.sh python bench/bench_fleet.py --seconds 5 --fast-sizes 1,2
 
-Each point is one ``run --fleet N`` (:func:`ebf_identifier.fleet.run_fleet`) of the EBF/STOL
+Each point is one ``run --fleet N`` (:func:`ebf_identifier.graph.fleet.run_fleet`) of the EBF/STOL
 sinusoid (``ebf_sinusoid``, dt = 10 ms: 100 Hz), recorded, on a private ROS domain.
 
 1. Realtime, N = 1, 2, 3, ... until it breaks: samples missed (published without an
@@ -37,7 +37,7 @@ import numpy as np
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from ebf_identifier.fleet import run_fleet  # noqa: E402
+from ebf_identifier.graph.fleet import run_fleet  # noqa: E402
 from tests.integration.graph import scenario_copy  # noqa: E402
 from tests.integration.graph import scratch  # noqa: E402
 

@@ -53,9 +53,9 @@ def flood(kind: str, rate: float, seconds: float, wait: float = 30.0) -> None:
     from ebf_identifier_msgs.msg import PlantDescription
     from ebf_identifier_msgs.msg import PlantSample
 
-    from ebf_identifier import topics
-    from ebf_identifier.conversions import stamp_from_ns
-    from ebf_identifier.core.cdr_check import serialize
+    from ebf_identifier.io import topics
+    from ebf_identifier.ros.conversions import stamp_from_ns
+    from ebf_identifier.io.cdr import serialize
     from ebf_identifier.nodes import qos
 
     rclpy.init()
@@ -107,9 +107,9 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
     from diagnostic_msgs.msg import DiagnosticArray
     from ebf_identifier_msgs.msg import IdentifierEstimate
 
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
-    from ebf_identifier.ros2run import get_executable_path
+    from ebf_identifier.ros.ros2run import get_executable_path
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')

@@ -27,10 +27,10 @@ sys.path.insert(0, str(REPO / 'bench'))
 from bench_graph import Driver  # noqa: E402
 from bench_graph import samples  # noqa: E402
 from bench_graph import SCENARIO  # noqa: E402
-from ebf_identifier import topics  # noqa: E402
+from ebf_identifier.io import topics  # noqa: E402
 from ebf_identifier.nodes.foxglove_bridge import CHANNELS  # noqa: E402
 from ebf_identifier.nodes.foxglove_bridge import REFERENCE_TOPIC  # noqa: E402
-from ebf_identifier.ros2run import get_executable_path  # noqa: E402
+from ebf_identifier.ros.ros2run import get_executable_path  # noqa: E402
 from tests.integration.foxglove_client import FoxgloveClient  # noqa: E402
 from tests.integration.foxglove_client import free_port  # noqa: E402
 from tests.integration.graph import node_env  # noqa: E402

@@ -36,11 +36,11 @@ import psutil
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from ebf_identifier import topics  # noqa: E402
-from ebf_identifier.scenario_io import load_scenario  # noqa: E402
+from ebf_identifier.io import topics  # noqa: E402
+from ebf_identifier.io.scenario_file import load_scenario  # noqa: E402
 from ebf_identifier.core.simulate import simulate_plant  # noqa: E402
-from ebf_identifier.orchestrate import run_scenario  # noqa: E402
-from ebf_identifier.ros2run import get_executable_path  # noqa: E402
+from ebf_identifier.graph.orchestrate import run_scenario  # noqa: E402
+from ebf_identifier.ros.ros2run import get_executable_path  # noqa: E402
 from tests.integration.graph import node_env  # noqa: E402
 from tests.integration.graph import Processes  # noqa: E402
 from tests.integration.graph import RclpyGraph  # noqa: E402
@@ -53,7 +53,7 @@ COMPILED_NS = '/compiled'
 
 
 def samples(n):
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import sample_msg
     from ebf_identifier.core.simulate import PlantSample
     sc = load_scenario(SCENARIO).with_parameters(**{'simulation.duration': n * 0.01})
     s = simulate_plant(sc)

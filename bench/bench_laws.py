@@ -23,7 +23,7 @@ import numpy as np
 
 from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 DURATION = 10.0
 ROUNDS = 5

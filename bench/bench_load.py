@@ -58,12 +58,12 @@ def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
     import rclpy
     from ebf_identifier_msgs.msg import PlantSample
 
-    from ebf_identifier import topics
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io import topics
+    from ebf_identifier.io.scenario_file import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes import qos
-    from ebf_identifier.conversions import sample_msg
-    from ebf_identifier.conversions import stamp_from_ns
+    from ebf_identifier.ros.conversions import sample_msg
+    from ebf_identifier.ros.conversions import stamp_from_ns
     from ebf_identifier.core.clock import dt_ns
 
     scenario = load_scenario(scenario_path)
@@ -110,9 +110,9 @@ def measure(rate: float, seconds: float, scenario_path: str, log_dir: pathlib.Pa
     from rclpy.executors import SingleThreadedExecutor
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
-    from ebf_identifier.ros2run import get_executable_path
+    from ebf_identifier.ros.ros2run import get_executable_path
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')

@@ -17,7 +17,7 @@ import time
 from ebf_identifier.core.estimators.zoh import continuous
 from ebf_identifier.core.estimators.zoh import discrete
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 METHODS = ('lyapunov', 'rls', 'kalman', 'gradient')
 ROUNDS = 5

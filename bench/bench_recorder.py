@@ -5,7 +5,7 @@ Run: ``tools/env.sh python bench/bench_recorder.py [--messages N] [--skip-live]`
 Everything is measured in this run, on the same bytes: the ``/ebf/identifier/estimate``
 messages of a real 100 s ``ebf_sinusoid`` run (fast mode, recorded by the recorder node).
 
-1. In-process writing: the project's :class:`~ebf_identifier.bag.BagWriter` against a bare
+1. In-process writing: the project's :class:`~ebf_identifier.io.bag.BagWriter` against a bare
    ``mcap.writer.Writer`` (same chunk size, compression, indexes and CRCs), in msg/s and
    bytes per message, zstd and uncompressed. Ratio = BagWriter / bare.
 2. Live: the recorder node (a process) fed by a publisher process publishing the same bytes
@@ -32,10 +32,10 @@ from mcap.writer import CompressionType
 from mcap.writer import IndexType
 from mcap.writer import Writer
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.bag.writer import DEFAULT_CHUNK_SIZE
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.io.bag.writer import DEFAULT_CHUNK_SIZE
 
 RUN_DOMAIN, LIVE_DOMAIN = 97, 98
 ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
@@ -43,7 +43,7 @@ ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
 PUBLISHER = textwrap.dedent('''
     import sys, time
     import rclpy
-    from ebf_identifier.bag import BagReader
+    from ebf_identifier.io.bag import BagReader
     from ebf_identifier.nodes.qos import STREAM
     from ebf_identifier_msgs.msg import IdentifierEstimate
     bag, count, rate, subscribers = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), \
@@ -76,8 +76,8 @@ def _env(domain: int) -> dict:
 
 def real_run(tmp: Path) -> Path:
     """The bag of a real 100 s ebf_sinusoid run (fast mode)."""
-    from ebf_identifier.orchestrate import RunFailed
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.graph.orchestrate import RunFailed
+    from ebf_identifier.graph.orchestrate import run_scenario
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     for attempt in (1, 2):  # the recorder may exit 1 on SIGINT (an rclpy shutdown race)
         try:

@@ -2,7 +2,7 @@
 
 The sweep: the spring G0 = 0 step (20 s, 1001 samples), 16 batches of 4 gain sets each
 (g21, g22 on a log grid, C = -20 I), every batch one task
-(:func:`ebf_identifier.tuning.batch.evaluate_batch`). In-process runs them one after the
+(:func:`ebf_identifier.studies.tuning.batch.evaluate_batch`). In-process runs them one after the
 other; Dask runs them on a ``distributed.LocalCluster`` of 2 single-threaded worker
 processes on this machine (started before the clock starts; the problem is scattered once
 inside the timed part, as ``sweep --scheduler`` does). Prints both wall times, their ratio
@@ -16,10 +16,10 @@ import itertools
 import math
 import time
 
-from ebf_identifier.tuning.problem import load_source
-from ebf_identifier.tuning.runners import DaskRunner
-from ebf_identifier.tuning.runners import InProcess
-from ebf_identifier.tuning.search import GainSpace
+from ebf_identifier.studies.tuning.problem import load_source
+from ebf_identifier.studies.tuning.runners import DaskRunner
+from ebf_identifier.studies.tuning.runners import InProcess
+from ebf_identifier.studies.tuning.search import GainSpace
 
 BATCHES = 16
 PER_BATCH = 4

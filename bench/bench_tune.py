@@ -3,7 +3,7 @@
 The search of ``ebf_identifier tune spring_stiffness_G0_zero_step --budget 60 --seed 1``
 (g21, g22; free-run objective; fitted on the first half of the 50 s run, 1250 samples;
 10 generations of 6), in-process, run twice in the same process: once with
-:func:`~ebf_identifier.tuning.batch.evaluate_batch`'s default engine (the batch's members
+:func:`~ebf_identifier.studies.tuning.batch.evaluate_batch`'s default engine (the batch's members
 as one :class:`~ebf_identifier.core.ensemble.Ensemble`) and once with ``engine='single'``
 (one :class:`~ebf_identifier.core.identifier.Identifier` per member, the path before),
 alternately, ``--rounds`` times each (the best of each counts: on a shared machine the
@@ -19,10 +19,10 @@ import os
 import time
 
 from ebf_identifier.commands.tune import prepared
-from ebf_identifier.tuning import batch
-from ebf_identifier.tuning.batch import evaluate_batch
-from ebf_identifier.tuning.problem import load_source
-from ebf_identifier.tuning.search import cma_search
+from ebf_identifier.studies.tuning import batch
+from ebf_identifier.studies.tuning.batch import evaluate_batch
+from ebf_identifier.studies.tuning.problem import load_source
+from ebf_identifier.studies.tuning.search import cma_search
 
 SOURCE = 'spring_stiffness_G0_zero_step'
 

@@ -32,7 +32,7 @@ import psutil
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from ebf_identifier import orchestrate  # noqa: E402
+from ebf_identifier.graph import orchestrate  # noqa: E402
 
 DOMAIN = 79
 NODES = ('plant_simulator', 'identifier', 'recorder')

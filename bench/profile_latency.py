@@ -36,7 +36,7 @@ from bench_graph import Driver  # noqa: E402
 from bench_graph import SCENARIO  # noqa: E402
 from bench_graph import samples  # noqa: E402
 from bench_graph import take_turns  # noqa: E402
-from ebf_identifier import topics  # noqa: E402
+from ebf_identifier.io import topics  # noqa: E402
 from tests.integration.graph import node_env  # noqa: E402
 from tests.integration.graph import Processes  # noqa: E402
 from tests.integration.graph import RclpyGraph  # noqa: E402

@@ -6,8 +6,8 @@ identifier's own error for scale. Run: ``tools/env.sh python bench/sampled_vs_jo
 
 import numpy as np
 
-from ebf_identifier.scenario_io import list_scenarios
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import list_scenarios
+from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import run_sampled
 

@@ -5,7 +5,7 @@ Each subcommand is a module in :mod:`ebf_identifier.commands` with ``HELP`` (one
 ends as one line on stderr, ``ebf_identifier <command>: error: ...``, never a traceback:
 
 - errors that users cause (bad scenario, bad bag, bad path) are
-  :class:`ebf_identifier.errors.UserError`: exit code 2 (or the error's ``exit_code``, e.g.
+  :class:`ebf_identifier.core.errors.UserError`: exit code 2 (or the error's ``exit_code``, e.g.
   128 + signal for a run a signal stopped);
 - the last line of defence: an :class:`OSError` that reached here (a full disk, a read-only
   file system, a path that vanished, permission) names the path and the reason: exit code
@@ -25,7 +25,7 @@ import pkgutil
 import sys
 
 from ebf_identifier import commands
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 #: Exit code of an OSError that reached the command line (sysexits.h EX_IOERR).
 EXIT_OS_ERROR = 74

@@ -21,8 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ebf_identifier.core.config import element_index  # noqa: E402
 from ebf_identifier.core.simulate import run_sampled  # noqa: E402
-from ebf_identifier.scenario_io import config_dir  # noqa: E402
-from ebf_identifier.scenario_io import load_scenario  # noqa: E402
+from ebf_identifier.io.scenario_file import config_dir  # noqa: E402
+from ebf_identifier.io.scenario_file import load_scenario  # noqa: E402
 
 SCENARIOS = ('spring_stiffness_step', 'ebf_sinusoid')
 

@@ -14,9 +14,9 @@ import itertools
 
 import numpy as np
 
-from ebf_identifier.reproduce.runner import claims_table
-from ebf_identifier.reproduce.runner import run_offline
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.studies.reproduce.runner import claims_table
+from ebf_identifier.studies.reproduce.runner import run_offline
+from ebf_identifier.io.scenario_file import load_scenario
 
 SCENARIOS = ('spring_stiffness_G0_zero_step', 'spring_stiffness_damping_G0_zero_step')
 GAMMAS = (10.0, 100.0, 1000.0)

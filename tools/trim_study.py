@@ -15,8 +15,8 @@ import numpy as np
 
 from ebf_identifier.core.linearize import trim
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.reproduce.measures import AFTER_STARTUP
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.studies.reproduce.measures import AFTER_STARTUP
+from ebf_identifier.io.scenario_file import load_scenario
 
 FLAPS = (45.0, 47.5, 50.0)     # deg
 ROW1 = ('ebf_transition_row1_six', 'ebf_transition_row1_four', 'ebf_transition_row1_two')

@@ -1,5 +1,5 @@
 # The thesis's reported results, one entry per shipped scenario (config/<scenario>.yaml), and
-# the rule that decides each: read by `ebf_identifier reproduce` (ebf_identifier/reproduce/).
+# the rule that decides each: read by `ebf_identifier reproduce` (ebf_identifier/studies/reproduce/).
 #
 # Thesis: "A Scheme for Identification of a Set of Nonlinear Equations" (the OCR copy of its
 # text, sections III.D, IV.B, IV.C and the figure list), with the figures transcribed in the
@@ -7,7 +7,7 @@
 #
 # A claim: `thesis` (what the thesis reports), `where` (section, figures), `criterion` (the
 # rule, in words: it is printed in docs/reproduction.md), `measure` (a function of
-# ebf_identifier/reproduce/measures.py) and its `args`. An argument `compare` names another
+# ebf_identifier/studies/reproduce/measures.py) and its `args`. An argument `compare` names another
 # scenario, `series` a list of them; the measure gets their runs. Claims that several
 # scenarios share are written once under `shared` and used by YAML alias.
 #

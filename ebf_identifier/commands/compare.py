@@ -2,9 +2,9 @@
 
 Runs the Lyapunov identifier, RLS with forgetting, the Kalman filter on the parameters and
 the normalised gradient on the same samples of each scenario of ``config/`` and
-``config/noisy/`` (:mod:`ebf_identifier.compare`), writes each scenario's scores and traces
+``config/noisy/`` (:mod:`ebf_identifier.studies.compare`), writes each scenario's scores and traces
 into ``--out`` (``<scenario>.json``, ``<scenario>.npz``), then the document with its
-figures (:mod:`ebf_identifier.compare_doc`). ``--doc-only`` writes the document again from
+figures (:mod:`ebf_identifier.studies.compare_doc`). ``--doc-only`` writes the document again from
 the files of an earlier ``--out`` without running anything.
 """
 
@@ -13,7 +13,7 @@ import pathlib
 
 import numpy as np
 
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 HELP = ('run every estimator (lyapunov, rls, kalman, gradient) on every thesis scenario and '
         'its noisy variants, score them on the same samples and write docs/comparison.md')
@@ -68,10 +68,10 @@ def save_scenario(out: pathlib.Path, result: dict) -> None:
 
 def main(args) -> int:
     """Run (unless ``--doc-only``), then write the document."""
-    from ebf_identifier.compare import compare_scenario
-    from ebf_identifier.compare import scenario_files
-    from ebf_identifier.compare_doc import write_comparison
-    from ebf_identifier.paths import output_dir
+    from ebf_identifier.studies.compare import compare_scenario
+    from ebf_identifier.studies.compare import scenario_files
+    from ebf_identifier.studies.compare_doc import write_comparison
+    from ebf_identifier.io.paths import output_dir
     if not 0.0 < args.duration_scale <= 1.0:
         raise UserError(f'--duration-scale: expected 0 < F <= 1, got {args.duration_scale}')
     files = scenario_files()

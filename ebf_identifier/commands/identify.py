@@ -1,19 +1,19 @@
 """``ebf_identifier identify BAG --map M --config C --out DIR``: identify a system from any bag.
 
 The mapping (the ``topic_adapter``'s file) says which fields are x and u; the bag is decoded
-with its own schemas, so its types need not be installed (:mod:`ebf_identifier.identify`).
+with its own schemas, so its types need not be installed (:mod:`ebf_identifier.offline.identify`).
 Writes into DIR (a fresh folder: ``DIR-2`` if DIR exists):
 
 - ``<name>/``: a bag (rosbag2 layout, the project's writer) of the samples, their
   description and the estimates, as the live graph records them;
-- ``results.npz``: the trajectories (:mod:`ebf_identifier.results`);
+- ``results.npz``: the trajectories (:mod:`ebf_identifier.io.results`);
 - ``report/summary.md``: which linear model was used, errors, free-run errors.
 """
 
 import numpy as np
 
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.errors import UserError
 
 HELP = 'identify a system from a rosbag2 bag recorded elsewhere, through a mapping file'
 
@@ -37,24 +37,24 @@ def main(args) -> int:
     """Identify; print where everything went."""
     from rclpy.serialization import serialize_message
 
-    from ebf_identifier import topics
-    from ebf_identifier.bag.foreign import ForeignBag
-    from ebf_identifier.bag.writer import BagWriter
-    from ebf_identifier.conversions import estimate_msg
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.io import topics
+    from ebf_identifier.io.bag.foreign import ForeignBag
+    from ebf_identifier.io.bag.writer import BagWriter
+    from ebf_identifier.ros.conversions import estimate_msg
+    from ebf_identifier.ros.conversions import sample_msg
     from ebf_identifier.core.simulate import PlantSample
-    from ebf_identifier.identify import fit_model
-    from ebf_identifier.identify import identifier_config
-    from ebf_identifier.identify import run_identifier
-    from ebf_identifier.identify import samples_from_bag
-    from ebf_identifier.identify import summary_lines
-    from ebf_identifier.mapping_io import load_mapping
-    from ebf_identifier.mapping_io import mapping_description_msg
-    from ebf_identifier.paths import fresh_dir
-    from ebf_identifier.results import from_history
-    from ebf_identifier.results import save_results
-    from ebf_identifier.scenario_io import parse_parameter_file
-    from ebf_identifier.scenario_io import to_yaml
+    from ebf_identifier.core.identifier_file import fit_model
+    from ebf_identifier.core.identifier_file import identifier_config
+    from ebf_identifier.offline.identify import run_identifier
+    from ebf_identifier.offline.identify import samples_from_bag
+    from ebf_identifier.offline.identify import summary_lines
+    from ebf_identifier.ros.mapping_file import load_mapping
+    from ebf_identifier.ros.mapping_file import mapping_description_msg
+    from ebf_identifier.io.paths import fresh_dir
+    from ebf_identifier.io.results import from_history
+    from ebf_identifier.io.results import save_results
+    from ebf_identifier.io.scenario_file import parse_parameter_file
+    from ebf_identifier.io.scenario_file import to_yaml
 
     if not 0.0 < args.train < 1.0:
         raise UserError(f'--train: expected a fraction between 0 and 1, got {args.train}')

@@ -3,8 +3,8 @@
 import argparse
 import sys
 
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import format_info
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import format_info
 
 NAME = 'info'
 HELP = 'print a summary of a bag (like ros2 bag info), checking every chunk'

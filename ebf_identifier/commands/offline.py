@@ -1,9 +1,10 @@
 """``ebf_identifier offline SCENARIO``: the core alone, no ROS; trajectories to .npz and .csv."""
 
 
-from ebf_identifier.errors import UserError
-from ebf_identifier.paths import OutputGroup
-from ebf_identifier.paths import output_dir
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.io.paths import OutputGroup
+from ebf_identifier.io.paths import output_dir
 
 HELP = 'run a scenario with the numpy core only (no ROS) and write its trajectories'
 
@@ -26,14 +27,14 @@ def main(args) -> int:
     Both files or neither: each is written under a temporary name, and if the second cannot
     be written (a full disk) the first is removed again, so a retry is not refused.
     """
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     from ebf_identifier.core.simulate import run_joint
     from ebf_identifier.core.simulate import run_sampled
-    from ebf_identifier.results import from_history
-    from ebf_identifier.results import save_csv
-    from ebf_identifier.results import save_results
+    from ebf_identifier.io.results import from_history
+    from ebf_identifier.io.results import save_csv
+    from ebf_identifier.io.results import save_results
     from ebf_identifier.core.config import ConfigError
-    from ebf_identifier.replay import parse_set
+    from ebf_identifier.offline.replay import parse_set
     scenario = load_scenario(args.scenario)
     changes = parse_set(args.set)
     if changes:
@@ -50,7 +51,7 @@ def main(args) -> int:
     plant = scenario.make_plant()
     data = from_history(history, plant.x_ref, plant.u_ref)
     with OutputGroup() as group:
-        npz = save_results(stem.with_suffix('.npz'), data, scenario.to_yaml(),
+        npz = save_results(stem.with_suffix('.npz'), data, scenario_yaml(scenario),
                            f'offline-{args.integration}', group=group)
         csv = save_csv(stem.with_suffix('.csv'), data, group=group)
     print(f'{scenario.name}: {len(data["t"])} samples, {args.integration} integration, '

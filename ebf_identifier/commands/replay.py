@@ -15,7 +15,7 @@ Offline, the core identifier runs over the bag's samples, no ROS graph::
 import argparse
 import shutil
 
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 HELP = 'play a bag back onto its topics (timed or flow-controlled), or re-identify it offline'
 
@@ -93,10 +93,10 @@ def _offline(args: argparse.Namespace) -> int:
         raise UserError(f'{", ".join(given)}: for a replay onto topics, not with --offline')
     if not args.out:
         raise UserError('--offline needs --out DIR (the folder for the new bag)')
-    from ebf_identifier.progress import Progress
-    from ebf_identifier.replay import parse_set
-    from ebf_identifier.replay import reidentify
-    from ebf_identifier.results import save_results
+    from ebf_identifier.io.progress import Progress
+    from ebf_identifier.offline.replay import parse_set
+    from ebf_identifier.offline.replay import reidentify
+    from ebf_identifier.io.results import save_results
 
     overrides = parse_set(args.set)
     bar = None
@@ -112,7 +112,7 @@ def _offline(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    from ebf_identifier.bag import BagReader
+    from ebf_identifier.io.bag import BagReader
     scenario_yaml = BagReader(bag).custom_data()['scenario_yaml']
     try:
         results = save_results(bag.with_name(bag.name + '.npz'), data, scenario_yaml, 'bag')

@@ -21,7 +21,7 @@ def add_arguments(parser):
 
 def main(args) -> int:
     """Write the report and print where it is."""
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     source = pathlib.Path(args.source)
     out = pathlib.Path(args.out) if args.out else source.parent / 'report'
     md = write_report(source, out, train=args.train, horizon=args.horizon)

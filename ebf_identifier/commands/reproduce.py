@@ -1,6 +1,6 @@
 """``ebf_identifier reproduce``: every thesis experiment offline, reports, docs/reproduction.md."""
 
-from ebf_identifier.reproduce import reproduce
+from ebf_identifier.studies.reproduce import reproduce
 
 HELP = ('run every scenario in config/ with the offline sampled core, write each report and '
         'the reproduction document (thesis results vs. measured, with verdicts)')

@@ -1,7 +1,7 @@
 """``ebf_identifier robustness``: the noise experiment of the adaptive laws, docs/robustness.md."""
 
-from ebf_identifier.robustness import DURATION
-from ebf_identifier.robustness import robustness
+from ebf_identifier.studies.robustness import DURATION
+from ebf_identifier.studies.robustness import robustness
 
 HELP = ('run the EBF/STOL sinusoid and the spring with measurement noise, with the thesis law '
         'and each robust modification, and write the robustness document')

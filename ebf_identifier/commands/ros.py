@@ -19,7 +19,7 @@ import sys
 import time
 
 from ebf_identifier.commands import info as info_command
-from ebf_identifier.roscli.text import DEFAULT_TRUNCATE_LENGTH
+from ebf_identifier.ros.cli.text import DEFAULT_TRUNCATE_LENGTH
 
 HELP = 'ros2cli habits without ros2cli: topic list|echo|hz, node list, param list|get|set, ' \
        'bag info'
@@ -148,7 +148,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _graph(args):
-    from ebf_identifier.roscli.graph import GraphNode
+    from ebf_identifier.ros.cli.graph import GraphNode
     return GraphNode(args.domain_id)
 
 
@@ -181,11 +181,11 @@ def _node_list(args) -> int:
 
 
 def _topic_echo(args) -> int:
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     from ebf_identifier.nodes.typesupport import message_class
-    from ebf_identifier.roscli.graph import echo_qos
-    from ebf_identifier.roscli.text import message_to_yaml
-    from ebf_identifier.roscli.text import select_field
+    from ebf_identifier.ros.cli.graph import echo_qos
+    from ebf_identifier.ros.cli.text import message_to_yaml
+    from ebf_identifier.ros.cli.text import select_field
     path = None if args.field is None else [p for p in args.field.split('.') if p]
     if path is not None and not path:
         raise UserError(f'--field: invalid value {args.field!r}')
@@ -216,8 +216,8 @@ def _topic_echo(args) -> int:
 def _topic_hz(args) -> int:
     from rclpy.qos import qos_profile_sensor_data
     from ebf_identifier.nodes.typesupport import message_class
-    from ebf_identifier.roscli.text import format_rate
-    from ebf_identifier.roscli.text import RateWindow
+    from ebf_identifier.ros.cli.text import format_rate
+    from ebf_identifier.ros.cli.text import RateWindow
     window = RateWindow(args.window)
     reports = []
 
@@ -239,11 +239,11 @@ def _topic_hz(args) -> int:
 
 
 def _param_list(args) -> int:
-    from ebf_identifier.errors import UserError
-    from ebf_identifier.roscli.graph import absolute_node_name
-    from ebf_identifier.roscli.params import describe_parameters
-    from ebf_identifier.roscli.params import list_parameters
-    from ebf_identifier.roscli.params import TYPE_NAMES
+    from ebf_identifier.core.errors import UserError
+    from ebf_identifier.ros.cli.graph import absolute_node_name
+    from ebf_identifier.ros.cli.params import describe_parameters
+    from ebf_identifier.ros.cli.params import list_parameters
+    from ebf_identifier.ros.cli.params import TYPE_NAMES
     with _graph(args) as graph:
         if args.node_name:
             nodes = [absolute_node_name(args.node_name)]
@@ -272,10 +272,10 @@ def _param_list(args) -> int:
 
 
 def _param_get(args) -> int:
-    from ebf_identifier.errors import UserError
-    from ebf_identifier.roscli.graph import absolute_node_name
-    from ebf_identifier.roscli.params import format_value
-    from ebf_identifier.roscli.params import get_parameter
+    from ebf_identifier.core.errors import UserError
+    from ebf_identifier.ros.cli.graph import absolute_node_name
+    from ebf_identifier.ros.cli.params import format_value
+    from ebf_identifier.ros.cli.params import get_parameter
     node = absolute_node_name(args.node_name)
     with _graph(args) as graph:
         graph.wait_for_node(node, args.timeout)
@@ -287,9 +287,9 @@ def _param_get(args) -> int:
 
 
 def _param_set(args) -> int:
-    from ebf_identifier.roscli.graph import absolute_node_name
-    from ebf_identifier.roscli.params import parameter_value
-    from ebf_identifier.roscli.params import set_parameter
+    from ebf_identifier.ros.cli.graph import absolute_node_name
+    from ebf_identifier.ros.cli.params import parameter_value
+    from ebf_identifier.ros.cli.params import set_parameter
     node = absolute_node_name(args.node_name)
     value = parameter_value(args.value)
     with _graph(args) as graph:

@@ -7,28 +7,28 @@ The signal then stops the run as any SIGTERM does (nodes in order, bag finished,
 results, exit 143).
 
 Across hosts (docs/distributed.md): ``--role`` starts one part of the graph
-(:mod:`ebf_identifier.roles`), ``--discovery`` and ``--peers`` say where the nodes look for
-each other (:mod:`ebf_identifier.discovery`), ``--wait-for`` what the plant role waits for.
+(:mod:`ebf_identifier.graph.roles`), ``--discovery`` and ``--peers`` say where the nodes look for
+each other (:mod:`ebf_identifier.ros.discovery`), ``--wait-for`` what the plant role waits for.
 A fleet on one machine: ``--fleet N`` runs N plant/identifier pairs in the namespaces
 ``/fleet/p1`` .. ``/fleet/pN``, each its own variation of the scenario, with one recorder
-(:mod:`ebf_identifier.fleet`).
+(:mod:`ebf_identifier.graph.fleet`).
 """
 
 import os
 import re
 
-from ebf_identifier.discovery import DISCOVERY_RANGES
-from ebf_identifier.discovery import Discovery
-from ebf_identifier.discovery import parse_peers
-from ebf_identifier.errors import UserError
-from ebf_identifier.node_processes import die_with_parent
+from ebf_identifier.ros.discovery import DISCOVERY_RANGES
+from ebf_identifier.ros.discovery import Discovery
+from ebf_identifier.ros.discovery import parse_peers
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.graph.processes import die_with_parent
 from ebf_identifier.nodes.affinity import parse_cpus
-from ebf_identifier.orchestrate import DEFAULT_DOMAIN_ID
-from ebf_identifier.orchestrate import RunFailed
-from ebf_identifier.orchestrate import format_summary
-from ebf_identifier.orchestrate import run_scenario
-from ebf_identifier.paths import atomic_write
-from ebf_identifier.roles import ROLES
+from ebf_identifier.graph.orchestrate import DEFAULT_DOMAIN_ID
+from ebf_identifier.graph.orchestrate import RunFailed
+from ebf_identifier.graph.orchestrate import format_summary
+from ebf_identifier.graph.orchestrate import run_scenario
+from ebf_identifier.io.paths import atomic_write
+from ebf_identifier.graph.roles import ROLES
 
 #: where ``--foxglove`` serves without a value
 FOXGLOVE_ADDRESS = '127.0.0.1:8765'
@@ -87,7 +87,7 @@ def main(args) -> int:
     The summary is also written to ``summary.txt`` in the run folder, first (a terminal that
     hung up loses what is printed), with a ``PARTIAL:`` line when a signal stopped the run.
     """
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     if os.environ.get('MAKELEVEL'):
         # make's death stops the run (see the module docstring); set before any node starts
         die_with_parent(os.getppid())()
@@ -125,7 +125,7 @@ def main(args) -> int:
         return 128 + result.stopped_by
     if not args.no_report:
         try:
-            from ebf_identifier import report
+            from ebf_identifier.offline import report
         except ImportError:
             report = None
         if report is not None:
@@ -140,8 +140,8 @@ def _fleet(args, discovery, cpus=()) -> int:
 
     :raises UserError: an option that a fleet does not take, naming it.
     """
-    from ebf_identifier.fleet import format_fleet
-    from ebf_identifier.fleet import run_fleet
+    from ebf_identifier.graph.fleet import format_fleet
+    from ebf_identifier.graph.fleet import run_fleet
     for given, option in ((args.role != 'all', f'--role {args.role}'),
                           (args.wait_for is not None, '--wait-for'),
                           (args.foxglove is not None, '--foxglove')):

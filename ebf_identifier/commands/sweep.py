@@ -9,7 +9,7 @@ import pathlib
 import time
 
 from ebf_identifier.commands.tune import add_source_arguments
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 HELP = ('evaluate a grid of gains (and C) on scenarios, bags or folders of bags, '
         'in-process or on a Dask cluster; write a table of every score')
@@ -17,7 +17,7 @@ HELP = ('evaluate a grid of gains (and C) on scenarios, bags or folders of bags,
 
 def add_arguments(parser):
     """Options of ``sweep``."""
-    from ebf_identifier.tuning.problem import OBJECTIVES
+    from ebf_identifier.studies.tuning.problem import OBJECTIVES
     parser.add_argument('sources', nargs='+', metavar='SOURCE',
                         help='scenario names or files, bags (folder or .mcap), or folders of '
                              'bags (every bag directly inside)')
@@ -69,7 +69,7 @@ def parse_grid(items) -> list[tuple[str, list[float]]]:
 
 def expand_sources(sources) -> list[str]:
     """Each source, a folder of bags replaced by the bags directly inside it (sorted)."""
-    from ebf_identifier.tuning.problem import is_bag
+    from ebf_identifier.studies.tuning.problem import is_bag
     out = []
     for s in sources:
         p = pathlib.Path(s)
@@ -88,15 +88,15 @@ def main(args) -> int:
     """Evaluate the grid on every source; write ``sweep.csv`` and ``sweep.md``."""
     from ebf_identifier.commands.tune import prepared
     from ebf_identifier.core.scenario import from_parameters
-    from ebf_identifier.paths import OutputGroup
-    from ebf_identifier.paths import atomic_write
-    from ebf_identifier.paths import fresh_dir
-    from ebf_identifier.paths import output_dir
-    from ebf_identifier.replay import parse_set
-    from ebf_identifier.tuning.output import score_table
-    from ebf_identifier.tuning.problem import check_elements
-    from ebf_identifier.tuning.problem import load_source
-    from ebf_identifier.tuning.runners import make_runner
+    from ebf_identifier.io.paths import OutputGroup
+    from ebf_identifier.io.paths import atomic_write
+    from ebf_identifier.io.paths import fresh_dir
+    from ebf_identifier.io.paths import output_dir
+    from ebf_identifier.offline.replay import parse_set
+    from ebf_identifier.studies.tuning.output import score_table
+    from ebf_identifier.studies.tuning.problem import check_elements
+    from ebf_identifier.studies.tuning.problem import load_source
+    from ebf_identifier.studies.tuning.runners import make_runner
 
     grid = parse_grid(args.grid)
     if args.batch_size is not None and args.batch_size < 1:

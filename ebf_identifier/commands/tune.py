@@ -2,7 +2,7 @@
 
 import time
 
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 HELP = ('tune the gains of the varying elements (and C) by CMA-ES on a scenario or a bag, '
         'in-process or on a Dask cluster; write a scenario fragment and a report')
@@ -33,7 +33,7 @@ def add_source_arguments(parser) -> None:
 
 def add_arguments(parser):
     """Options of ``tune``."""
-    from ebf_identifier.tuning.problem import OBJECTIVES
+    from ebf_identifier.studies.tuning.problem import OBJECTIVES
     parser.add_argument('source', metavar='SCENARIO_OR_BAG',
                         help='scenario name (see config/) or file, or a bag (folder or .mcap)')
     parser.add_argument('--vary', default=None, metavar='ELEMENTS',
@@ -65,8 +65,8 @@ def prepared(src, elements, space_kwargs):
     removed and the search's starting gains in place, and the gain space."""
     from ebf_identifier.core.config import ConfigError
     from ebf_identifier.core.scenario import from_parameters
-    from ebf_identifier.tuning.problem import without_schedules
-    from ebf_identifier.tuning.search import GainSpace
+    from ebf_identifier.studies.tuning.problem import without_schedules
+    from ebf_identifier.studies.tuning.search import GainSpace
     params = without_schedules(src.parameters, elements)
     params['identifier.vary'] = list(elements)
     space = GainSpace(elements=tuple(elements), base=params, **space_kwargs)
@@ -82,16 +82,16 @@ def prepared(src, elements, space_kwargs):
 def main(args) -> int:
     """Tune, validate, write the fragment and the report."""
     from ebf_identifier.core.scenario import from_parameters
-    from ebf_identifier.paths import OutputGroup
-    from ebf_identifier.paths import atomic_write
-    from ebf_identifier.paths import fresh_dir
-    from ebf_identifier.paths import output_dir
-    from ebf_identifier.replay import parse_set
-    from ebf_identifier.tuning.problem import check_elements
-    from ebf_identifier.tuning.problem import load_source
-    from ebf_identifier.tuning.runners import make_runner
-    from ebf_identifier.tuning.search import cma_search
-    from ebf_identifier.tuning import output as o
+    from ebf_identifier.io.paths import OutputGroup
+    from ebf_identifier.io.paths import atomic_write
+    from ebf_identifier.io.paths import fresh_dir
+    from ebf_identifier.io.paths import output_dir
+    from ebf_identifier.offline.replay import parse_set
+    from ebf_identifier.studies.tuning.problem import check_elements
+    from ebf_identifier.studies.tuning.problem import load_source
+    from ebf_identifier.studies.tuning.runners import make_runner
+    from ebf_identifier.studies.tuning.search import cma_search
+    from ebf_identifier.studies.tuning import output as o
 
     changes = parse_set(args.set)
     src = load_source(args.source, scenario=args.scenario, changes=changes)
@@ -146,7 +146,7 @@ def main(args) -> int:
           f'`{command}`', '',
           f'Objective: **{args.objective}** ({pk["horizon"]:g} s horizon for free_run), plus '
           f'{100:g} % per divergence-guard restart and {args.drift_weight:g} x drift '
-          f'(ebf_identifier/tuning/objectives.py). Fitted on the first '
+          f'(ebf_identifier/studies/tuning/objectives.py). Fitted on the first '
           f'{100 * args.train:.0f} % of the {len(src.samples["t_ns"])} samples, scored from '
           f't = {fit.samples["t"][fit.score_from]:.2f} s; held out: {held_out}.', '',
           f'CMA-ES: {result.evaluations} members in {len(result.generations)} generations of '

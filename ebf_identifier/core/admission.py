@@ -142,7 +142,7 @@ def check_early(index: int, x: np.ndarray, u: np.ndarray, n: int, m: int, run_id
                 u_abs_len: int | None = None, what: str = '') -> None:
     """The cheap checks, before a sample is held or converted: run, lengths, finiteness.
 
-    What the node runs on a message, and :mod:`~ebf_identifier.core.cdr_check` on its bytes
+    What the node runs on a message, and :mod:`~ebf_identifier.io.cdr` on its bytes
     (``x``, ``u`` may be views of either, shapes ``(len,)``); :func:`check_sample` repeats the
     length and finiteness checks on the converted arrays.
 

@@ -7,7 +7,7 @@ its arguments). The rules live in the constructors of those objects (the spring'
 ``0 <= eps < 1`` in :class:`~ebf_identifier.core.plants.SpringPlant`, a program's durations in
 the program, definiteness and gains in :class:`~ebf_identifier.core.config.IdentifierConfig`),
 so a Python caller cannot bypass them. A constructor's
-:class:`~ebf_identifier.errors.ConfigError` names the argument (``field``); the builder maps
+:class:`~ebf_identifier.core.errors.ConfigError` names the argument (``field``); the builder maps
 it to the scenario parameter through an explicit table (:data:`IDENTIFIER_FIELDS`, ...) and
 re-raises it naming the parameter. What only the parameter form has -- flat row-major lists
 whose length follows the plant, ``[]`` for a default, overrides of single elements -- is
@@ -23,7 +23,7 @@ from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.estimators import MethodSettings
 from ebf_identifier.core.identifiability import MonitorConfig
-from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.integration import METHODS
 from ebf_identifier.core.laws import LawConfig
 from ebf_identifier.core.plants import make_plant
 from ebf_identifier.core.plants import Plant
@@ -34,7 +34,7 @@ from ebf_identifier.core.schema import check_choice
 from ebf_identifier.core.schema import PARAMETERS
 from ebf_identifier.core.schema import PLANT_PARAMETERS
 from ebf_identifier.core.schema import PROGRAM_PARAMETERS
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['IDENTIFIER_FIELDS', 'LAW_FIELDS', 'MAX_SAMPLES', 'METHOD_FIELDS', 'MONITOR_FIELDS',
            'PROGRAM_FIELDS', 'build_estimator', 'build_identifier', 'build_method',

@@ -4,7 +4,7 @@ Everything the identifier of eq. 26, 30, 31 needs is one frozen, keyword-only da
 :class:`IdentifierConfig`, that checks itself in ``__post_init__``. The YAML scenario, the
 node's ROS parameters, a run-time parameter change and Python callers all end in this one
 object, so one set of rules decides what is valid. A violation raises
-:class:`~ebf_identifier.errors.ConfigError` (a ``ValueError`` and a ``UserError``) whose
+:class:`~ebf_identifier.core.errors.ConfigError` (a ``ValueError`` and a ``UserError``) whose
 ``field`` is the argument refused (``'Gamma'``); its message names it and says what was
 expected and what was given. Element names and gain schedules are in
 :mod:`ebf_identifier.core.schedule`.
@@ -32,13 +32,13 @@ from typing import Sequence
 import numpy as np
 
 from ebf_identifier.core.identifiability import MonitorConfig
-from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.integration import METHODS
 from ebf_identifier.core.laws import LawConfig
 from ebf_identifier.core.laws import make_law
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.schedule import element_name
 from ebf_identifier.core.schedule import Schedule
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 # ConfigError, Schedule and the element names are re-exported: callers import them from here
 __all__ = ['ConfigError', 'IdentifierConfig', 'Schedule', 'diagonal', 'element_index',

@@ -14,7 +14,7 @@ close (``tests/unit/test_ensemble.py`` checks it for random gain sets).
 What is shared and what is per member:
 
 - *shared* (they decide what happens to a sample, so they must be equal for all members,
-  else :class:`~ebf_identifier.errors.ConfigError`): n, m, the integrator, ``dt``,
+  else :class:`~ebf_identifier.core.errors.ConfigError`): n, m, the integrator, ``dt``,
   ``max_gap``, ``x_max``, ``u_max``, ``max_jump`` and the run's length. Admission
   (:mod:`.admission`), the timeline rule and the gap rule are therefore decided once per
   sample, and a rejected sample raises :class:`~.admission.SampleRejected` and changes no
@@ -73,7 +73,7 @@ from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.identifier import divergence_reason
 from ebf_identifier.core.identifier import gap
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['Ensemble', 'EnsembleResult', 'EnsembleStep', 'HISTORY_FIELDS', 'SHARED_SETTINGS']
 

@@ -4,8 +4,8 @@
 dtype, unit, the ``IdentifierEstimate`` message field and a description); :data:`FIELDS`
 lists them in order as :class:`FieldSpec` objects, and everything else derives from it:
 :class:`History` (the record of a whole run, N samples first, plus ``x`` and ``u``), the
-message conversion (:mod:`ebf_identifier.conversions`), the keys of a results file and the
-CSV columns (:mod:`ebf_identifier.results`). A new field is added here (and in the
+message conversion (:mod:`ebf_identifier.ros.conversions`), the keys of a results file and the
+CSV columns (:mod:`ebf_identifier.io.results`). A new field is added here (and in the
 ``.msg``); its conversion to and from messages, histories and files follows.
 
 Shape kinds, for a plant of n states and m inputs: ``'scalar'`` (), ``'n'`` (n,),

@@ -41,7 +41,7 @@ import numpy as np
 
 from ebf_identifier.core.clock import NS_PER_S
 from ebf_identifier.core.schedule import element_index
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['CONFOUNDED', 'Identifiability', 'Monitor', 'MonitorConfig', 'SUPPORTED',
            'UNEXCITED', 'monitor_reports', 'regressor_names']

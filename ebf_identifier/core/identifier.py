@@ -98,7 +98,7 @@ from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.compiled import kernels
 from ebf_identifier.core.compiled import schedule_tables
 from ebf_identifier.core.integrators import Hamming
-from ebf_identifier.core.integrators import make_integrator
+from ebf_identifier.core.integration import make_integrator
 from ebf_identifier.core.laws import clip
 from ebf_identifier.core.laws import modify
 

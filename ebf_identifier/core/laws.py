@@ -80,7 +80,7 @@ import math
 import numpy as np
 
 from ebf_identifier.core.schedule import element_index
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['LEAKAGE', 'Law', 'LawConfig', 'clip', 'make_law', 'modify']
 

@@ -25,7 +25,7 @@ with attributes and sequences (:func:`read_path`: a generated message class or a
 bag message), checks a path against a type's fields given by a callable
 (:func:`check_path`: the node asks rosidl, ``identify`` the bag's schemas) and validates
 the flat parameters (:func:`mapping_from_parameters`). Every error is one
-:class:`~ebf_identifier.errors.ConfigError` naming the parameter.
+:class:`~ebf_identifier.core.errors.ConfigError` naming the parameter.
 """
 
 from dataclasses import dataclass
@@ -37,7 +37,7 @@ import numpy as np
 from ebf_identifier.core.schema import check_choice
 from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import Parameter
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['MAPPING_PARAMETERS', 'Mapping', 'RULES', 'Signal', 'TIME_SOURCES', 'check_path',
            'mapping_from_parameters', 'mapping_parameters_for', 'normalise_type', 'parse_path',

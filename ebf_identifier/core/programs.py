@@ -23,7 +23,7 @@ held (``transition``, ramp_time 50 s, u_target from
 Amplitudes are scalars (added to every input, or to input ``index`` for the sinusoid) or
 (m,) arrays; one value counts as a scalar. Before t = 0 the ramp and transition hold u_ref.
 Times are finite, durations > 0. Each constructor checks its own arguments and raises
-:class:`~ebf_identifier.errors.ConfigError` with ``field`` naming the argument.
+:class:`~ebf_identifier.core.errors.ConfigError` with ``field`` naming the argument.
 """
 
 import dataclasses
@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['PROGRAMS', 'ControlProgram', 'HoldProgram', 'RampProgram', 'SinusoidProgram',
            'StepProgram', 'TransitionProgram', 'make_program']

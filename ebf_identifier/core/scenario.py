@@ -32,11 +32,11 @@ file -- into a validated :class:`Scenario`: the schema
 may change while running) checks types as rclpy does, then one builder per section
 (:mod:`ebf_identifier.core.build`) makes the plant, the program and the identifier's
 configuration, whose constructors hold the rules. Every error is one
-:class:`~ebf_identifier.errors.ConfigError` naming the parameter, the expected and the
+:class:`~ebf_identifier.core.errors.ConfigError` naming the parameter, the expected and the
 actual value.
 
 Reading and writing files (YAML, the shipped scenarios of ``config/``) is not the core's
-job: :mod:`ebf_identifier.scenario_io` does it.
+job: :mod:`ebf_identifier.io.scenario_file` does it.
 """
 
 from dataclasses import dataclass
@@ -64,7 +64,7 @@ __all__ = ['Scenario', 'from_parameters']
 class Scenario:
     """One validated experiment: plant, program, timing and identifier configuration.
 
-    Build it with :func:`~ebf_identifier.scenario_io.load_scenario` or
+    Build it with :func:`~ebf_identifier.io.scenario_file.load_scenario` or
     :func:`from_parameters`; ``parameters`` keeps the flat parameter dict it came from (to
     write it back, e.g. into a bag).
     """
@@ -108,13 +108,6 @@ class Scenario:
         this scenario's configuration (or ``config``) and linear model."""
         return build_estimator(self.parameters, config or self.identifier, A=self.A, B=self.B,
                                samples_total=samples_total)
-
-    def to_yaml(self) -> str:
-        """The scenario as a ROS 2 parameter file (what ``load_scenario`` reads)."""
-        # the writer lives outside the ROS-free core, which imports no YAML library: it is
-        # imported by whoever writes the scenario out
-        from ebf_identifier.scenario_io import to_yaml
-        return to_yaml(self.parameters)
 
     def with_parameters(self, **changes) -> 'Scenario':
         """A copy with dotted-name parameters changed (``**{'identifier.Gamma': [...]}``)."""

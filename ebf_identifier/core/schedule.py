@@ -6,7 +6,7 @@ A :class:`Schedule` makes one gain element piecewise constant over bands of the 
 of one state or input perturbation: band lower bounds start at 0 and increase strictly,
 values are finite and >= 0.
 
-A violation raises :class:`~ebf_identifier.errors.ConfigError` whose ``field`` is
+A violation raises :class:`~ebf_identifier.core.errors.ConfigError` whose ``field`` is
 ``schedules.<element>[.key|.lower|.values]`` (``schedules`` for a name that is no gain
 element), the name a Python caller sees; the scenario builder maps it to the parameter
 ``identifier.schedule.<element>...``.
@@ -19,7 +19,7 @@ import re
 
 import numpy as np
 
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['Schedule', 'element_index', 'element_name']
 

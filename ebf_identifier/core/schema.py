@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['PARAMETERS', 'PLANT_PARAMETERS', 'PROGRAM_PARAMETERS', 'Parameter', 'check_choice',
            'check_type', 'checked_values', 'is_live', 'parameters_for', 'schedule_parameters',

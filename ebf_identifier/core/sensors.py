@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from ebf_identifier.core.clock import NS_PER_S
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['SensorModel', 'sensors_of']
 

@@ -33,7 +33,7 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.estimate import percent_error
 from ebf_identifier.core.identifier import Identifier
-from ebf_identifier.core.integrators import make_integrator
+from ebf_identifier.core.integration import make_integrator
 
 __all__ = ['PlantSample', 'PlantSimulation', 'PlantLeftEnvelope', 'SampleQueue', 'run_joint', 'run_sampled',
            'simulate_plant', 'true_states_at']

@@ -24,7 +24,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 
 __all__ = ['PARAMETER', 'check_cpus', 'declare_cpu_affinity', 'parameter_override',
            'parse_cpus', 'pin_process']

@@ -10,10 +10,10 @@ server of ``foxglove-sdk`` (PyPI), on ``host``:``port``, by default ``127.0.0.1:
 machine only. ``host:=0.0.0.0`` serves every network the machine is on, to anyone who can
 reach the port (the protocol has no authentication); the log says which it is.
 
-Topics. Each topic of :data:`ebf_identifier.topics.RECORDED` is one channel, advertised with
+Topics. Each topic of :data:`ebf_identifier.io.topics.RECORDED` is one channel, advertised with
 its ROS 2 schema as rosbag2 stores it in MCAP (encoding ``cdr``, schema encoding
 ``ros2msg``, schema name ``pkg/msg/Type``, schema text the ``.msg`` with its dependencies
-concatenated: :func:`ebf_identifier.bag.message_definition`), so the app decodes it as it
+concatenated: :func:`ebf_identifier.io.bag.message_definition`), so the app decodes it as it
 decodes a bag. The node subscribes with ``raw=True`` and forwards the serialized bytes
 untouched; the message time is the publisher's source timestamp (system clock, ns). The
 latched topics (description, status) are sent again when a client subscribes to them, as a
@@ -55,10 +55,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.parameter import parameter_value_to_python
 
-from ebf_identifier import topics
-from ebf_identifier.bag.schema import message_definition
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag.schema import message_definition
 from ebf_identifier.core.schema import is_live
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter

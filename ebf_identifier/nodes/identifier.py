@@ -98,13 +98,13 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
-from ebf_identifier import topics
-from ebf_identifier.conversions import check_sample_bounds
-from ebf_identifier.conversions import estimate_from_msg
-from ebf_identifier.conversions import estimate_cdr
-from ebf_identifier.conversions import identifiability_msg
+from ebf_identifier.io import topics
+from ebf_identifier.ros.conversions import check_sample_bounds
+from ebf_identifier.ros.conversions import estimate_from_msg
+from ebf_identifier.ros.conversions import estimate_cdr
+from ebf_identifier.ros.conversions import identifiability_msg
 from ebf_identifier.core.admission import check_early
-from ebf_identifier.core.cdr_check import SampleBytes
+from ebf_identifier.io.cdr import SampleBytes
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS

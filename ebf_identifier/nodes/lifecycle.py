@@ -62,7 +62,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ebf_identifier.core.config import ConfigError
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import UserError
 from ebf_identifier.nodes.affinity import declare_cpu_affinity
 from ebf_identifier.nodes.affinity import pin_process
 

@@ -22,8 +22,8 @@ from ebf_identifier.core.scenario import from_parameters
 from ebf_identifier.core.schema import PARAMETERS
 from ebf_identifier.core.schema import parameters_for
 from ebf_identifier.core.schema import schedule_parameters
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.identify import identifier_file
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.identifier_file import identifier_file
 
 _TYPES = {
     'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
@@ -103,7 +103,7 @@ def declare_scenario(node):
 def declare_identifier(node):
     """The identifier node's setup: the Scenario of a scenario file, or -- for a file of
     ``identifier.*`` parameters and no other scenario section (a mapped system,
-    docs/own_system.md) -- the :class:`~ebf_identifier.identify.IdentifierFile`, built by
+    docs/own_system.md) -- the :class:`~ebf_identifier.core.identifier_file.IdentifierFile`, built by
     the loader of ``ebf_identifier identify --config``.
 
     :raises ConfigError: naming the parameter; one line when the file has neither.

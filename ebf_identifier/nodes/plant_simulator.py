@@ -43,8 +43,8 @@ that sample is published: status FAILED with the reason, exit code 1.
 Cost per sample (docs/graph_performance.md): while it waits for its subscribers the node
 integrates the plant ahead (:class:`~ebf_identifier.core.simulate.SampleQueue`, the same
 samples; the sensor model still runs as each is published); samples go out as CDR bytes
-written from their arrays (:func:`~ebf_identifier.conversions.sample_cdr`); estimates come
-in raw, and only their index is read (:func:`~ebf_identifier.cdr.read_index`).
+written from their arrays (:func:`~ebf_identifier.ros.conversions.sample_cdr`); estimates come
+in raw, and only their index is read (:func:`~ebf_identifier.io.cdr.read_index`).
 
 Before the first sample it waits until ``wait_for_sample_subscribers`` subscriptions are
 matched to its sample publisher and ``wait_for_estimate_subscribers`` subscriptions to the
@@ -74,13 +74,13 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
-from ebf_identifier import topics
-from ebf_identifier.cdr import read_index
-from ebf_identifier.conversions import check_sample_bounds
-from ebf_identifier.conversions import description_msg
-from ebf_identifier.conversions import new_run_id
-from ebf_identifier.conversions import sample_cdr
-from ebf_identifier.conversions import status_msg
+from ebf_identifier.io import topics
+from ebf_identifier.io.cdr import read_index
+from ebf_identifier.ros.conversions import check_sample_bounds
+from ebf_identifier.ros.conversions import description_msg
+from ebf_identifier.ros.conversions import new_run_id
+from ebf_identifier.ros.conversions import sample_cdr
+from ebf_identifier.ros.conversions import status_msg
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import SampleQueue
@@ -150,7 +150,7 @@ class PlantSimulator(Node):
         self.sensors = self.scenario.make_sensors()
         self._sensor_rng = self.sensors.generator()
         self.dropped = 0
-        # relative names: a namespace (a fleet member's) applies to them (ebf_identifier.topics)
+        # relative names: a namespace (a fleet member's) applies to them (ebf_identifier.io.topics)
         rel = topics.relative
         self.pub_sample = self.create_publisher(PlantSample, rel(topics.SAMPLE), qos.STREAM)
         self.pub_desc = self.create_publisher(PlantDescription, rel(topics.DESCRIPTION),

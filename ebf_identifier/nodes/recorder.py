@@ -22,7 +22,7 @@ The scenario is stored with the bag: the first ``/ebf/plant/description`` receiv
 Parameters (all read once at start):
 
 - ``output`` (string, required): bag directory to create, e.g. ``runs/run1``.
-- ``topics`` (string[]): topics to record; default :data:`ebf_identifier.topics.RECORDED`.
+- ``topics`` (string[]): topics to record; default :data:`ebf_identifier.io.topics.RECORDED`.
 - ``topic_regex`` (string): also record every topic matching this regex (``''``: off).
 - ``compression`` (``zstd`` | ``none``): MCAP chunk compression.
 - ``output_root`` (string): if set, ``output`` (relative to it, or absolute) must resolve inside
@@ -53,18 +53,18 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from ebf_identifier import topics as topic_names
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.bag import adapt_request_to_offers
-from ebf_identifier.bag import offered_profile
-from ebf_identifier.bag import type_hash as installed_type_hash
-from ebf_identifier.errors import UserError
+from ebf_identifier.io import topics as topic_names
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.io.bag import adapt_request_to_offers
+from ebf_identifier.io.bag import offered_profile
+from ebf_identifier.io.bag import type_hash as installed_type_hash
+from ebf_identifier.core.errors import UserError
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.nodes.qos import KEEP_EVERYTHING_DEPTH
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
-from ebf_identifier.paths import fresh_path
+from ebf_identifier.io.paths import fresh_path
 
 #: History depth of the recording subscriptions (reader side): 200 s of a 100 Hz stream, so a
 #: recorder that falls behind loses nothing (see ebf_identifier.nodes.qos).

@@ -64,15 +64,15 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 
-from ebf_identifier import topics as topic_names
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag.qos_yaml import normalize_profile
-from ebf_identifier.errors import UserError
+from ebf_identifier.io import topics as topic_names
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag.qos_yaml import normalize_profile
+from ebf_identifier.core.errors import UserError
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
-from ebf_identifier.progress import Progress
+from ebf_identifier.io.progress import Progress
 from ebf_identifier.protocols import AckWindow
 from ebf_identifier.protocols import GO
 from ebf_identifier.protocols import StallWatch

@@ -38,7 +38,7 @@ import pathlib
 import re
 import tempfile
 
-from ebf_identifier.scenario_io import config_dir
+from ebf_identifier.io.scenario_file import config_dir
 
 __all__ = ['PROFILES', 'bound_sample_memory', 'is_bounded', 'sample_topic']
 

@@ -7,12 +7,12 @@ millisecond, almost all of it the executor's wait-set rebuild for one callback a
 conversion of the bytes into a Python message (measured with cProfile in the node). So:
 
 - the subscription is raw (``create_subscription(..., raw=True)``): a sample arrives as its
-  CDR bytes, and :func:`~ebf_identifier.core.cdr_check.precheck` runs the admission's cheap
+  CDR bytes, and :func:`~ebf_identifier.io.cdr.precheck` runs the admission's cheap
   checks (run id, lengths, finiteness) on them in place; a refused sample costs microseconds
   and never becomes a message;
 - a sample that passes is decoded in the same pass
-  (:func:`~ebf_identifier.core.cdr_check.read_sample`: its fields, views of the bytes), and
-  handed to the node as a :class:`~ebf_identifier.core.cdr_check.SampleBytes`. Bytes the
+  (:func:`~ebf_identifier.io.cdr.read_sample`: its fields, views of the bytes), and
+  handed to the node as a :class:`~ebf_identifier.io.cdr.SampleBytes`. Bytes the
   fast path leaves alone (another encapsulation, an unusual ``frame_id``) are deserialized
   (``rclpy.serialization.deserialize_message``, the conversion rclpy does for a typed
   subscription) into the same record, so Fast CDR's bounds and rclpy's decoding decide
@@ -38,12 +38,12 @@ import numpy as np
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
-from ebf_identifier import topics
-from ebf_identifier.conversions import ns_from_stamp
+from ebf_identifier.io import topics
+from ebf_identifier.ros.conversions import ns_from_stamp
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
-from ebf_identifier.core.cdr_check import SampleBytes
-from ebf_identifier.core.cdr_check import read_sample
+from ebf_identifier.io.cdr import SampleBytes
+from ebf_identifier.io.cdr import read_sample
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.drain import OwnWaitSet
 from ebf_identifier.nodes.drain import drain
@@ -70,7 +70,7 @@ def record_of(msg: PlantSample) -> SampleBytes:
 
 def decode_sample(data: bytes, n: int, m: int, current_run: int = 0) -> SampleBytes:
     """Serialized sample ``data`` checked (run, lengths, finiteness) and decoded: in one pass
-    (:func:`~ebf_identifier.core.cdr_check.read_sample`), or else by Fast CDR and the same
+    (:func:`~ebf_identifier.io.cdr.read_sample`), or else by Fast CDR and the same
     checks on the message.
 
     :raises SampleRejected: ``'foreign_run'``, ``'shape'`` (also for bytes that do not

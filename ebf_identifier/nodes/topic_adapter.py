@@ -44,20 +44,20 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ebf_identifier import topics
-from ebf_identifier.conversions import check_sample_bounds
-from ebf_identifier.conversions import new_run_id
-from ebf_identifier.conversions import sample_msg
+from ebf_identifier.io import topics
+from ebf_identifier.ros.conversions import check_sample_bounds
+from ebf_identifier.ros.conversions import new_run_id
+from ebf_identifier.ros.conversions import sample_msg
 from ebf_identifier.core.mapping import mapping_parameters_for
 from ebf_identifier.core.mapping import mapping_from_parameters
 from ebf_identifier.core.resample import Adapter
 from ebf_identifier.core.simulate import PlantSample as CorePlantSample
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.mapping_io import has_header
-from ebf_identifier.mapping_io import installed_class
-from ebf_identifier.mapping_io import installed_fields
-from ebf_identifier.mapping_io import mapping_description_msg
-from ebf_identifier.mapping_io import time_sources
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.ros.mapping_file import has_header
+from ebf_identifier.ros.mapping_file import installed_class
+from ebf_identifier.ros.mapping_file import installed_fields
+from ebf_identifier.ros.mapping_file import mapping_description_msg
+from ebf_identifier.ros.mapping_file import time_sources
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.params import declare_node_parameter

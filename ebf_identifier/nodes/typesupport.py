@@ -29,9 +29,9 @@ from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
-from ebf_identifier.ament import prefixes as ament_prefixes
-from ebf_identifier.ament import search_path_text
-from ebf_identifier.errors import UserError
+from ebf_identifier.io.ament import prefixes as ament_prefixes
+from ebf_identifier.io.ament import search_path_text
+from ebf_identifier.core.errors import UserError
 
 __all__ = ['message_class', 'qos_profile', 'ros_prefix']
 

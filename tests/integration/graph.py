@@ -145,7 +145,7 @@ class RclpyGraph:
 
 def recorded_run(out_root, domain: int, scenario: str = 'spring_stiffness_step'):
     """A real recorded run of ``scenario`` on its own domain (RunResult with .bag, .results)."""
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.graph.orchestrate import run_scenario
     return run_scenario(scenario, mode='fast', out_root=out_root, domain_id=domain,
                         echo=lambda *a: None)
 

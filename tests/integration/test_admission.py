@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io import topics
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import envelope_left_for_good
 from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
@@ -29,7 +29,7 @@ class Plant:
     def __init__(self, procs, graph, path, run_id=RUN):
         from ebf_identifier_msgs.msg import PlantDescription
         from ebf_identifier_msgs.msg import PlantSample
-        from ebf_identifier.conversions import description_msg
+        from ebf_identifier.ros.conversions import description_msg
         from ebf_identifier.nodes import qos
         self.scenario = load_scenario(path)
         self.run_id = run_id
@@ -51,7 +51,7 @@ class Plant:
         self.sent = 0
 
     def msg(self, sample, run_id=None):
-        from ebf_identifier.conversions import sample_msg
+        from ebf_identifier.ros.conversions import sample_msg
         return sample_msg(sample, self.scenario.name,
                           self.run_id if run_id is None else run_id)
 
@@ -69,8 +69,8 @@ class Plant:
 
 
 def clean_estimates(scenario, samples, samples_total):
-    from ebf_identifier.conversions import sample_from_msg
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import sample_from_msg
+    from ebf_identifier.ros.conversions import sample_msg
     from ebf_identifier.core.identifier import Identifier
     core = Identifier(scenario.identifier, A=scenario.A, B=scenario.B,
                       samples_total=samples_total)
@@ -83,7 +83,7 @@ def clean_estimates(scenario, samples, samples_total):
 
 def test_far_future_sample_is_rejected_and_identification_goes_on(procs, graph):
     """index 1e9, stamp 2e7 s: rejected as implausible; every later good sample estimated."""
-    from ebf_identifier.conversions import stamp_from_ns
+    from ebf_identifier.ros.conversions import stamp_from_ns
     plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
     good = sample_stream(plant.scenario, 60)
     for k, s in enumerate(good):
@@ -130,7 +130,7 @@ def test_every_sample_of_a_small_flood_is_in_exactly_one_counter(procs, graph):
     rmw_fastrtps' default memory policy they would be received, as ``rejected_shape``, and
     ``samples_in`` would pass the number sent), and each is logged by Fast DDS."""
     from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier.core.cdr_check import serialize
+    from ebf_identifier.io.cdr import serialize
     plant = Plant(procs, graph, REPO / 'config' / 'spring_stiffness_step.yaml')
     good = sample_stream(plant.scenario, 50)
     wrong = [0.0] * PlantSample.MAX_STATES
@@ -260,8 +260,8 @@ def test_a_long_stretch_of_rejected_samples_runs_through_at_the_graphs_pace(tmp_
     10 s with "no estimate for 10.0 s"). The run ends as any run with estimates missing:
     the one line naming the first, and the plant's log counts the rejected samples."""
     from ebf_identifier.core.simulate import PlantSimulation
-    from ebf_identifier.orchestrate import RunFailed
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.graph.orchestrate import RunFailed
+    from ebf_identifier.graph.orchestrate import run_scenario
     short = {'simulation.duration': 4.0}
     scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
     X = np.array([s.x for s in PlantSimulation(scenario)])
@@ -286,8 +286,8 @@ def test_run_with_estimates_missing_fails_with_one_line(tmp_path, domain):
     Three samples exceed it, in the middle of the run (a long stretch, to the end: the next
     test)."""
     from ebf_identifier.core.simulate import PlantSimulation
-    from ebf_identifier.orchestrate import RunFailed
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.graph.orchestrate import RunFailed
+    from ebf_identifier.graph.orchestrate import run_scenario
     short = {'simulation.duration': 4.0}
     scenario = load_scenario(scenario_copy(tmp_path, 'spring_stiffness_step', **short))
     X = np.array([s.x for s in PlantSimulation(scenario)])
@@ -323,7 +323,7 @@ def test_identifier_memory_stays_bounded_under_samples_beyond_the_type(procs, gr
     import psutil
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.duration import Duration
-    from ebf_identifier.core.cdr_check import serialize
+    from ebf_identifier.io.cdr import serialize
     from ebf_identifier.nodes import qos
     path = REPO / 'config' / 'spring_stiffness_step.yaml'
     ns = ['-r', f'__ns:={namespace}'] if namespace else []

@@ -8,19 +8,19 @@ import re
 import numpy as np
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.identifier import Identifier
-from ebf_identifier.identify import fit_model
-from ebf_identifier.identify import identifier_config
-from ebf_identifier.identify import identifier_file
-from ebf_identifier.identify import summary_lines
-from ebf_identifier.mapping_io import load_mapping
-from ebf_identifier.report import write_report
-from ebf_identifier.ros2run import get_executable_path
-from ebf_identifier.scenario_io import parse_parameter_file
+from ebf_identifier.core.identifier_file import fit_model
+from ebf_identifier.core.identifier_file import identifier_config
+from ebf_identifier.core.identifier_file import identifier_file
+from ebf_identifier.offline.identify import summary_lines
+from ebf_identifier.ros.mapping_file import load_mapping
+from ebf_identifier.offline.report import write_report
+from ebf_identifier.ros.ros2run import get_executable_path
+from ebf_identifier.io.scenario_file import parse_parameter_file
 from examples.cart_pendulum import simulate
 from tests.integration.graph import python
 from tests.integration.graph import REPO

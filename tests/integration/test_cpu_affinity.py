@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
 from tests.integration.graph import wait_until

@@ -14,13 +14,14 @@ import sys
 
 import pytest
 
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.reproduce.runner import scaled
-from ebf_identifier.results import from_history
-from ebf_identifier.results import save_results
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.studies.reproduce.runner import scaled
+from ebf_identifier.io.results import from_history
+from ebf_identifier.io.results import save_results
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import recorded_run
 
 pytestmark = pytest.mark.integration
@@ -89,7 +90,7 @@ def results_npz(tmp_path_factory) -> pathlib.Path:
     plant = scenario.make_plant()
     data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
     return save_results(tmp_path_factory.mktemp('src') / 'results.npz', data,
-                        scenario.to_yaml(), 'offline-sampled')
+                        scenario_yaml(scenario), 'offline-sampled')
 
 
 @pytest.fixture(scope='module')

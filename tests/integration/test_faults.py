@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ebf_identifier import topics
-from ebf_identifier.scenario_io import load_scenario
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.io import topics
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
@@ -93,8 +93,8 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
     samples get exactly the estimates of a clean core run."""
     from ebf_identifier_msgs.msg import PlantSample
     from ebf_identifier.nodes import qos
-    from ebf_identifier.conversions import sample_msg
-    from ebf_identifier.conversions import stamp_from_ns
+    from ebf_identifier.ros.conversions import sample_msg
+    from ebf_identifier.ros.conversions import stamp_from_ns
     path = REPO / 'config' / 'spring_stiffness_step.yaml'
     scenario = load_scenario(path)
     procs.start('identifier', [exe('identifier'), '--ros-args', '--params-file', str(path),
@@ -150,7 +150,7 @@ def test_bad_samples_are_counted_by_reason_and_change_nothing(procs, graph):
     assert values['rejected_envelope'] == '1'
     assert values['samples_missed'] == '1' and values['gaps'] == '1'
     # the good samples: exactly the clean core run (with the same lost sample)
-    from ebf_identifier.conversions import sample_from_msg
+    from ebf_identifier.ros.conversions import sample_from_msg
     core = scenario.make_identifier()
     for s, est in zip(sent, listen.estimates):
         k = sample_from_msg(sample_msg(s, scenario.name))   # as the node does
@@ -219,8 +219,8 @@ def test_identifier_killed_mid_run_resumes_from_its_last_estimate(procs, graph):
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
     from ebf_identifier.nodes import qos
-    from ebf_identifier.conversions import estimate_from_msg
-    from ebf_identifier.conversions import sample_from_msg
+    from ebf_identifier.ros.conversions import estimate_from_msg
+    from ebf_identifier.ros.conversions import sample_from_msg
     path = REPO / 'config' / 'ebf_sinusoid.yaml'
     scenario = load_scenario(path)
     total = scenario.samples_total
@@ -348,10 +348,10 @@ def test_plant_leaving_its_envelope_fails_clearly(procs, graph, tmp_path, name, 
 def test_recorder_restarted_records_into_a_new_bag_and_keeps_the_first(procs, graph,
                                                                        tmp_path):
     from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier.bag import BagError
-    from ebf_identifier.bag import BagReader
+    from ebf_identifier.io.bag import BagError
+    from ebf_identifier.io.bag import BagReader
     from ebf_identifier.nodes import qos
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
     stream = iter(sample_stream(scenario, 2501))
     pub = graph.node.create_publisher(PlantSample, topics.SAMPLE, qos.STREAM)
@@ -501,8 +501,8 @@ def test_a_plant_of_other_dimensions_is_an_error_and_its_samples_are_rejected(pr
     """The cart's identifier file (n, m = 4, 1 from C, Lambda) meets a spring (2, 1)."""
     from ebf_identifier_msgs.msg import PlantDescription
     from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier.conversions import description_msg
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import description_msg
+    from ebf_identifier.ros.conversions import sample_msg
     from ebf_identifier.nodes import qos
     spring = load_scenario(REPO / 'config' / 'spring_stiffness_step.yaml')
     listen = Listener(graph)

@@ -1,4 +1,4 @@
-"""A fleet of three on one machine: ``run --fleet 3`` (ebf_identifier.fleet), one recorded run.
+"""A fleet of three on one machine: ``run --fleet 3`` (ebf_identifier.graph.fleet), one recorded run.
 
 Three plant/identifier pairs run side by side in the namespaces /fleet/p1 .. /fleet/p3, each
 its own variation of the scenario, and one recorder records them all. Each member's recorded
@@ -12,18 +12,18 @@ the same of the results the fleet's monitor collected.
 import numpy as np
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.fleet import format_fleet
-from ebf_identifier.fleet import member_scenario
-from ebf_identifier.fleet import MEMBER_TOPICS
-from ebf_identifier.fleet import run_fleet
-from ebf_identifier.results import load_results
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.graph.fleet import format_fleet
+from ebf_identifier.graph.fleet import member_scenario
+from ebf_identifier.graph.fleet import MEMBER_TOPICS
+from ebf_identifier.graph.fleet import run_fleet
+from ebf_identifier.io.results import load_results
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import scenario_copy
 
 pytestmark = pytest.mark.integration

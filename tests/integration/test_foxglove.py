@@ -18,12 +18,12 @@ import numpy as np
 import psutil
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag.history import history_from_bag
-from ebf_identifier.bag.schema import message_definition
+from ebf_identifier.io import topics
+from ebf_identifier.ros.history import history_from_bag
+from ebf_identifier.io.bag.schema import message_definition
 from ebf_identifier.nodes.foxglove_bridge import CHANNELS
 from ebf_identifier.nodes.foxglove_bridge import REFERENCE_TOPIC
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.foxglove_client import FoxgloveClient
 from tests.integration.foxglove_client import free_port
 from tests.integration.graph import node_env
@@ -188,7 +188,7 @@ def test_the_reference_channel_is_the_described_jacobian(watched):
 
 
 def test_run_with_foxglove_starts_the_bridge_with_the_graph(tmp_path, domain):
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.graph.orchestrate import run_scenario
     port = free_port()
     said = []
     result = run_scenario('spring_stiffness_step', mode='fast', out_root=tmp_path,
@@ -240,7 +240,7 @@ def test_run_foxglove_address(address, expected):
 @pytest.mark.parametrize('address', ['ebf_sinusoid', '127.0.0.1:', ':8765', 'h:70000'])
 def test_run_foxglove_address_refused_naming_it(address):
     from ebf_identifier.commands.run import _host_port
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     with pytest.raises(UserError, match=f"--foxglove: expected HOST:PORT .*got '{address}'"):
         _host_port(address)
 

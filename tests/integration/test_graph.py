@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from ebf_identifier.scenario_io import load_scenario
-from ebf_identifier.orchestrate import run_scenario
-from ebf_identifier.results import load_results
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.graph.orchestrate import run_scenario
+from ebf_identifier.io.results import load_results
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
@@ -48,8 +48,8 @@ def test_realtime_mode_is_paced_never_early_and_loses_nothing(tmp_path, domain):
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
-    from ebf_identifier import topics
-    from ebf_identifier.bag import BagReader
+    from ebf_identifier.io import topics
+    from ebf_identifier.io.bag import BagReader
     path = scenario_copy(tmp_path, 'ebf_sinusoid', **{'simulation.duration': 10.0})
     result = run_scenario(path, mode='realtime', out_root=tmp_path / 'runs', domain_id=domain,
                           echo=lambda *a: None)
@@ -105,10 +105,10 @@ def test_run_time_gain_change(procs, graph):
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.core.simulate import PlantSimulation
     from ebf_identifier.nodes import qos
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import sample_msg
     scenario_path = REPO / 'config' / 'spring_stiffness_step.yaml'
     procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
                                '--ros-args', '--params-file', str(scenario_path)])
@@ -157,7 +157,7 @@ def test_sigint_to_the_orchestrator_stops_every_node(tmp_path, domain, graph):
     program does not run to its end, no traceback. The waits bound hangs only."""
     import psutil
     from ebf_identifier_msgs.msg import IdentifierEstimate
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
     estimates: list = []
     graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE, estimates.append,

@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from ebf_identifier.bag.history import history_from_bag
-from ebf_identifier.results import load_results
+from ebf_identifier.ros.history import history_from_bag
+from ebf_identifier.io.results import load_results
 from tests.foreign_bags import cart_data
 from tests.foreign_bags import write_mcap_zstd
 from tests.integration.graph import REPO

@@ -7,8 +7,8 @@ import subprocess
 
 import pytest
 
-from ebf_identifier.ros2run import get_executable_path
-from ebf_identifier.ros2run import get_package_prefix
+from ebf_identifier.ros.ros2run import get_executable_path
+from ebf_identifier.ros.ros2run import get_package_prefix
 from tests.integration.graph import REPO
 from tests.integration.graph import wait_until
 
@@ -62,7 +62,7 @@ def test_executable_resolves_under_lib_package(exe):
 
 
 def test_unknown_package_and_executable_are_errors():
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     with pytest.raises(UserError, match="Package not found: 'no_such_pkg'"):
         get_executable_path('no_such_pkg', 'x')
     with pytest.raises(UserError, match="No executable found: 'no_such_exe'"):

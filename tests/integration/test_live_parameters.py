@@ -11,7 +11,7 @@ import math
 import pytest
 
 from ebf_identifier.core.schema import is_live
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import REPO
 
 pytestmark = pytest.mark.integration
@@ -42,7 +42,7 @@ def test_vary_changes_live_and_structure_is_read_only(procs, graph):
     from rcl_interfaces.srv import DescribeParameters
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
     procs.start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
                                '--ros-args', '--params-file', str(SCENARIO)])

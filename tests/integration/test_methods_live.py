@@ -4,9 +4,9 @@ computes on the same samples, bit for bit (the one code path of the estimators).
 import numpy as np
 import pytest
 
-from ebf_identifier.conversions import estimate_from_msg
+from ebf_identifier.ros.conversions import estimate_from_msg
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import scenario_copy
 from tests.integration.test_faults import Listener
 from tests.integration.test_nodes import start_pair

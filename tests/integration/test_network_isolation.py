@@ -39,7 +39,7 @@ MATCH_TIMEOUT_OPEN = 30.0
 ROGUE = '''
 import sys, time
 import rclpy
-from ebf_identifier import topics
+from ebf_identifier.io import topics
 from ebf_identifier.nodes import qos
 from ebf_identifier_msgs.msg import PlantSample
 rclpy.init()
@@ -92,7 +92,7 @@ def test_rogue_in_other_namespace(netns, tmp_path, with_profile):
     env = _without_profile(node_env(domain))
     if with_profile:
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
-    exe = subprocess.run([sys.executable, '-c', 'from ebf_identifier.ros2run import '
+    exe = subprocess.run([sys.executable, '-c', 'from ebf_identifier.ros.ros2run import '
                           'ros2_run_command as c; print(c("ebf_identifier", "identifier")[0])'],
                          env=env, capture_output=True, text=True, check=True).stdout.strip()
     log = open(tmp_path / 'identifier.log', 'wb')

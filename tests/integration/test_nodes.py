@@ -10,8 +10,8 @@ import signal
 
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.io import topics
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import REPO
 from tests.integration.graph import scenario_copy
 from tests.integration.test_faults import Listener

@@ -4,9 +4,9 @@ samples (config/noisy), seeded, exactly what the offline core computes."""
 import numpy as np
 import pytest
 
-from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import recorded_run
 from tests.integration.graph import REPO
 

@@ -2,7 +2,7 @@
 
 One clock (integer-nanosecond stamps) and one record: the plant simulator, identifier and
 recorder run as separate processes (the orchestrator, fast mode); the bag is read back by
-:func:`~ebf_identifier.bag.history.history_from_bag` and compared, field by field and sample
+:func:`~ebf_identifier.ros.history.history_from_bag` and compared, field by field and sample
 by sample, with :func:`~ebf_identifier.core.simulate.run_sampled` of the same scenario.
 """
 
@@ -12,15 +12,15 @@ import sys
 import numpy as np
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag.history import history_from_bag
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.estimate import FIELDS
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.results import load_results
+from ebf_identifier.io.results import load_results
 from tests.integration.graph import node_env
 from tests.integration.graph import recorded_run
 from tests.integration.graph import scenario_copy

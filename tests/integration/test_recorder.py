@@ -14,9 +14,9 @@ from typing import Callable
 
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagError
-from ebf_identifier.bag import BagReader
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagError
+from ebf_identifier.io.bag import BagReader
 from tests.integration.graph import node_env
 from tests.integration.graph import wait_until
 
@@ -28,7 +28,7 @@ PUBLISHER = textwrap.dedent('''
     import rclpy
     from rclpy.serialization import serialize_message
 
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes.qos import LATCHED, STREAM
     from ebf_identifier_msgs.msg import PlantDescription, PlantSample
 
@@ -217,7 +217,7 @@ def test_a_publisher_joining_later_is_read_back_by_rosbags(start, tmp_path, grap
     from rosbags.rosbag2 import Reader
     from std_msgs.msg import String
     import yaml
-    from ebf_identifier.bag.qos_yaml import parse_profiles
+    from ebf_identifier.io.bag.qos_yaml import parse_profiles
     from tests.integration.peer_publisher import STREAM
     topic, count = '/test/late', 20
     bag_dir = tmp_path / 'late'
@@ -253,8 +253,8 @@ def test_record_started_before_a_run_has_every_sample_and_estimate(start, tmp_pa
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
     from rclpy.serialization import deserialize_message
-    from ebf_identifier.scenario_io import load_scenario
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
+    from ebf_identifier.graph.orchestrate import run_scenario
     bag_dir = tmp_path / 'first'
     recorder = start('-m', 'ebf_identifier', 'record', str(bag_dir))
     lines: list = []

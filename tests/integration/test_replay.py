@@ -15,9 +15,9 @@ import time
 
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
 from tests.integration.graph import envelope_left_for_good
 from tests.integration.graph import message_fields
 from tests.integration.graph import python

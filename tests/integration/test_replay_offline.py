@@ -1,4 +1,4 @@
-"""Offline re-identification of a recorded bag (``ebf_identifier.replay.reidentify``).
+"""Offline re-identification of a recorded bag (``ebf_identifier.offline.replay.reidentify``).
 
 The bag comes from one real recorded run of ``spring_stiffness_step`` per module (a graph on
 a domain of its own, so those tests are marked integration); the error cases run the command
@@ -11,11 +11,11 @@ import sys
 import numpy as np
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.errors import UserError
-from ebf_identifier.results import load_results
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.io.results import load_results
 from tests.integration.graph import message_fields
 from tests.integration.graph import recorded_run
 
@@ -37,7 +37,7 @@ def _estimates(bag) -> list:
 
 @pytest.mark.integration
 def test_recorded_configuration_reproduces_the_recorded_estimates(recorded, tmp_path):
-    from ebf_identifier.replay import reidentify
+    from ebf_identifier.offline.replay import reidentify
     data, bag = reidentify(recorded.bag, out=tmp_path)
     assert bag.parent == tmp_path.resolve()
     live, again = _estimates(recorded.bag), _estimates(bag)
@@ -62,8 +62,8 @@ def test_recorded_configuration_reproduces_the_recorded_estimates(recorded, tmp_
 
 @pytest.mark.integration
 def test_doubled_gains_give_other_finite_estimates(recorded, tmp_path):
-    from ebf_identifier.scenario_io import load_scenario
-    from ebf_identifier.replay import reidentify
+    from ebf_identifier.io.scenario_file import load_scenario
+    from ebf_identifier.offline.replay import reidentify
     params = load_scenario(recorded.run_dir / 'scenario.yaml').parameters
     doubled = {name: [2.0 * v for v in params[name]]
                for name in ('identifier.Gamma', 'identifier.Lambda')}
@@ -82,7 +82,7 @@ def test_doubled_gains_give_other_finite_estimates(recorded, tmp_path):
 
 @pytest.mark.integration
 def test_never_overwrites_and_stays_inside_the_output_folder(recorded, tmp_path):
-    from ebf_identifier.replay import reidentify
+    from ebf_identifier.offline.replay import reidentify
     _, first = reidentify(recorded.bag, out=tmp_path, name='again')
     _, second = reidentify(recorded.bag, out=tmp_path, name='again')
     assert (first.name, second.name) == ('again', 'again-2')
@@ -92,7 +92,7 @@ def test_never_overwrites_and_stays_inside_the_output_folder(recorded, tmp_path)
 
 
 def test_importing_the_offline_module_does_not_import_rclpy():
-    code = 'import sys, ebf_identifier.replay; print("rclpy" in sys.modules)'
+    code = 'import sys, ebf_identifier.offline.replay; print("rclpy" in sys.modules)'
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'

@@ -14,6 +14,8 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
+from ebf_identifier.io.scenario_file import scenario_yaml
+
 from tests.unit.test_report import assert_numbers_match
 from tests.unit.test_report import expected_summary
 from tests.unit.test_report import HEIGHT
@@ -27,13 +29,13 @@ pytestmark = pytest.mark.integration
 @pytest.fixture(scope='module')
 def recorded_run(tmp_path_factory, module_domain):
     """A 10 s spring run (stiffness + input, g21 and h21 vary), recorded, with its bag."""
-    from ebf_identifier.scenario_io import load_scenario
-    from ebf_identifier.orchestrate import run_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
+    from ebf_identifier.graph.orchestrate import run_scenario
     root = tmp_path_factory.mktemp('bagrun')
     scenario = load_scenario('spring_stiffness_input_step').with_parameters(
         **{'simulation.duration': 10.0})
     path = root / 'spring_short.yaml'
-    path.write_text(scenario.to_yaml())
+    path.write_text(scenario_yaml(scenario))
     result = run_scenario(path, mode='fast', out_root=root / 'runs', domain_id=module_domain,
                           echo=lambda *a: None)
     assert result.bag is not None and result.estimates == scenario.samples_total
@@ -71,7 +73,7 @@ def decode_bag(bag: pathlib.Path) -> tuple[dict, str]:
 
 @pytest.fixture(scope='module')
 def bag_report(recorded_run):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     out = recorded_run.run_dir / 'report_from_bag'
     md = write_report(recorded_run.bag, out)
     return md.parent
@@ -95,7 +97,7 @@ def test_bag_report_numbers_equal_independent_decoding(recorded_run, bag_report)
 
 
 def test_mcap_file_gives_the_same_report(recorded_run, bag_report, tmp_path):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     mcap = next(recorded_run.bag.glob('*.mcap'))
     out = write_report(mcap, tmp_path / 'r').parent
     a = json.loads((bag_report / 'summary.json').read_text())

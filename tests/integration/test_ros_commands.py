@@ -13,7 +13,7 @@ import sys
 import pytest
 import yaml
 
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import node_env
 from tests.integration.graph import Processes
 from tests.integration.graph import RclpyGraph
@@ -226,7 +226,7 @@ def test_param_set_is_refused_with_the_nodes_reason(live, value, reason):
 def test_param_set_is_accepted_and_the_estimates_carry_the_new_revision(live):
     from ebf_identifier_msgs.msg import IdentifierEstimate
     from ebf_identifier_msgs.msg import PlantSample
-    from ebf_identifier import topics
+    from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
     graph = live[0]
     estimates = []

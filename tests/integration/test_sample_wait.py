@@ -5,8 +5,8 @@ them."""
 
 import numpy as np
 
-from ebf_identifier import topics
-from ebf_identifier.core.cdr_check import serialize
+from ebf_identifier.io import topics
+from ebf_identifier.io.cdr import serialize
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.sample_reader import SampleReader
 from tests.integration.graph import wait_until

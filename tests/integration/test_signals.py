@@ -108,8 +108,8 @@ def _run_dir(root: pathlib.Path) -> pathlib.Path:
 
 def _check_bag(run_dir: pathlib.Path) -> None:
     """The bag has metadata.yaml and reads back with samples and estimates."""
-    from ebf_identifier.bag import BagReader
-    from ebf_identifier import topics
+    from ebf_identifier.io.bag import BagReader
+    from ebf_identifier.io import topics
     bag = run_dir / 'spring_stiffness_step'
     assert (bag / 'metadata.yaml').is_file(), sorted(p.name for p in bag.iterdir())
     reader = BagReader(bag)
@@ -133,7 +133,7 @@ def test_signal_stops_nodes_finishes_bag_writes_partial_results(run, signum, cod
     run_dir = _run_dir(run['root'])
     _check_bag(run_dir)
     # results of what was collected, marked partial in the summary (file and stdout)
-    from ebf_identifier.results import load_results
+    from ebf_identifier.io.results import load_results
     data, _, source = load_results(run_dir / 'results.npz')
     assert 0 < len(data['index']) < 1001
     assert np.all(np.diff(data['index']) > 0)
@@ -153,7 +153,7 @@ def _environ(pid: int) -> dict:
 def test_sigkill_of_orchestrator_stops_every_node(run):
     proc = run['proc']
     # the nodes of an installed run use the installed Fast DDS loopback profile
-    from ebf_identifier.ros2run import get_package_prefix
+    from ebf_identifier.ros.ros2run import get_package_prefix
     installed = (get_package_prefix('ebf_identifier') / 'share' / 'ebf_identifier' / 'config'
                  / 'fastdds' / 'localhost_only.xml')
     source = REPO / 'config' / 'fastdds' / 'localhost_only.xml'

@@ -8,8 +8,8 @@ compares the samples with the values it sent.
 import pytest
 import yaml
 
-from ebf_identifier import topics
-from ebf_identifier.ros2run import get_executable_path
+from ebf_identifier.io import topics
+from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.graph import REPO
 
 pytestmark = pytest.mark.integration
@@ -177,8 +177,8 @@ def test_a_bad_mapping_is_one_line_and_exit_2(procs, tmp_path, change, match):
 
 
 def test_the_example_mapping_is_valid_against_the_installed_types():
-    from ebf_identifier.mapping_io import installed_fields
-    from ebf_identifier.mapping_io import load_mapping
+    from ebf_identifier.ros.mapping_file import installed_fields
+    from ebf_identifier.ros.mapping_file import load_mapping
     mapping = load_mapping(REPO / 'examples' / 'cart_pendulum_mapping.yaml')
     mapping.check_fields(installed_fields)
     assert (mapping.n, mapping.m) == (4, 1)

@@ -22,10 +22,10 @@ import sys
 
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagReader
-from ebf_identifier.orchestrate import run_scenario
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.graph.orchestrate import run_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.integration.graph import message_fields
 from tests.integration.graph import node_env
 from tests.integration.graph import Processes

@@ -18,16 +18,16 @@ import numpy as np
 import pytest
 import yaml
 
-from ebf_identifier.bag import BagError
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.bag import adapt_request_to_offers
-from ebf_identifier.bag import dump_profiles
-from ebf_identifier.bag import message_definition
-from ebf_identifier.bag import offered_profile
-from ebf_identifier.bag import parse_profiles
-from ebf_identifier.bag import type_hash
-from ebf_identifier.bag.schema import package_share_directory
+from ebf_identifier.io.bag import BagError
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.io.bag import adapt_request_to_offers
+from ebf_identifier.io.bag import dump_profiles
+from ebf_identifier.io.bag import message_definition
+from ebf_identifier.io.bag import offered_profile
+from ebf_identifier.io.bag import parse_profiles
+from ebf_identifier.io.bag import type_hash
+from ebf_identifier.io.bag.schema import package_share_directory
 
 T0 = 1_700_000_000_000_000_000
 ESTIMATE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
@@ -443,7 +443,7 @@ def test_reader_opens_bare_file_and_directory_without_metadata(tmp_path):
 
 
 def test_bag_package_does_not_import_rclpy():
-    code = ('import sys, ebf_identifier.bag, ebf_identifier.commands.info; '
+    code = ('import sys, ebf_identifier.io.bag, ebf_identifier.commands.info; '
             "sys.exit(1 if 'rclpy' in sys.modules else 0)")
     assert subprocess.run([sys.executable, '-c', code], timeout=60).returncode == 0
 
@@ -572,7 +572,7 @@ def test_truncated_file_is_recovered_up_to_its_last_complete_chunk(tmp_path):
 
 WRITER_SCRIPT = textwrap.dedent('''
     import sys
-    from ebf_identifier.bag import BagWriter
+    from ebf_identifier.io.bag import BagWriter
     from std_msgs.msg import String
     from rclpy.serialization import serialize_message
     # chunks closed by size only (1 KiB, ~21 messages), so what is on disk does not depend on
@@ -623,7 +623,7 @@ def test_writer_killed_with_sigkill_is_recovered(tmp_path):
 
 # ---------------------------------------------------------------------------- recorder output
 def test_recorder_output_must_stay_inside_output_root(tmp_path):
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     from ebf_identifier.nodes.recorder import resolve_output
     root = tmp_path / 'bags'
     (root / 'ok').mkdir(parents=True)

@@ -25,13 +25,14 @@ import sys
 
 import pytest
 
-from ebf_identifier import topics
-from ebf_identifier.bag import BagError
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.bag import format_info
-from ebf_identifier.bag import message_definition
-from ebf_identifier.errors import UserError
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.io import topics
+from ebf_identifier.io.bag import BagError
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.io.bag import format_info
+from ebf_identifier.io.bag import message_definition
+from ebf_identifier.core.errors import UserError
 
 SEED = 20261213
 MUTATIONS = 600
@@ -60,10 +61,10 @@ def _write_valid_bags(root: pathlib.Path) -> dict:
     compressed chunk after them) would differ from one process to the next.
     """
     from mcap_ros2._dynamic import serialize_dynamic
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     from ebf_identifier.core.simulate import PlantSimulation
-    from ebf_identifier.conversions import estimate_msg
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.ros.conversions import estimate_msg
+    from ebf_identifier.ros.conversions import sample_msg
     scenario = load_scenario('spring_stiffness_step')
     encoders = {}
     for name in (SAMPLE_TYPE, ESTIMATE_TYPE):
@@ -74,7 +75,7 @@ def _write_valid_bags(root: pathlib.Path) -> dict:
     for key, (compression, chunk_size) in CHUNKINGS.items():
         path = root / f'bag_{key}'
         core = scenario.make_identifier()
-        custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario.to_yaml()}
+        custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario_yaml(scenario)}
         with BagWriter(path, compression=compression, chunk_size=chunk_size,
                        flush_period=NO_TIME_FLUSH, custom_data=custom) as w:
             w.add_topic(topics.SAMPLE, SAMPLE_TYPE, offer)
@@ -180,7 +181,7 @@ def _alarm(signum, frame):
 
 
 def test_fuzzed_bags_fail_clearly_or_succeed(valid_bags, tmp_path):
-    from ebf_identifier.replay import reidentify
+    from ebf_identifier.offline.replay import reidentify
     cases = mutations(valid_bags)
     assert len(cases) >= 500
     outcome = {'ok': 0, 'error': 0}

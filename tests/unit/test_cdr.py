@@ -1,4 +1,4 @@
-"""Samples and estimates written as CDR from numpy (ebf_identifier/cdr.py) are rclpy's bytes.
+"""Samples and estimates written as CDR from numpy (ebf_identifier/io/cdr.py) are rclpy's bytes.
 
 The reference is ``rclpy.serialization.serialize_message`` of the message the conversions
 build (``sample_msg``, ``estimate_msg``): what the nodes published before they published
@@ -15,17 +15,17 @@ from ebf_identifier_msgs.msg import PlantSample
 from rclpy.serialization import deserialize_message
 from rclpy.serialization import serialize_message
 
-from ebf_identifier.cdr import read_index
-from ebf_identifier.cdr import Template
-from ebf_identifier.conversions import estimate_cdr
-from ebf_identifier.conversions import estimate_msg
-from ebf_identifier.conversions import sample_cdr
-from ebf_identifier.conversions import sample_msg
-from ebf_identifier.core.cdr_check import parse
+from ebf_identifier.io.cdr import read_index
+from ebf_identifier.io.cdr import Template
+from ebf_identifier.ros.conversions import estimate_cdr
+from ebf_identifier.ros.conversions import estimate_msg
+from ebf_identifier.ros.conversions import sample_cdr
+from ebf_identifier.ros.conversions import sample_msg
+from ebf_identifier.io.cdr import parse
 from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.simulate import PlantSample as CoreSample
-from ebf_identifier.orchestrate import RawMessages
+from ebf_identifier.graph.orchestrate import RawMessages
 
 #: values a float64 field must carry bit for bit
 SPECIAL = [float('nan'), -0.0, 0.0, float('inf'), -float('inf'), 5e-324, -1.7976931348623157e308]

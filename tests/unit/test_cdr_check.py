@@ -14,17 +14,17 @@ from ebf_identifier_msgs.msg import PlantSample
 from rclpy.serialization import deserialize_message
 from rclpy.serialization import serialize_message
 
-from ebf_identifier.conversions import sample_from_msg
-from ebf_identifier.conversions import stamp_from_ns
+from ebf_identifier.ros.conversions import sample_from_msg
+from ebf_identifier.ros.conversions import stamp_from_ns
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import check_early
-from ebf_identifier.core.cdr_check import parse
-from ebf_identifier.core.cdr_check import precheck
-from ebf_identifier.core.cdr_check import read_sample
-from ebf_identifier.core.cdr_check import serialize
+from ebf_identifier.io.cdr import parse
+from ebf_identifier.io.cdr import precheck
+from ebf_identifier.io.cdr import read_sample
+from ebf_identifier.io.cdr import serialize
 from ebf_identifier.nodes.sample_reader import decode_sample
 from ebf_identifier.nodes.sample_reader import record_of
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.unit.test_hostile_inputs import SAMPLES
 from tests.unit.test_hostile_inputs import _stamp
 from tests.unit.test_hostile_inputs import _vector
@@ -62,7 +62,7 @@ def _message(spec: dict, dt_ns: int, case: dict) -> PlantSample:
 
 def _serialized(msg: PlantSample) -> bytes:
     """The rmw's bytes of ``msg``; beyond PlantSample's bounds (which the rmw refuses to
-    serialize), :func:`~ebf_identifier.core.cdr_check.serialize`'s: what a publisher of the
+    serialize), :func:`~ebf_identifier.io.cdr.serialize`'s: what a publisher of the
     unbounded definition sends."""
     if max(len(msg.x), len(msg.x_abs)) <= PlantSample.MAX_STATES and \
             max(len(msg.u), len(msg.u_abs)) <= PlantSample.MAX_INPUTS:

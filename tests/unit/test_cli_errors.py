@@ -5,8 +5,8 @@ import errno
 import pytest
 
 from ebf_identifier import cli
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.errors import UserError
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.errors import UserError
 
 
 def _raising(exc):

@@ -66,7 +66,7 @@ def test_compiled_on_the_ebf_stol_sinusoid():
     """Table 2's gains (Gamma P up to 1e7) amplify rounding; still far below the
     identification error (1e-4 of V's range)."""
     from ebf_identifier.core.simulate import simulate_plant
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 10.0})
     s = simulate_plant(sc)
     ref = Identifier(sc.identifier, A=sc.A, B=sc.B, compiled=False).run(s['t_ns'], s['x'],
@@ -143,7 +143,7 @@ def test_compiled_program_is_the_numpy_program(kind, params):
 
 def test_compiled_gains_are_the_schedules_of_table_2():
     from ebf_identifier.core.compiled import schedule_tables
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     cfg = load_scenario('ebf_sinusoid').identifier
     rows, bands = schedule_tables(cfg)
     assert len(rows) == 9
@@ -166,7 +166,7 @@ def test_compiled_gains_are_the_schedules_of_table_2():
 def test_compiled_joint_rhs_is_plant_and_identifier():
     """The joint right-hand side (what solve_ivp integrates in bench_core.py)."""
     from ebf_identifier.core.compiled import joint_system
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario('ebf_sinusoid')
     plant = sc.make_plant()
     program = sc.make_program(plant)
@@ -201,7 +201,7 @@ def test_compiled_joint_run_is_the_numpy_run(name, changes, rel, monkeypatch):
     Hamming started by RK4) against the numpy loop, every field of every estimate."""
     from ebf_identifier.core import simulate
     from ebf_identifier.core.estimate import FIELDS
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario(name).with_parameters(**{'simulation.duration': 10.0, **changes})
     calls = []
     real = simulate.joint_run
@@ -235,7 +235,7 @@ def test_compiled_joint_run_is_the_numpy_run(name, changes, rel, monkeypatch):
 def test_compiled_joint_run_keeps_the_numpy_loop_where_the_kernel_does_not_apply(
         changes, monkeypatch):
     from ebf_identifier.core import simulate
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario('spring_stiffness_ramp').with_parameters(
         **{'simulation.duration': 2.0, **changes})
     monkeypatch.setattr(simulate, 'joint_run', lambda *a: pytest.fail('kernel used'))
@@ -248,7 +248,7 @@ def test_compiled_update_looks_up_the_gains_of_the_schedules():
     sample are the configuration's, also after a run-time change of a schedule."""
     from ebf_identifier.core.schedule import Schedule
     from ebf_identifier.core.simulate import simulate_plant
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 6.0})
     s = simulate_plant(sc)
     t_ns, X, U = s['t_ns'], s['x'], s['u']

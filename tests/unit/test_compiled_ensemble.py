@@ -90,7 +90,7 @@ def test_compiled_on_the_ebf_stol_with_schedules():
     """Table 2's schedules and gains (Gamma P up to 1e7, which amplify rounding), per
     member A and B: the compiled singles exactly, the numpy path far below e."""
     from ebf_identifier.core.simulate import simulate_plant
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 3.0})
     s = simulate_plant(sc)
     cfg = sc.identifier

@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.scenario import from_parameters
-from ebf_identifier.scenario_io import list_scenarios
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import list_scenarios
+from ebf_identifier.io.scenario_file import load_scenario
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 FAST = settings(max_examples=80, deadline=None,
@@ -234,7 +234,7 @@ def test_env_sh_defaults_to_localhost_discovery_and_domain_47():
 
 
 def test_orchestrator_defaults_to_localhost_and_domain_47():
-    from ebf_identifier import orchestrate
+    from ebf_identifier.graph import orchestrate
     assert orchestrate.DEFAULT_DOMAIN_ID == 47
     sig = inspect.signature(orchestrate.run_scenario)
     assert sig.parameters['localhost_only'].default is True
@@ -254,7 +254,7 @@ def test_orchestrator_defaults_to_localhost_and_domain_47():
 ], ids=['plain', 'nested', 'dotdot', 'dotdot_nested', 'absolute_outside', 'empty', 'root',
         'symlink_out', 'symlink_in'])
 def test_recorder_output_stays_inside_its_root(tmp_path, output, link, ok):
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     from ebf_identifier.nodes.recorder import resolve_output
     root = tmp_path / 'root'
     (root / 'inner').mkdir(parents=True)

@@ -18,8 +18,8 @@ from ebf_identifier.core.estimators.zoh import continuous
 from ebf_identifier.core.estimators.zoh import discrete
 from ebf_identifier.core.estimators.zoh import expm
 from ebf_identifier.core.identifier import Identifier
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.io.scenario_file import load_scenario
 from tests.unit.test_fit import sampled
 
 A = np.array([[0.0, 1.0], [-4.0, -0.6]])

@@ -1,16 +1,16 @@
-"""A fleet's names and variations (ebf_identifier.fleet, ebf_identifier.topics); no DDS."""
+"""A fleet's names and variations (ebf_identifier.graph.fleet, ebf_identifier.io.topics); no DDS."""
 
 import numpy as np
 import pytest
 
 from ebf_identifier import cli
-from ebf_identifier import topics
-from ebf_identifier.errors import UserError
-from ebf_identifier.fleet import AMPLITUDE_STEP
-from ebf_identifier.fleet import member_namespace
-from ebf_identifier.fleet import member_scenario
-from ebf_identifier.fleet import run_fleet
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io import topics
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.graph.fleet import AMPLITUDE_STEP
+from ebf_identifier.graph.fleet import member_namespace
+from ebf_identifier.graph.fleet import member_scenario
+from ebf_identifier.graph.fleet import run_fleet
+from ebf_identifier.io.scenario_file import load_scenario
 
 
 def test_member_topics_follow_the_namespace_and_diagnostics_stay_shared():

@@ -29,10 +29,11 @@ import pytest
 import yaml
 import zstandard
 
-from ebf_identifier.bag import BagError
-from ebf_identifier.bag import BagReader
-from ebf_identifier.bag import BagWriter
-from ebf_identifier.bag import format_info
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.io.bag import BagError
+from ebf_identifier.io.bag import BagReader
+from ebf_identifier.io.bag import BagWriter
+from ebf_identifier.io.bag import format_info
 
 ROOT = Path(__file__).resolve().parents[2]
 T0 = 1_700_000_000_000_000_000
@@ -364,12 +365,12 @@ def test_alias_bomb_in_a_channel_qos_string_is_refused(tmp_path):
 def test_message_that_does_not_decode_is_a_bag_error_naming_topic_and_position(reader,
                                                                                tmp_path):
     """Valid CRC, undecodable CDR: a PlantSample whose first sequence claims 2**31 entries."""
-    from ebf_identifier import topics
-    from ebf_identifier.bag.history import history_from_bag
-    from ebf_identifier.replay import reidentify
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io import topics
+    from ebf_identifier.ros.history import history_from_bag
+    from ebf_identifier.offline.replay import reidentify
+    from ebf_identifier.io.scenario_file import load_scenario
     scenario = load_scenario('spring_stiffness_step')
-    custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario.to_yaml()}
+    custom = {'scenario_name': scenario.name, 'scenario_yaml': scenario_yaml(scenario)}
     with BagWriter(tmp_path / 'bag', flush_period=1e9, custom_data=custom) as bag:
         bag.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', [])
         bag.add_topic(topics.ESTIMATE, 'ebf_identifier_msgs/msg/IdentifierEstimate', [])
@@ -392,7 +393,7 @@ EVIL = textwrap.dedent('''\
 
 RESOLVE = textwrap.dedent('''\
     import sys
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     from ebf_identifier.nodes.typesupport import message_class
     try:
         print(message_class(sys.argv[1]).__module__)

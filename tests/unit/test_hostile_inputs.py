@@ -16,16 +16,17 @@ import numpy as np
 import pytest
 import yaml
 
+from ebf_identifier.io.scenario_file import scenario_yaml
 from ebf_identifier.core.admission import REJECT_REASONS
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.reproduce.runner import scaled
-from ebf_identifier.results import KEYS
-from ebf_identifier.results import from_history
-from ebf_identifier.results import save_results
-from ebf_identifier.scenario_io import MAX_BYTES
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.studies.reproduce.runner import scaled
+from ebf_identifier.io.results import KEYS
+from ebf_identifier.io.results import from_history
+from ebf_identifier.io.results import save_results
+from ebf_identifier.io.scenario_file import MAX_BYTES
+from ebf_identifier.io.scenario_file import load_scenario
 
 HOSTILE = pathlib.Path(__file__).resolve().parents[1] / 'data' / 'hostile'
 CASES = yaml.safe_load((HOSTILE / 'cases.yaml').read_text())['cases']
@@ -39,7 +40,7 @@ def good_results(tmp_path_factory) -> pathlib.Path:
     plant = scenario.make_plant()
     data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
     return save_results(tmp_path_factory.mktemp('good') / 'results.npz', data,
-                        scenario.to_yaml(), 'offline-sampled')
+                        scenario_yaml(scenario), 'offline-sampled')
 
 
 def _rewrite(good: pathlib.Path, path: pathlib.Path, change) -> pathlib.Path:

@@ -11,11 +11,11 @@ import pytest
 
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.integrators import Hamming
-from ebf_identifier.core.integrators import HPCG
-from ebf_identifier.core.integrators import make_integrator
-from ebf_identifier.core.integrators import ralston_step
+from ebf_identifier.core.hpcg import HPCG
+from ebf_identifier.core.integration import make_integrator
+from ebf_identifier.core.hpcg import ralston_step
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 
 def _run(integ, fun, y0, h, steps, t0=0.0):

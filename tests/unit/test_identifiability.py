@@ -15,7 +15,7 @@ from ebf_identifier.core.identifiability import UNEXCITED
 from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 
 def reports_of(name, **changes):

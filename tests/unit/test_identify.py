@@ -1,4 +1,4 @@
-"""identify on foreign bags (ebf_identifier.identify, bag.foreign), ROS-free.
+"""identify on foreign bags (ebf_identifier.offline.identify, bag.foreign), ROS-free.
 
 The bags are written by independent writers (tests/foreign_bags.py: rosbags, mcap +
 mcap_ros2) with standard types only; the values are compared with the values written.
@@ -8,20 +8,20 @@ import numpy as np
 import pytest
 from mcap.writer import CompressionType
 
-from ebf_identifier.bag.errors import BagError
-from ebf_identifier.bag.foreign import ForeignBag
-from ebf_identifier.bag.foreign import schema_fields
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.identify import fit_model
-from ebf_identifier.identify import identifier_config
-from ebf_identifier.identify import identifier_file
-from ebf_identifier.identify import linear_model_errors
-from ebf_identifier.identify import Model
-from ebf_identifier.identify import run_identifier
-from ebf_identifier.identify import samples_from_bag
-from ebf_identifier.identify import summary_lines
-from ebf_identifier.mapping_io import load_mapping
-from ebf_identifier.scenario_io import parse_parameter_file
+from ebf_identifier.io.bag.errors import BagError
+from ebf_identifier.io.bag.foreign import ForeignBag
+from ebf_identifier.io.bag.foreign import schema_fields
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.identifier_file import fit_model
+from ebf_identifier.core.identifier_file import identifier_config
+from ebf_identifier.core.identifier_file import identifier_file
+from ebf_identifier.offline.identify import linear_model_errors
+from ebf_identifier.core.identifier_file import Model
+from ebf_identifier.offline.identify import run_identifier
+from ebf_identifier.offline.identify import samples_from_bag
+from ebf_identifier.offline.identify import summary_lines
+from ebf_identifier.ros.mapping_file import load_mapping
+from ebf_identifier.io.scenario_file import parse_parameter_file
 from tests.foreign_bags import cart_data
 from tests.foreign_bags import JOINTS
 from tests.foreign_bags import write_mcap_zstd
@@ -203,7 +203,7 @@ def test_the_stacked_free_run_is_the_window_by_window_one_bit_for_bit(n, m):
     """All windows at once give free_run_error's windows exactly: with a gap inside a window
     (left out), a window whose model blows up (inf), or none that fits (NaN)."""
     from types import SimpleNamespace
-    from ebf_identifier.identify import free_run_tracked
+    from ebf_identifier.offline.identify import free_run_tracked
     rng = np.random.default_rng(n)
     N, steps = 403, 25
     t = np.arange(N) * 0.02

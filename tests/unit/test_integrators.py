@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from ebf_identifier.core.integrators import Hamming
-from ebf_identifier.core.integrators import make_integrator
-from ebf_identifier.core.integrators import METHODS
+from ebf_identifier.core.integration import make_integrator
+from ebf_identifier.core.integration import METHODS
 
 
 def fun_decay(t, y):

@@ -9,7 +9,7 @@ run must respect; the bounds are computed from the run's own signals, not golden
 import numpy as np
 import pytest
 
-from ebf_identifier import robustness as R
+from ebf_identifier.studies import robustness as R
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.identifier import Identifier
@@ -19,8 +19,8 @@ from ebf_identifier.core.schema import is_live
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.io.scenario_file import load_scenario
 
 DT = 0.01
 N = 2000            # 20 s

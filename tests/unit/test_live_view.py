@@ -4,11 +4,11 @@ import io
 
 import pytest
 
-from ebf_identifier.live_view import LiveView
-from ebf_identifier.live_view import render_frame
-from ebf_identifier.live_view import snapshot
-from ebf_identifier.live_view import Snapshot
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.graph.live_view import LiveView
+from ebf_identifier.graph.live_view import render_frame
+from ebf_identifier.graph.live_view import snapshot
+from ebf_identifier.graph.live_view import Snapshot
+from ebf_identifier.io.scenario_file import load_scenario
 
 
 @pytest.fixture(scope='module')

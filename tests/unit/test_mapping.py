@@ -16,7 +16,7 @@ from ebf_identifier.core.mapping import parse_path
 from ebf_identifier.core.mapping import read_path
 from ebf_identifier.core.resample import Reference
 from ebf_identifier.core.resample import Resampler
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 #: field types as rosidl's get_fields_and_field_types() gives them
 TYPES = {

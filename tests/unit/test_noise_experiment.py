@@ -1,13 +1,13 @@
-"""The noise experiment (ebf_identifier.robustness): its settings rule gives a valid scenario
+"""The noise experiment (ebf_identifier.studies.robustness): its settings rule gives a valid scenario
 for every law, its document holds every run's row and figure, and its spring case drifts
 for the reason the document gives (a regressor without excitation and noise in it)."""
 
 import numpy as np
 import pytest
 
-from ebf_identifier import robustness as R
+from ebf_identifier.studies import robustness as R
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 
 
 @pytest.mark.parametrize('law', R.LAWS)

@@ -1,10 +1,10 @@
-"""``ebf_identifier.paths``: a new output path never lands on anything that is there."""
+"""``ebf_identifier.io.paths``: a new output path never lands on anything that is there."""
 
 import pytest
 
-from ebf_identifier import paths
-from ebf_identifier.paths import fresh_dir
-from ebf_identifier.paths import fresh_path
+from ebf_identifier.io import paths
+from ebf_identifier.io.paths import fresh_dir
+from ebf_identifier.io.paths import fresh_path
 
 
 def test_free_path_is_kept_and_nothing_is_created(tmp_path):
@@ -122,7 +122,7 @@ def test_a_write_error_names_the_file(tmp_path):
 
 
 def test_output_dir_refuses_a_file_in_the_way(tmp_path):
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     (tmp_path / 'f').write_text('')
     assert paths.output_dir(tmp_path / 'new' / 'deep') == tmp_path / 'new' / 'deep'
     with pytest.raises(UserError, match='--out .*f: exists and is not a folder'):

@@ -1,8 +1,8 @@
-"""``ebf_identifier.progress.Progress``: what the bar writes, on a terminal and in a log."""
+"""``ebf_identifier.io.progress.Progress``: what the bar writes, on a terminal and in a log."""
 
 import io
 
-from ebf_identifier.progress import Progress
+from ebf_identifier.io.progress import Progress
 
 
 class Terminal(io.StringIO):

@@ -7,18 +7,19 @@ reading messages is all the conversions do.
 
 import dataclasses
 
+from ebf_identifier.io.scenario_file import scenario_yaml
 from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantSample
 import numpy as np
 import pytest
 
-from ebf_identifier.conversions import estimate_from_msg
-from ebf_identifier.conversions import estimate_msg
-from ebf_identifier.conversions import MessageError
-from ebf_identifier.conversions import ns_from_stamp
-from ebf_identifier.conversions import sample_from_msg
-from ebf_identifier.conversions import sample_msg
-from ebf_identifier.conversions import stamp_from_ns
+from ebf_identifier.ros.conversions import estimate_from_msg
+from ebf_identifier.ros.conversions import estimate_msg
+from ebf_identifier.ros.conversions import MessageError
+from ebf_identifier.ros.conversions import ns_from_stamp
+from ebf_identifier.ros.conversions import sample_from_msg
+from ebf_identifier.ros.conversions import sample_msg
+from ebf_identifier.ros.conversions import stamp_from_ns
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import sample_time_ns
@@ -29,16 +30,16 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.core.integrators import Hamming
 from ebf_identifier.core.integrators import RK4
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.results import csv_columns
-from ebf_identifier.results import from_history
-from ebf_identifier.results import KEYS
-from ebf_identifier.results import load_results
-from ebf_identifier.results import save_csv
-from ebf_identifier.results import save_results
+from ebf_identifier.io.results import csv_columns
+from ebf_identifier.io.results import from_history
+from ebf_identifier.io.results import KEYS
+from ebf_identifier.io.results import load_results
+from ebf_identifier.io.results import save_csv
+from ebf_identifier.io.results import save_results
 
 
 @pytest.fixture(scope='module')
@@ -127,7 +128,7 @@ def test_every_field_reaches_history_results_message_and_csv(short, tmp_path):
             assert sum(h.startswith(spec.msg) and h[len(spec.msg):].isdigit()
                        for h in header) == count, spec.name
     # and a results file keeps every field
-    path = save_results(tmp_path / 'run.npz', data, short.to_yaml(), 'offline-sampled')
+    path = save_results(tmp_path / 'run.npz', data, scenario_yaml(short), 'offline-sampled')
     back, _, _ = load_results(path)
     assert set(back) == set(KEYS)
     for spec in FIELDS:
@@ -204,12 +205,12 @@ def test_integrator_history_is_read_through_a_method():
 def _bag(path, short, mutate=None, count=40):
     """A bag of the first ``count`` samples of ``short`` and their estimates."""
     from rclpy.serialization import serialize_message
-    from ebf_identifier import topics
-    from ebf_identifier.bag import BagWriter
+    from ebf_identifier.io import topics
+    from ebf_identifier.io.bag import BagWriter
     offer = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
               'durability': 'volatile'}]
     core = short.make_identifier()
-    with BagWriter(path, custom_data={'scenario_yaml': short.to_yaml()}) as w:
+    with BagWriter(path, custom_data={'scenario_yaml': scenario_yaml(short)}) as w:
         w.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', offer)
         w.add_topic(topics.ESTIMATE, 'ebf_identifier_msgs/msg/IdentifierEstimate', offer)
         for s in PlantSimulation(short):
@@ -224,11 +225,11 @@ def _bag(path, short, mutate=None, count=40):
 
 
 def test_history_from_bag_is_the_offline_history(short, tmp_path):
-    from ebf_identifier.bag.history import history_from_bag
+    from ebf_identifier.ros.history import history_from_bag
     run = history_from_bag(_bag(tmp_path / 'bag', short))
     s = simulate_plant(short)
     offline = run_sampled(short, s)
-    assert run.scenario_yaml == short.to_yaml()
+    assert run.scenario_yaml == scenario_yaml(short)
     for spec in FIELDS:
         assert np.array_equal(getattr(run.history, spec.name), getattr(offline, spec.name)[:40],
                               equal_nan=spec.dtype is float), spec.name
@@ -237,8 +238,8 @@ def test_history_from_bag_is_the_offline_history(short, tmp_path):
 
 
 def test_crafted_bag_is_refused_in_one_line_naming_the_field(short, tmp_path):
-    from ebf_identifier.bag import BagError
-    from ebf_identifier.bag.history import history_from_bag
+    from ebf_identifier.io.bag import BagError
+    from ebf_identifier.ros.history import history_from_bag
 
     def shorten(index, est):
         if index == 17:

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ebf_identifier.scenario_io import flatten
-from ebf_identifier.errors import UserError
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.io.scenario_file import flatten
+from ebf_identifier.core.errors import UserError
 
 WIDTH, HEIGHT = 900, 500
 SPRING_FIGURES = ['controls.png', 'states.png', 'error_x1.png', 'error_x2.png',
@@ -126,23 +127,23 @@ class _Missing:
 @pytest.fixture(scope='module')
 def spring_results(tmp_path_factory):
     """A results .npz of a 10 s spring run (stiffness and damping, step) from the core."""
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     from ebf_identifier.core.simulate import run_sampled
-    from ebf_identifier.results import from_history
-    from ebf_identifier.results import save_results
+    from ebf_identifier.io.results import from_history
+    from ebf_identifier.io.results import save_results
     scenario = load_scenario('spring_stiffness_damping_step').with_parameters(
         **{'simulation.duration': 10.0})
     plant = scenario.make_plant()
     data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
     path = tmp_path_factory.mktemp('run') / 'results.npz'
-    save_results(path, data, scenario.to_yaml(), 'offline-sampled')
+    save_results(path, data, scenario_yaml(scenario), 'offline-sampled')
     return path
 
 
 @pytest.fixture(scope='module')
 def spring_report(spring_results):
     """The report of the spring results, written once."""
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     md = write_report(spring_results, spring_results.parent / 'report')
     return md.parent
 
@@ -171,15 +172,15 @@ def test_figure_list_matches_what_was_written(spring_report):
 
 
 def test_ebf_figures_have_one_error_figure_per_state(tmp_path):
-    from ebf_identifier.scenario_io import load_scenario
+    from ebf_identifier.io.scenario_file import load_scenario
     from ebf_identifier.core.simulate import run_sampled
-    from ebf_identifier.report import write_report
-    from ebf_identifier.results import from_history
-    from ebf_identifier.results import save_results
+    from ebf_identifier.offline.report import write_report
+    from ebf_identifier.io.results import from_history
+    from ebf_identifier.io.results import save_results
     scenario = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 2.0})
     plant = scenario.make_plant()
     data = from_history(run_sampled(scenario), plant.x_ref, plant.u_ref)
-    npz = save_results(tmp_path / 'ebf.npz', data, scenario.to_yaml(), 'offline-sampled')
+    npz = save_results(tmp_path / 'ebf.npz', data, scenario_yaml(scenario), 'offline-sampled')
     out = write_report(npz, tmp_path / 'r').parent
     for state in ('V', 'gamma', 'q', 'theta'):
         assert png_size(out / f'error_{state}.png') == (WIDTH, HEIGHT)
@@ -209,7 +210,7 @@ def test_summary_markdown_has_the_tables(spring_report):
 
 # ---------------------------------------------------------------------------- refusals
 def test_refuses_to_overwrite(spring_results, spring_report):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     before = (spring_report / 'summary.md').read_bytes()
     with pytest.raises(UserError, match='exists; report files are never overwritten'):
         write_report(spring_results, spring_report)
@@ -217,14 +218,14 @@ def test_refuses_to_overwrite(spring_results, spring_report):
 
 
 def test_refuses_dotdot_in_out(spring_results, tmp_path):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     with pytest.raises(UserError, match=r'must not contain "\.\."'):
         write_report(spring_results, tmp_path / 'a' / '..' / 'b')
     assert not (tmp_path / 'b').exists()
 
 
 def test_refuses_symlink_escaping_out(spring_results, tmp_path):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     out, outside = tmp_path / 'out', tmp_path / 'outside'
     out.mkdir()
     outside.mkdir()
@@ -236,7 +237,7 @@ def test_refuses_symlink_escaping_out(spring_results, tmp_path):
 
 
 def test_refuses_symlinked_out_folder(spring_results, tmp_path):
-    from ebf_identifier.report import write_report
+    from ebf_identifier.offline.report import write_report
     (tmp_path / 'real').mkdir()
     (tmp_path / 'link').symlink_to(tmp_path / 'real')
     with pytest.raises(UserError, match='symlink'):

@@ -69,7 +69,7 @@ def test_structure_matches_the_committed_document(short_doc, part):
 
 
 def test_every_scenario_is_an_experiment(short_doc):
-    from ebf_identifier.scenario_io import list_scenarios
+    from ebf_identifier.io.scenario_file import list_scenarios
     names = [re.match(r'\[(\w+)\]', e).group(1)
              for e in structure(short_doc.read_text())['experiments']]
     assert names == list_scenarios()
@@ -128,7 +128,7 @@ def test_cli_errors_are_one_line(tmp_path, args, match):
 def test_reports_drawn_in_workers_are_the_same_bytes(tmp_path):
     """The reports' figures drawn in worker processes (``jobs`` 2) are the bytes drawn in
     this process (``jobs`` 1): the document and its figures do not depend on ``jobs``."""
-    from ebf_identifier.reproduce import reproduce
+    from ebf_identifier.studies.reproduce import reproduce
     docs = {}
     for jobs in (1, 2):
         docs[jobs] = reproduce(tmp_path / f'runs{jobs}', tmp_path / f'doc{jobs}' / 'r.md',

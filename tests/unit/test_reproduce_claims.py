@@ -11,20 +11,20 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ebf_identifier.scenario_io import list_scenarios
-from ebf_identifier.errors import UserError
-from ebf_identifier.reproduce import claims_table
-from ebf_identifier.reproduce import judge
-from ebf_identifier.reproduce import load_claims
-from ebf_identifier.reproduce.claims import Claim
-from ebf_identifier.reproduce.measures import MEASURES
-from ebf_identifier.reproduce.measures import Run
-from ebf_identifier.reproduce.measures import divergence_time
-from ebf_identifier.reproduce.claims import load_extras
-from ebf_identifier.reproduce.measures import rms_after
-from ebf_identifier.reproduce.runner import EXTRA
-from ebf_identifier.reproduce.runner import extras_table
-from ebf_identifier.reproduce.runner import verdict
+from ebf_identifier.io.scenario_file import list_scenarios
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.studies.reproduce import claims_table
+from ebf_identifier.studies.reproduce import judge
+from ebf_identifier.studies.reproduce import load_claims
+from ebf_identifier.studies.reproduce.claims import Claim
+from ebf_identifier.studies.reproduce.measures import MEASURES
+from ebf_identifier.studies.reproduce.measures import Run
+from ebf_identifier.studies.reproduce.measures import divergence_time
+from ebf_identifier.studies.reproduce.claims import load_extras
+from ebf_identifier.studies.reproduce.measures import rms_after
+from ebf_identifier.studies.reproduce.runner import EXTRA
+from ebf_identifier.studies.reproduce.runner import extras_table
+from ebf_identifier.studies.reproduce.runner import verdict
 
 
 def test_every_scenario_has_one_entry_and_no_entry_is_unknown():

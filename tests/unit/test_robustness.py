@@ -22,7 +22,7 @@ from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.identifier import REJECT_REASONS
 from ebf_identifier.core.identifier import SampleRejected
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.core.simulate import simulate_plant
 
 DT = 0.01

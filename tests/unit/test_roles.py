@@ -8,14 +8,14 @@ import os
 import pytest
 
 from ebf_identifier import cli
-from ebf_identifier.discovery import Discovery
-from ebf_identifier.discovery import parse_peers
-from ebf_identifier.errors import UserError
-from ebf_identifier.orchestrate import _choose_fastdds_profile
-from ebf_identifier.roles import expected_nodes
-from ebf_identifier.roles import local_nodes
-from ebf_identifier.roles import parse_wait_for
-from ebf_identifier.roles import plant_subscriptions
+from ebf_identifier.ros.discovery import Discovery
+from ebf_identifier.ros.discovery import parse_peers
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.graph.orchestrate import _choose_fastdds_profile
+from ebf_identifier.graph.roles import expected_nodes
+from ebf_identifier.graph.roles import local_nodes
+from ebf_identifier.graph.roles import parse_wait_for
+from ebf_identifier.graph.roles import plant_subscriptions
 
 #: what each participant of a run subscribes to (the nodes' code and the orchestrator's monitor)
 SUBSCRIBES = {'monitor': {'sample', 'estimate'}, 'identifier': {'sample'},

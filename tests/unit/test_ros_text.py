@@ -10,13 +10,13 @@ import array
 import pytest
 import yaml
 
-from ebf_identifier.bag import BagWriter
+from ebf_identifier.io.bag import BagWriter
 from ebf_identifier.cli import main as cli_main
-from ebf_identifier.errors import UserError
-from ebf_identifier.roscli.text import format_rate
-from ebf_identifier.roscli.text import message_to_yaml
-from ebf_identifier.roscli.text import RateWindow
-from ebf_identifier.roscli.text import select_field
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.ros.cli.text import format_rate
+from ebf_identifier.ros.cli.text import message_to_yaml
+from ebf_identifier.ros.cli.text import RateWindow
+from ebf_identifier.ros.cli.text import select_field
 
 
 def test_yaml_of_a_nested_message_is_block_style_in_field_order():
@@ -113,14 +113,14 @@ def test_rate_is_reported_once_a_second_of_receive_time_and_starts_over_on_a_res
 def test_values_are_typed_as_ros2_param_set_types_them(text, kind, value):
     from rcl_interfaces.msg import ParameterType
     from rclpy.parameter import parameter_value_to_python
-    from ebf_identifier.roscli.params import parameter_value
+    from ebf_identifier.ros.cli.params import parameter_value
     parsed = parameter_value(text)
     assert parsed.type == getattr(ParameterType, kind)
     assert parameter_value_to_python(parsed) == value
 
 
 def test_a_value_that_is_not_yaml_is_one_line_naming_it():
-    from ebf_identifier.roscli.params import parameter_value
+    from ebf_identifier.ros.cli.params import parameter_value
     with pytest.raises(UserError, match=r"value \"'unclosed\": not valid YAML"):
         parameter_value("'unclosed")
 
@@ -135,8 +135,8 @@ def test_a_value_that_is_not_yaml_is_one_line_naming_it():
     ('[a, b]', "String values are: ['a', 'b']"),
 ], ids=['double', 'string', 'bool', 'integer', 'doubles', 'integers', 'strings'])
 def test_get_prints_what_ros2_param_get_prints(text, line):
-    from ebf_identifier.roscli.params import format_value
-    from ebf_identifier.roscli.params import parameter_value
+    from ebf_identifier.ros.cli.params import format_value
+    from ebf_identifier.ros.cli.params import parameter_value
     assert format_value(parameter_value(text)) == line
     assert format_value(parameter_value(text), hide_type=True) == line.split(': ', 1)[1]
 

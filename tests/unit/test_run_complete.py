@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ebf_identifier.orchestrate import incomplete
+from ebf_identifier.graph.orchestrate import incomplete
 
 
 def run_data(N=10, n=2, m=1):

@@ -11,11 +11,11 @@ from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import SampleHeader
 from rclpy.serialization import deserialize_message
 
-from ebf_identifier.conversions import check_sample_bounds
-from ebf_identifier.conversions import MessageError
-from ebf_identifier.conversions import sample_msg
-from ebf_identifier.core.cdr_check import parse
-from ebf_identifier.core.cdr_check import serialize
+from ebf_identifier.ros.conversions import check_sample_bounds
+from ebf_identifier.ros.conversions import MessageError
+from ebf_identifier.ros.conversions import sample_msg
+from ebf_identifier.io.cdr import parse
+from ebf_identifier.io.cdr import serialize
 from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.nodes.sample_memory import bound_sample_memory
 from ebf_identifier.nodes.sample_memory import is_bounded

@@ -7,8 +7,8 @@ import pytest
 from ebf_identifier.core.simulate import PlantLeftEnvelope
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import SampleQueue
-from ebf_identifier.scenario_io import load_scenario
-from ebf_identifier.scenario_io import find_scenario
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.io.scenario_file import find_scenario
 
 
 def _scenario(samples):

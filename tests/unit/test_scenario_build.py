@@ -30,9 +30,9 @@ from ebf_identifier.core.schema import PROGRAM_PARAMETERS
 from ebf_identifier.core.schema import is_live
 from ebf_identifier.core.schema import parameters_for
 from ebf_identifier.core.schema import schedule_parameters
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.errors import UserError
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.io.scenario_file import load_scenario
 
 SPRING = load_scenario('spring_stiffness_step').parameters
 EBF = load_scenario('ebf_transition_rows').parameters      # has schedules

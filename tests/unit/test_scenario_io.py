@@ -14,13 +14,14 @@ import sys
 import numpy as np
 import pytest
 
-from ebf_identifier import ament
-from ebf_identifier import scenario_io
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.errors import UserError
-from ebf_identifier.scenario_io import load_scenario
-from ebf_identifier.scenario_io import parse_parameter_text
-from ebf_identifier.scenario_io import scenario_from_text
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.io import ament
+from ebf_identifier.io import scenario_file as scenario_io
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.io.scenario_file import parse_parameter_text
+from ebf_identifier.io.scenario_file import scenario_from_text
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 SPRING_TEXT = (REPO / 'config' / 'spring_stiffness_step.yaml').read_text()
@@ -92,7 +93,7 @@ def test_non_regular_files_are_refused_without_opening(tmp_path):
     fifo = tmp_path / 'fifo.yaml'
     os.mkfifo(fifo)
     # in a child, so that a loader that opened the FIFO would block there, not here
-    code = ('import sys; from ebf_identifier.scenario_io import parse_parameter_file\n'
+    code = ('import sys; from ebf_identifier.io.scenario_file import parse_parameter_file\n'
             'try:\n    parse_parameter_file(sys.argv[1])\n'
             'except Exception as exc:\n    print(type(exc).__name__, exc)\n')
     out = subprocess.run([sys.executable, '-c', code, str(fifo)], capture_output=True, text=True,
@@ -117,8 +118,8 @@ def test_text_errors_begin_with_the_source():
 @pytest.mark.parametrize('name', scenario_io.list_scenarios())
 def test_to_yaml_reads_back_as_the_same_parameters(name):
     sc = load_scenario(name)
-    assert parse_parameter_text(sc.to_yaml(), 'written') == sc.parameters
-    assert scenario_from_text(sc.to_yaml(), 'written').parameters == sc.parameters
+    assert parse_parameter_text(scenario_yaml(sc), 'written') == sc.parameters
+    assert scenario_from_text(scenario_yaml(sc), 'written').parameters == sc.parameters
 
 
 def test_the_core_imports_no_yaml_library():
@@ -131,9 +132,9 @@ def test_the_core_imports_no_yaml_library():
 
 # ------------------------------------------------------------------ through a bag, a report
 def test_bag_with_a_hostile_scenario_is_one_user_error(tmp_path):
-    from ebf_identifier.bag import BagReader
-    from ebf_identifier.bag import BagWriter
-    from ebf_identifier.replay import scenario_of_bag
+    from ebf_identifier.io.bag import BagReader
+    from ebf_identifier.io.bag import BagWriter
+    from ebf_identifier.offline.replay import scenario_of_bag
     for name, text in (('bomb', BOMB), ('loop', HOSTILE['self_reference'][0])):
         with BagWriter(tmp_path / name, custom_data={'scenario_yaml': text}):
             pass
@@ -144,9 +145,9 @@ def test_bag_with_a_hostile_scenario_is_one_user_error(tmp_path):
 
 def test_results_file_with_a_hostile_scenario_is_one_user_error(tmp_path):
     from ebf_identifier.core.simulate import run_sampled
-    from ebf_identifier.report import load_run
-    from ebf_identifier.results import from_history
-    from ebf_identifier.results import save_results
+    from ebf_identifier.offline.report import load_run
+    from ebf_identifier.io.results import from_history
+    from ebf_identifier.io.results import save_results
     scenario = load_scenario('spring_stiffness_step').with_parameters(
         **{'simulation.duration': 0.2})
     plant = scenario.make_plant()
@@ -189,8 +190,8 @@ def test_bad_scenario_is_one_line_and_exit_2(command, case, tmp_path):
 
 # ------------------------------------------------------------------ the one ament lookup
 def test_one_lookup_serves_scenarios_executables_and_message_definitions(tmp_path, monkeypatch):
-    from ebf_identifier.bag.schema import package_share_directory
-    from ebf_identifier.ros2run import get_package_prefix
+    from ebf_identifier.io.bag.schema import package_share_directory
+    from ebf_identifier.ros.ros2run import get_package_prefix
     prefix = tmp_path / 'prefix'
     (prefix / 'share/ament_index/resource_index/packages').mkdir(parents=True)
     (prefix / 'share/ament_index/resource_index/packages/ebf_identifier').write_text('')
@@ -206,7 +207,7 @@ def test_one_lookup_serves_scenarios_executables_and_message_definitions(tmp_pat
 
 
 def test_empty_prefix_entries_never_mean_the_current_directory(tmp_path, monkeypatch):
-    from ebf_identifier.ros2run import get_package_prefix
+    from ebf_identifier.ros.ros2run import get_package_prefix
     (tmp_path / 'share/ament_index/resource_index/packages').mkdir(parents=True)
     (tmp_path / 'share/ament_index/resource_index/packages/ghost').write_text('')
     monkeypatch.chdir(tmp_path)

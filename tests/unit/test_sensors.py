@@ -6,9 +6,9 @@ import pytest
 
 from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import simulate_plant
-from ebf_identifier.errors import ConfigError
-from ebf_identifier.scenario_io import list_scenarios
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.core.errors import ConfigError
+from ebf_identifier.io.scenario_file import list_scenarios
+from ebf_identifier.io.scenario_file import load_scenario
 
 NOISY = {'sensors.x_sigma': [0.01], 'sensors.u_sigma': [0.001], 'sensors.x_bias': [0.1, 0.0],
          'sensors.x_quantum': [0.0, 0.005], 'sensors.drop_rate': 0.1, 'sensors.jitter': 0.002,

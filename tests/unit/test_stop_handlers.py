@@ -14,7 +14,7 @@ import threading
 
 import pytest
 
-from ebf_identifier import node_processes
+from ebf_identifier.graph import processes as node_processes
 from ebf_identifier.nodes import lifecycle
 
 _LOCK_TYPES = (type(threading.Lock()), type(threading.RLock()))

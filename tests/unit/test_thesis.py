@@ -12,8 +12,9 @@ import pytest
 
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.metrics import reference_coefficients
-from ebf_identifier.scenario_io import list_scenarios
-from ebf_identifier.scenario_io import load_scenario
+from ebf_identifier.io.scenario_file import list_scenarios
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.io.scenario_file import scenario_yaml
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
@@ -199,7 +200,7 @@ def test_sampled_close_to_joint(name):
 
 
 def test_invalid_scenario_field_named(tmp_path):
-    text = (load_scenario('spring_stiffness_step').to_yaml()
+    text = (scenario_yaml(load_scenario('spring_stiffness_step'))
             .replace('P: [100.0, 0.0, 0.0, 100.0]', 'P: [100.0, 0.0, 0.0, -100.0]'))
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
@@ -209,7 +210,7 @@ def test_invalid_scenario_field_named(tmp_path):
 
 def test_core_imports_without_rclpy():
     code = ('import sys; import ebf_identifier.core.simulate, ebf_identifier.core.scenario, '
-            'ebf_identifier.core.metrics, ebf_identifier.results; '
+            'ebf_identifier.core.metrics, ebf_identifier.io.results; '
             'import ebf_identifier.core.plants, ebf_identifier.core.linearize; '
             'bad = [m for m in sys.modules if m.startswith(("rclpy", "rcl_", "ebf_identifier_msgs"))];'
             'print(bad); sys.exit(1 if bad else 0)')

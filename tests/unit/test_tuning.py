@@ -6,18 +6,19 @@ import math
 import numpy as np
 import pytest
 
+from ebf_identifier.io.scenario_file import scenario_yaml
 from ebf_identifier.commands.sweep import parse_grid
 from ebf_identifier.core.simulate import run_sampled
-from ebf_identifier.errors import UserError
-from ebf_identifier.scenario_io import load_scenario
-from ebf_identifier.tuning.batch import MemberResult
-from ebf_identifier.tuning.batch import evaluate_batch
-from ebf_identifier.tuning.batch import run_member
-from ebf_identifier.tuning.problem import load_source
-from ebf_identifier.tuning.problem import without_schedules
-from ebf_identifier.tuning.runners import InProcess
-from ebf_identifier.tuning.search import GainSpace
-from ebf_identifier.tuning.search import cma_search
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.studies.tuning.batch import MemberResult
+from ebf_identifier.studies.tuning.batch import evaluate_batch
+from ebf_identifier.studies.tuning.batch import run_member
+from ebf_identifier.studies.tuning.problem import load_source
+from ebf_identifier.studies.tuning.problem import without_schedules
+from ebf_identifier.studies.tuning.runners import InProcess
+from ebf_identifier.studies.tuning.search import GainSpace
+from ebf_identifier.studies.tuning.search import cma_search
 
 SPRING = 'spring_stiffness_G0_zero_step'
 SHORT = {'simulation.duration': 10.0}        # 501 samples: a member in a few tens of ms
@@ -124,7 +125,7 @@ def numpy_singles(monkeypatch):
 
 def _spy(monkeypatch, name):
     """Count the calls of ``batch.<name>`` (still calling it)."""
-    from ebf_identifier.tuning import batch
+    from ebf_identifier.studies.tuning import batch
     calls = []
     real = getattr(batch, name)
 
@@ -196,7 +197,7 @@ def test_discrete_estimators_join_the_batch_ensemble(short_source, numpy_singles
 def test_a_large_batch_runs_as_several_ensembles_with_the_same_results(short_source,
                                                                       numpy_singles,
                                                                       monkeypatch):
-    from ebf_identifier.tuning import batch
+    from ebf_identifier.studies.tuning import batch
     problem = short_source.problem(0.6)
     whole = evaluate_batch(problem, ENSEMBLE_MEMBERS)
     per_member = (problem.stop - problem.start) * 8 * 2 * (1 + 2 + 1)
@@ -254,7 +255,7 @@ def test_a_bad_grid_is_one_line(item, match):
 
 def test_tune_writes_a_fragment_that_loads_with_the_tuned_gains(tmp_path):
     from ebf_identifier.cli import main
-    from ebf_identifier.scenario_io import parse_parameter_file
+    from ebf_identifier.io.scenario_file import parse_parameter_file
     rc = main(['tune', SPRING, '--set', 'simulation.duration=6.0', '--budget', '8',
                '--popsize', '4', '--seed', '2', '--tune-c', '--out', str(tmp_path)])
     assert rc == 0
@@ -299,14 +300,14 @@ def test_claims_of_a_sweep_judge_the_thesis_peak_as_reproduce_does(short_source)
 def _write_bag(path, scenario_name, changes):
     """A bag of a scenario's samples as the recorder writes them (samples only)."""
     from rclpy.serialization import serialize_message
-    from ebf_identifier import topics
-    from ebf_identifier.bag import BagWriter
-    from ebf_identifier.conversions import sample_msg
+    from ebf_identifier.io import topics
+    from ebf_identifier.io.bag import BagWriter
+    from ebf_identifier.ros.conversions import sample_msg
     from ebf_identifier.core.simulate import PlantSimulation
     sc = load_scenario(scenario_name).with_parameters(**changes)
     offer = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
              'durability': 'volatile'}
-    with BagWriter(path, custom_data={'scenario_yaml': sc.to_yaml()}) as w:
+    with BagWriter(path, custom_data={'scenario_yaml': scenario_yaml(sc)}) as w:
         w.add_topic(topics.SAMPLE, 'ebf_identifier_msgs/msg/PlantSample', [offer])
         for s in PlantSimulation(sc):
             w.write(topics.SAMPLE, serialize_message(sample_msg(s, 'plant')), s.t_ns, s.t_ns)
@@ -334,7 +335,7 @@ def test_the_fragment_over_a_scheduled_scenario_gives_the_tuned_run():
     from dataclasses import replace
     from ebf_identifier.commands.tune import prepared
     from ebf_identifier.core.scenario import from_parameters
-    from ebf_identifier.tuning.output import fragment
+    from ebf_identifier.studies.tuning.output import fragment
     src = load_source('ebf_sinusoid', changes={'simulation.duration': 0.5})
     tsrc, space = prepared(src, ['g11', 'g22'], {})
     member = space.member([math.log10(0.05), math.log10(3000.0)])

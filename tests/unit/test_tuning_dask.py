@@ -10,11 +10,11 @@ import time
 
 import pytest
 
-from ebf_identifier.tuning.problem import load_source
-from ebf_identifier.tuning.runners import DaskRunner
-from ebf_identifier.tuning.runners import InProcess
-from ebf_identifier.tuning.search import GainSpace
-from ebf_identifier.tuning.search import cma_search
+from ebf_identifier.studies.tuning.problem import load_source
+from ebf_identifier.studies.tuning.runners import DaskRunner
+from ebf_identifier.studies.tuning.runners import InProcess
+from ebf_identifier.studies.tuning.search import GainSpace
+from ebf_identifier.studies.tuning.search import cma_search
 
 pytest.importorskip('distributed')
 
@@ -135,7 +135,7 @@ def test_a_tuning_on_dask_equals_in_process(cluster, problems):
     ('tcp://127.0.0.1:{port}', r'--scheduler tcp://127.0.0.1:\d+: no Dask scheduler answered')],
     ids=['no-scheme', 'nobody-listens'])
 def test_a_scheduler_that_cannot_be_reached_is_one_line(address, match):
-    from ebf_identifier.errors import UserError
+    from ebf_identifier.core.errors import UserError
     with pytest.raises(UserError, match=match) as info:
         DaskRunner(address.format(port=_free_port()), timeout=2.0)
     assert '\n' not in str(info.value)

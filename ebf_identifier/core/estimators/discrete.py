@@ -56,7 +56,7 @@ from ebf_identifier.core.estimators.zoh import discrete
 from ebf_identifier.core.fit import FitError
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.schedule import element_index
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['DiscreteEstimator', 'varying_masks']
 

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['GradientRow', 'KalmanRow', 'METHODS', 'MethodSettings', 'RLSRow', 'make_row']
 

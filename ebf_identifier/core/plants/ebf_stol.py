@@ -57,7 +57,7 @@ from ebf_identifier.core.linearize import jacobians
 from ebf_identifier.core.linearize import trim
 from ebf_identifier.core.plants.base import Plant
 from ebf_identifier.core.plants.base import finite_reason
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['EbfStolPlant', 'V_REF', 'ALPHA_BOX_DEG', 'C_T_BOX', 'DELTA_F_BOX_DEG',
            'load_coefficients', 'transition_target']

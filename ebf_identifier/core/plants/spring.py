@@ -27,7 +27,7 @@ import numpy as np
 
 from ebf_identifier.core.plants.base import Plant
 from ebf_identifier.core.plants.base import finite_reason
-from ebf_identifier.errors import ConfigError
+from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['SpringPlant']
 
