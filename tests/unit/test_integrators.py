@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from ebf_identifier.core.integrators import Hamming
+from ebf_identifier.core.integration import CONTROLLED
 from ebf_identifier.core.integration import make_integrator
 from ebf_identifier.core.integration import METHODS
 
@@ -33,7 +34,9 @@ PROBLEMS = {
 
 
 def integrate(name, fun, y0, t_end, h):
-    integ = make_integrator(name)
+    # the order in h of a step-controlled method is that of its formulas with the control off
+    # (issue 27: HPCG's SSP error test acts at the default tolerance on these steps)
+    integ = make_integrator(name, 1e300 if name in CONTROLLED else None)
     y = y0.copy()
     steps = int(round(t_end / h))
     for k in range(steps):
