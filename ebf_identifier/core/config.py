@@ -121,6 +121,8 @@ class IdentifierConfig:
         Gamma/Lambda, band by band.
     :param integrator: ``'rk4'``, ``'hamming'`` or ``'hpcg'`` (:mod:`.integrators`).
     :param integrator_tolerance: local error tolerance of ``'hpcg'``, > 0.
+    :param integrator_past_limit: ``'hpcg'`` goes on past IHLF = 11 instead of raising
+        :class:`~.hpcg.HalvingLimitError`.
     :param error_floor: per state, the smallest denominator of the normalised error (units
         of the state); defaults to 1e-6 for every state.
     :param dt: nominal sample period, s (``None``: unknown; gaps are then found from the
@@ -157,6 +159,7 @@ class IdentifierConfig:
     schedules: tuple[Schedule, ...] = ()
     integrator: str = 'rk4'
     integrator_tolerance: float = 1e-6
+    integrator_past_limit: bool = False     # issue 27 hook (HPCG's IHLF = 11)
     error_floor: np.ndarray | None = None
     dt: float | None = None
     max_gap: float = 10.0
@@ -228,6 +231,9 @@ class IdentifierConfig:
                 math.isfinite(tol) and tol > 0):
             raise ConfigError(f'expected a finite number > 0, got {tol!r}',
                               field='integrator_tolerance')
+        if not isinstance(self.integrator_past_limit, bool):
+            raise ConfigError(f'expected true or false, got {self.integrator_past_limit!r}',
+                              field='integrator_past_limit')
         # schedules
         try:
             scheds = tuple(self.schedules)
@@ -388,7 +394,7 @@ class IdentifierConfig:
         """Return a copy with ``changes`` applied and validated by the same rules."""
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
-            'integrator_tolerance', 'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'max_jump',
+            'integrator_tolerance', 'integrator_past_limit', 'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'max_jump',
             'bound', 'on_divergence', 'checkpoint_interval', 'law', 'monitor')}
         unknown = set(changes) - set(kwargs)
         if unknown:

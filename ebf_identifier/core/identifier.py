@@ -179,7 +179,8 @@ class Identifier:
         self._sl = slice(n + nn + nm, 2 * n + nn + nm)
         # the elements of y and x_linear in s, for the outputs
         self._yl = np.r_[0:n, n + nn + nm:2 * n + nn + nm]
-        self._integrator = make_integrator(config.integrator, config.integrator_tolerance)
+        self._integrator = make_integrator(config.integrator, config.integrator_tolerance,
+                                           config.integrator_past_limit)   # issue 27 hook
         # step-control counts of integrators replaced by a run-time change
         self._control_base = (0, 0)
         self._dt_ns = None if config.dt is None else dt_ns(config.dt)
@@ -372,11 +373,12 @@ class Identifier:
                 self._step(seconds(t0_ns), x0, u0, seconds(h_ns), x, u)
             if self._pending_config is not None:
                 new = self._pending_config
-                if (new.integrator, new.integrator_tolerance) != (
-                        self.config.integrator, self.config.integrator_tolerance):
+                if (new.integrator, new.integrator_tolerance, new.integrator_past_limit) != (
+                        self.config.integrator, self.config.integrator_tolerance,
+                        self.config.integrator_past_limit):
                     self._control_base = self.step_control()
-                    self._integrator = make_integrator(new.integrator,
-                                                       new.integrator_tolerance)
+                    self._integrator = make_integrator(   # issue 27 hook: past_limit
+                        new.integrator, new.integrator_tolerance, new.integrator_past_limit)
                 if (new.monitor, new.varying()) != (self.config.monitor, self.config.varying()):
                     self.monitor, self._frozen = self._make_monitor(new), None
                 self.config = self._pending_config

@@ -261,7 +261,8 @@ def run_joint(scenario, *, compiled: bool | None = None) -> History:
             ts = seconds(sample_time_ns(np.arange(N), step_ns))
             Z, U, GL = joint_run(cfg.integrator, ts, h, z, sysp, cfg, ident.A, ident.B)
             return _joint_history(first, Z, U, GL, x_ref, cfg, step_ns)
-    integ = make_integrator(cfg.integrator, cfg.integrator_tolerance)
+    integ = make_integrator(cfg.integrator, cfg.integrator_tolerance,
+                            cfg.integrator_past_limit)   # issue 27 hook
 
     def joint_rhs(t, z, gamma, lam):
         x_abs = z[:n]
