@@ -22,11 +22,28 @@ run report at the same samples) :meth:`Monitor.report` computes from ``S``:
 - per varying element ``(i, j)`` an excitation level ``rms_j * sqrt(1 / (R_i^-1)_jj)``: the
   RMS of the part of ``phi_j`` that the row's other varying regressors do not explain (units
   of ``phi_j``; ``sqrt(1 / (R^-1)_jj) = sqrt(1 - R^2_j|others)``);
-- a verdict per element: *unexcited* (``rms_j <= floor_j``:
+- a verdict per element: *unexcited* (``rms_j <= floor_j``, or its adaptation rate below
+  ``relative_floor^2`` of its row's fastest, below:
   ``h13 unexcited: u3 constant``), *confounded* (two varying elements of one row whose
   regressors have ``|corr| >= max_corr``: ``g21 and h21 confounded: x1 and u1 collinear
   (|corr| 0.9998)``, or a row whose correlation matrix has ``cond >= max_cond``), else
   *supported*; and one line joining the problems.
+
+The floor is relative (issue 27): an absolute floor in the units of each regressor flagged
+the spring's damping step 15 to 20 s after x2 had died out (rms x2 below 1e-3 of its start
+at 31 s, the flag at 45 to 50 s). Relative to the adaptation rate: element ``(i, j)``
+learns at the rate ``r_ij = gamma_ij P_ii rms_j^2 / |c_ii|`` (its parameter error decays so
+under the quasi-static error ``e_i = phi~ phi_j / |c_ii|``), and it is unexcited when
+``r_ij <= relative_floor^2 * max_k r_ik`` over the varying elements k of its row (P_ii and
+c_ii are the row's and cancel, so only the gains are needed). At equal gains that is
+``rms_j <= relative_floor * max_k rms_k``; with the default 1e-3 the row's Gram matrix, in
+the gains' metric, then has a condition number above 1e6, the default ``max_cond``: one
+resolution limit for a single regressor and for a set of them. The rate and not the raw
+regressors, because the gains carry the regressors' units (Table 2 chose them so that Gdot
+is of the order of G): the raw comparison flags g12 of the EBF/STOL's row 1 (gamma in rad
+against V in ft/s) as unexcited while it adapts well. Without gains (``gains=None``) the
+regressors are compared as they are. A row with one varying element has only the absolute
+floor.
 
 The eigen-decompositions run only in :meth:`Monitor.report`, not per sample. The default rate,
 2 Hz, is a tenth of the default window (5 s): consecutive reports share 90 % of their samples,
@@ -68,6 +85,8 @@ class MonitorConfig:
     :param rate: reports per second of sample time, Hz, > 0.
     :param floor: per regressor ``[x; u]`` (n + m values, or one for all) the RMS at or below
         which it counts as unexcited (units of the regressor); empty: 1e-6 each.
+    :param relative_floor: an element whose adaptation rate ``gamma_ij rms_j^2`` is at or
+        below ``relative_floor^2`` of its row's fastest is unexcited, in [0, 1); 0: off.
     :param max_corr: ``|corr|`` at or above which two regressors are collinear, in (0, 1].
     :param max_cond: condition number of a row's correlation matrix at or above which its
         elements are confounded, > 1.
@@ -78,6 +97,7 @@ class MonitorConfig:
     window: float = 5.0
     rate: float = 2.0
     floor: tuple[float, ...] = ()
+    relative_floor: float = 1e-3
     max_corr: float = 0.999
     max_cond: float = 1e6
     freeze_unexcited: bool = False
@@ -99,6 +119,11 @@ class MonitorConfig:
             raise ConfigError(f'expected finite values >= 0, got {list(floor)!r}',
                               field='monitor.floor')
         set_(self, 'floor', floor)
+        r = self.relative_floor
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 0 <= r < 1:
+            raise ConfigError(f'expected a number in [0, 1), got {r!r}',
+                              field='monitor.relative_floor')
+        set_(self, 'relative_floor', float(r))
         c = self.max_corr
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not 0 < c <= 1:
             raise ConfigError(f'expected a number in (0, 1], got {c!r}', field='monitor.max_corr')
@@ -185,10 +210,14 @@ class Monitor:
     :param config: its settings.
     :param n: states; ``m``: inputs.
     :param varying: names of the varying elements (``'g21'``).
+    :param gains: ``(Gamma, Lambda)``, (n, n) and (n, m), the adaptation gains that weigh
+        the regressors in the relative floor; None: every regressor weighs 1.
     """
 
-    def __init__(self, config: MonitorConfig, n: int, m: int, varying):
+    def __init__(self, config: MonitorConfig, n: int, m: int, varying, gains=None):
         self.config = config
+        self._gains = None if gains is None else np.hstack(
+            [np.asarray(gains[0], float).reshape(n, n), np.asarray(gains[1], float).reshape(n, m)])
         self.n, self.m = n, m
         self._p = n + m
         self._floor = config.floors(n, m)
@@ -296,12 +325,25 @@ class Monitor:
             # one element: its Gram is the scalar S_jj (no decomposition needed)
             row_min[row] = (diag[cols[0]] if len(cols) == 1 else float(
                 np.linalg.eigvalsh(S[np.ix_(cols, cols)]).min())) / max(N, 1)
-            for a, c in zip(mine, cols):
-                if not excited[c]:
-                    status[a] = UNEXCITED
-                    reasons[a] = f'{names[c]} constant (rms {rms[c]:.2g} <= {self._floor[c]:.2g})'
-                    problems.append(f'{self.elements[a]} unexcited: {reasons[a]}')
-            live = [(a, c) for a, c in zip(mine, cols) if excited[c]]
+            # the floor: absolute, or the adaptation rate gamma_ij rms_j^2 at or below
+            # relative_floor^2 of the row's fastest (gains None: 1 each)
+            g = np.ones(len(cols)) if self._gains is None else self._gains[row, cols]
+            rate = g * rms[cols] ** 2
+            top = float(rate.max())
+            low = {}
+            for a, c, r in zip(mine, cols, rate):
+                if not rms[c] > self._floor[c]:
+                    why = f'{names[c]} constant (rms {rms[c]:.2g} <= {self._floor[c]:.2g})'
+                elif not r > cfg.relative_floor ** 2 * top:
+                    why = (f'{names[c]} unexcited against its row (adaptation rate '
+                           f'{r / top:.2g} of the fastest <= {cfg.relative_floor ** 2:g})')
+                else:
+                    continue
+                low[a] = c
+                status[a] = UNEXCITED
+                reasons[a] = why
+                problems.append(f'{self.elements[a]} unexcited: {why}')
+            live = [(a, c) for a, c in zip(mine, cols) if a not in low]
             if not live:
                 continue
             if len(live) == 1:
@@ -356,12 +398,14 @@ class Monitor:
         return kg, kh
 
 
-def monitor_reports(config: MonitorConfig, varying, t_ns, X, U, index=None) -> list:
+def monitor_reports(config: MonitorConfig, varying, t_ns, X, U, index=None,
+                    gains=None) -> list:
     """The monitor's reports over a whole run of samples ``t_ns`` (N,), ``X`` (N, n),
-    ``U`` (N, m), at the samples where they are due: what the identifier reports live."""
+    ``U`` (N, m), at the samples where they are due: what the identifier reports live
+    (``gains``: as :class:`Monitor`'s)."""
     X = np.asarray(X, dtype=float)
     U = np.asarray(U, dtype=float)
-    mon = Monitor(config, X.shape[1], U.shape[1], varying)
+    mon = Monitor(config, X.shape[1], U.shape[1], varying, gains)
     idx = np.arange(len(X)) if index is None else np.asarray(index)
     out = []
     for k in range(len(X)):

@@ -21,8 +21,45 @@ from ebf_identifier.io.scenario_file import load_scenario
 def reports_of(name, **changes):
     sc = load_scenario(f'config/{name}.yaml').with_parameters(**changes)
     s = simulate_plant(sc)
-    cfg = sc.identifier.monitor
-    return sc, s, monitor_reports(cfg, sc.identifier.varying(), s['t_ns'], s['x'], s['u'])
+    cfg, ident = sc.identifier.monitor, sc.identifier
+    return sc, s, monitor_reports(cfg, ident.varying(), s['t_ns'], s['x'], s['u'],
+                                  gains=(ident.gamma_base, ident.lambda_base))
+
+
+def test_the_damping_step_is_flagged_once_x2_has_died_out():
+    """After the step x2 decays (e^(-0.3 t)): g22 loses its excitation. The relative floor
+    flags it no later than 5 s after the window's rms x2 falls below 1e-3 of its value in
+    the first full window, and not while x2 still carries 1e-2 of it (the absolute floor
+    of 1e-6 flagged it 15 s late)."""
+    sc, s, reports = reports_of('spring_stiffness_damping_step')
+    win = sc.identifier.monitor.window
+    t = np.array([r.t_ns for r in reports]) * 1e-9
+    rms_x2 = np.array([np.sqrt(np.mean(window(s, r, win)[:, 1] ** 2)) for r in reports])
+    start = rms_x2[np.argmax(t >= win)]
+    full = t >= win
+    t_1e3 = t[np.argmax(full & (rms_x2 < 1e-3 * start))]
+    t_1e2 = t[np.argmax(full & (rms_x2 < 1e-2 * start))]
+    g22 = list(reports[0].elements).index('g22')
+    flagged = np.array([r.status[g22] == UNEXCITED for r in reports]) & (t >= win)
+    t_flag = t[np.argmax(flagged)]
+    assert flagged.any() and flagged[np.argmax(flagged):].all()    # and it stays flagged
+    assert t_1e2 <= t_flag <= t_1e3 + 5.0, (t_1e2, t_flag, t_1e3)
+    assert 'against its row' in reports[int(np.argmax(flagged))].reasons[g22]
+    # g21 keeps its excitation (x1 at 0.38) and is never flagged after the first window
+    g21 = list(reports[0].elements).index('g21')
+    assert not any(r.status[g21] == UNEXCITED for r, tt in zip(reports, t) if tt >= win)
+
+
+def test_the_relative_floor_weighs_regressors_by_their_gains():
+    """Row 1 of the EBF/STOL transition: gamma (rad) is 1e-3 of V (ft/s) and g12 adapts
+    with gamma_12 = 1e4 against gamma_11 = 0.1: compared raw it would be unexcited, weighed
+    by the gains it is not."""
+    sc, s, reports = reports_of('ebf_transition_row1_six')
+    ident = sc.identifier
+    g12 = list(reports[0].elements).index('g12')
+    assert not any(r.status[g12] == UNEXCITED for r in reports[20:])
+    raw = monitor_reports(ident.monitor, ident.varying(), s['t_ns'], s['x'], s['u'])
+    assert any(r.status[g12] == UNEXCITED for r in raw[20:])
 
 
 def window(s, report, window_s):
@@ -151,6 +188,11 @@ def test_monitor_off_or_on_does_not_change_the_estimates():
 def test_bad_monitor_settings_name_the_field(kw, match):
     with pytest.raises(ValueError, match=match):
         MonitorConfig(**kw)
+
+
+def test_relative_floor_is_checked():
+    with pytest.raises(Exception, match=r'monitor.relative_floor.*\[0, 1\), got 1.5'):
+        MonitorConfig(relative_floor=1.5)
 
 
 def test_monitor_floor_length_is_checked():
