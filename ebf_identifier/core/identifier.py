@@ -396,7 +396,8 @@ class Identifier:
     def _make_monitor(self, config) -> Monitor | None:
         mon = config.monitor
         return None if mon is None or not mon.enabled else Monitor(
-            mon, config.n, config.m, config.varying())
+            mon, config.n, config.m, config.varying(),
+            gains=(config.gamma_base, config.lambda_base))   # issue 27 hook: relative floor
 
     @property
     def identifiability(self) -> Identifiability | None:

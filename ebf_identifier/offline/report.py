@@ -188,8 +188,10 @@ def identifiability_bands(data: dict, scenario):
     cfg = scenario.identifier.monitor
     if cfg is None or not cfg.enabled:
         return None
-    reports = monitor_reports(cfg, scenario.identifier.varying(), data['t_ns'], data['x'],
-                              data['u'], data['index'])
+    ident = scenario.identifier
+    reports = monitor_reports(cfg, ident.varying(), data['t_ns'], data['x'], data['u'],
+                              data['index'],   # issue 27 hook: the gains of the relative floor
+                              gains=(ident.gamma_base, ident.lambda_base))
     t = np.array([r.t_ns for r in reports], dtype=float) * 1e-9
     status = np.array([r.status for r in reports]).reshape(len(reports), -1)
     return t, status, reports[-1].verdict
