@@ -5,7 +5,9 @@
 # text, sections III.D, IV.B, IV.C and the figure list), with the figures transcribed in the
 # shared reference thesis_tables.yaml (reported_results).
 #
-# A claim: `thesis` (what the thesis reports), `where` (section, figures), `criterion` (the
+# A claim: `thesis` (what the thesis reports), `where` (section, figures), `rule` (one of the
+# rules of ebf_identifier/studies/reproduce/claims.py RULES: about, bound, follows, same,
+# structure; printed with every verdict), `criterion` (the
 # rule, in words: it is printed in docs/reproduction.md), `measure` (a function of
 # ebf_identifier/studies/reproduce/measures.py) and its `args`. An argument `compare` names another
 # scenario, `series` a list of them; the measure gets their runs. Claims that several
@@ -28,30 +30,36 @@ shared:
   spring_fig4: &spring_fig4
     thesis: state identification error < 0.15 % in every case
     where: sec. III.D, Fig. 4 (plotted in percent)
+    rule: bound
     criterion: peak error 100 max|e_i| / max|x_i| < 0.15 % for every state
     measure: peak_percent_below
     args: {limit: 0.15}
   spring_g0: &spring_g0
     thesis: 'with g21, g22 starting at 0: x2 error peaks about 3 % within 3 s, then < 0.1 %'
     where: sec. III.D, Fig. 5
-    criterion: peak of |eq. 49| for x2 at t <= 3 s, of the order of 3 %, and < 0.1 % for t > 3 s
+    rule: about
+    criterion: >-
+      peak of |eq. 49| for x2 at t <= 3 s, about 3 % (<= 9.5 %), and < 0.1 % for t > 3 s
     measure: percent_peak_then_small
     args: {state: x2, within: 3.0, about: 3.0, after_below: 0.1}
   g21: &g21
     thesis: g21 follows the stiffness variation -(1 + x1^2)
     where: sec. III.D, Fig. 6-8, 13
+    rule: follows
     criterion: g21 follows a21 = -(1 + x1^2) (see "follows")
     measure: follows
     args: {element: g21, reference: a21}
   g21_g0: &g21_g0
     thesis: starting at 0, g21 differs little from -(1 + x1^2) after about 3 s
     where: sec. III.D, Fig. 7, 13
+    rule: follows
     criterion: g21 follows a21 = -(1 + x1^2) (see "follows")
     measure: follows
     args: {element: g21, reference: a21}
   g22: &g22
     thesis: 'the damping nonlinearity is identified: g22 follows -5 (1 + eps1 x1^2)'
     where: sec. III.D, Fig. 10, 12, 14
+    rule: follows
     criterion: g22 follows a22 = -5 (1 + eps1 x1^2) (see "follows")
     measure: follows
     args: {element: g22, reference: a22}
@@ -60,6 +68,7 @@ shared:
       stiffness + input nonlinearities NOT identified: g21, h21 settle on a non-unique
       solution of eq. 44
     where: sec. III.D, Fig. 15-18
+    rule: structure
     criterion: >-
       at the end |g21 - a21| > 1 % |a21| and |h21 - b21| > 1 % |b21| (a21 = -(1 + x1^2),
       b21 = 1 + eps2 x2^2), and |(g21 - a21) x1 + (h21 - b21) u| <= 1e-3 |(g21 - a21) x1|
@@ -70,9 +79,10 @@ shared:
       velocity percent error of the order of 1e-2 % or less while V changes by more than
       60 ft/s
     where: sec. IV.C, Fig. 30
+    rule: about
     criterion: >-
-      V falls by > 50 ft/s, and the peak V error 100 max|e_V| / max|x_V| <= 0.032 % (1e-2 %
-      and half a decade)
+      V falls by > 50 ft/s, and the typical |eq. 49| of V is about 1e-2 % or less
+      (<= 0.032 %)
     measure: transition_v
     args: {drop: 50.0, order: 1.0e-2}
 
@@ -89,27 +99,36 @@ scenarios:
     - *input
     - thesis: the equilibrium values of g21 and h21 are the same for the step and the ramp
       where: sec. III.D, Fig. 15b, 17b
+      rule: same
       criterion: final g21 and h21 of the step and ramp runs within 1 %
       measure: same_equilibrium
       args: {compare: spring_stiffness_input_step, within: 0.01}
   ebf_sinusoid:
     - thesis: 'velocity: linear model about 3 %, identifier about 0.01 %, a factor 1e-2'
       where: sec. IV.B, Fig. 23
-      criterion: rms error ratio linear / identifier of V >= 30
-      measure: ratio_at_least
-      args: {state: V, limit: 30.0}
+      rule: about
+      criterion: >-
+        typical |eq. 49| of V: linear about 3 % (<= 9.5 %), identifier about 0.01 %
+        (<= 0.032 %), identifier / linear about 1e-2 (<= 0.032)
+      measure: typical_about
+      args: {state: V, linear: 3.0, identifier: 0.01, factor: 0.01}
     - thesis: 'flight-path angle: identifier error one tenth of the linear one'
       where: sec. IV.B, Fig. 24
-      criterion: rms error ratio of gamma >= 10
-      measure: ratio_at_least
-      args: {state: gamma, limit: 10.0}
+      rule: about
+      criterion: typical |eq. 49| of gamma, identifier / linear, about 0.1 (<= 0.32)
+      measure: ratio_about
+      args: {state: gamma, factor: 0.1}
     - thesis: 'pitch rate: errors < 10 % most of the time for both, no significant reduction'
       where: sec. IV.B, Fig. 25
-      criterion: rms error ratio of q < 3
+      rule: same
+      criterion: >-
+        rms error ratio linear / identifier of q < sqrt(10) (no significant reduction:
+        less than half a decade)
       measure: ratio_below
-      args: {state: q, limit: 3.0}
+      args: {state: q, limit: 3.1622776601683795}
     - thesis: 'attitude angle: no identifier error'
       where: sec. IV.B, Fig. 26
+      rule: structure
       criterion: max |e_theta| of the identifier <= 1e-3 x the linear model's
       measure: negligible_error
       args: {state: theta, factor: 1.0e-3}
@@ -119,42 +138,51 @@ scenarios:
     - *v_transition
     - thesis: 'fewer varying elements give slightly less V error: six > four > two'
       where: sec. IV.C, Fig. 30a-c
-      criterion: rms V error of the identifier six >= four >= two, all within a factor 3
+      rule: structure
+      criterion: >-
+        rms V error of the identifier six >= four >= two, all within half a decade
+        ("slightly")
       measure: decreasing_error
       args:
         series: [ebf_transition_row1_six, ebf_transition_row1_four, ebf_transition_row1_two]
         labels: [six, four, two]
         state: V
-        factor: 3.0
+        factor: 3.1622776601683795
   ebf_transition_rows:
     - thesis: 'one element per row: V and gamma errors small'
       where: sec. IV.C, Fig. 39a, 40a
+      rule: bound
       criterion: rms error ratio linear / identifier >= 10 for V and gamma
       measure: ratios_at_least
       args: {states: [V, gamma], limit: 10.0}
     - thesis: q percent error often reaches 10 % near zero crossings, otherwise 2-3 %
       where: sec. IV.C, Fig. 41a
+      rule: about
       criterion: >-
-        max |eq. 49| of q >= 10 %, typical |eq. 49| of q within half a decade of 2-3 %
-        (0.63-9.5 %)
+        max |eq. 49| of q >= 10 %, and the typical |eq. 49| of q about 2-3 % (<= 9.5 %)
       measure: percent_peak_and_typical
-      args: {state: q, peak_at_least: 10.0, typical: [2.0, 3.0]}
+      args: {state: q, peak_at_least: 10.0, typical: 3.0}
   ebf_transition_rows_G0_zero:
     - thesis: >-
         non-uniqueness: different initial values lead to different final values when two
         or more elements of a row vary
       where: sec. IV.C
+      rule: structure
       criterion: some final value differs by > 10 % from the run with Table 1 initial values
       measure: some_final_differs
       args: {compare: ebf_transition_rows, above: 0.1}
     - thesis: only g22 and h22 end as with Table 1 initial values
       where: sec. IV.C, Fig. 37, 38 vs. 35, 36
+      rule: same
       criterion: exactly g22 and h22 end within 10 % of the Table 1 run
       measure: same_finals_exactly
       args: {compare: ebf_transition_rows, elements: [g22, h22], within: 0.1}
     - thesis: 'mixed: V error decreased, gamma the same, q increased'
       where: sec. IV.C, Fig. 39-41
-      criterion: 'rms identifier error zero start / Table 1 start: V < 1, gamma 0.5-2, q > 1'
+      rule: same
+      criterion: >-
+        rms identifier error zero start / Table 1 start: V < 1, gamma within half a decade
+        of 1 (0.32-3.2), q > 1
       measure: mixed_errors
       args: {compare: ebf_transition_rows}
 

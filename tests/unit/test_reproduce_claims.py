@@ -8,6 +8,8 @@ whose answer is known.
 
 from types import SimpleNamespace
 
+import re
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from ebf_identifier.studies.reproduce import claims_table
 from ebf_identifier.studies.reproduce import judge
 from ebf_identifier.studies.reproduce import load_claims
 from ebf_identifier.studies.reproduce.claims import Claim
+from ebf_identifier.studies.reproduce.measures import about
 from ebf_identifier.studies.reproduce.measures import MEASURES
 from ebf_identifier.studies.reproduce.measures import Run
 from ebf_identifier.studies.reproduce.measures import divergence_time
@@ -101,8 +104,8 @@ def _table(tmp_path, claim: str):
     return path
 
 
-GOOD = ('    - {thesis: t, where: sec. III.D, criterion: c, measure: max_error_below, '
-        'args: %s}\n')
+GOOD = ('    - {thesis: t, where: sec. III.D, rule: bound, criterion: c, '
+        'measure: max_error_below, args: %s}\n')
 
 
 def test_a_good_table_loads(tmp_path):
@@ -118,10 +121,11 @@ def test_a_good_table_loads(tmp_path):
     (GOOD % '{}', 'do not fit measure max_error_below'),
     (GOOD.replace('where: sec. III.D, ', '') % '{limit: 0.15}', 'a claim has the keys'),
     (GOOD.replace('thesis: t', 'thesis: 3') % '{limit: 0.15}', 'thesis must be a non-empty'),
-    ('    - {thesis: t, where: w, criterion: c, measure: mixed_errors, args: {compare: [1]}}\n',
-     'compare of mixed_errors must name scenarios'),
+    ('    - {thesis: t, where: w, rule: same, criterion: c, measure: mixed_errors, '
+     'args: {compare: [1]}}\n', 'compare of mixed_errors must name scenarios'),
+    (GOOD.replace('rule: bound', 'rule: roughly') % '{limit: 0.15}', "unknown rule 'roughly'"),
 ], ids=['unknown-measure', 'unknown-argument', 'missing-argument', 'missing-key',
-        'not-a-string', 'compare-not-a-name'])
+        'not-a-string', 'compare-not-a-name', 'unknown-rule'])
 def test_a_broken_table_fails_in_one_line_naming_the_value(tmp_path, claim, match):
     path = _table(tmp_path, claim)
     with pytest.raises(UserError, match=match) as info:
@@ -160,7 +164,7 @@ def test_divergence_is_the_first_bad_sample():
 def test_a_compared_run_is_passed_by_name_and_a_missing_one_cannot_be_judged():
     base = _run('base', final={'g22': 1.0, 'h22': 2.0, 'g21': 1.0})
     other = _run('other', final={'g22': 1.05, 'h22': 2.0, 'g21': 3.0})
-    claim = Claim('t', 'sec. IV.C', 'c', 'same_finals_exactly',
+    claim = Claim('t', 'sec. IV.C', 'same', 'c', 'same_finals_exactly',
                   {'compare': 'base', 'elements': ['g22', 'h22'], 'within': 0.1})
     assert claim.needs == ('base',)
     out = claim.apply(other, {'base': base, 'other': other})
@@ -178,9 +182,28 @@ def test_verdict(oks, want):
 
 
 def test_judge_gives_one_row_per_run_with_the_reasons_once():
-    claim = Claim('t', 'sec. III.D', 'c', 'max_error_below', {'limit': 0.15})
+    claim = Claim('t', 'sec. III.D', 'bound', 'c', 'max_error_below', {'limit': 0.15})
     rows = judge({'a': _run('a'), 'b': _run('b', max_id=(0.1, 0.1))},
                  {'a': [claim, claim], 'b': [claim]})
     assert [(r['name'], r['verdict']) for r in rows] == [('a', 'not reproduced'),
                                                          ('b', 'reproduced')]
     assert rows[0]['reasons'] == ['an error >= 0.15']
+
+
+@pytest.mark.parametrize('measured,x,ok', [(0.000367, 0.01, True), (0.01, 0.01, True),
+                                           (0.0316, 0.01, True), (0.0317, 0.01, False),
+                                           (20.4, 3.0, False), (0.0336, 3.0, True)])
+def test_about_x_is_at_most_x_or_within_half_a_decade_above(measured, x, ok):
+    """One rule: the identifier's 0.000367 % is "about 0.01 % or less"; the rows' 0.0336 %
+    is about 2-3 % (smaller errors than the thesis's hold); a 20.4 % peak is not about 3 %."""
+    assert about(measured, x) is ok
+
+
+def test_every_claim_names_one_of_the_rules_and_about_claims_use_the_about_rule():
+    from ebf_identifier.studies.reproduce.claims import RULES
+    from ebf_identifier.studies.reproduce.runner import claims_table
+    for name, claims in claims_table().items():
+        for c in claims:
+            assert c.rule in RULES, (name, c.rule)
+            if re.search(r'(about|of the order of) [0-9.e-]+ ?%', c.thesis):
+                assert c.rule == 'about', (name, c.thesis)

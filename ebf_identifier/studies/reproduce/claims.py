@@ -19,7 +19,7 @@ from ebf_identifier.core.errors import UserError
 from ebf_identifier.studies.reproduce.measures import MEASURES
 from ebf_identifier.studies.reproduce.measures import Outcome
 
-__all__ = ['CLAIMS_FILE', 'Claim', 'RUN_ARGUMENTS', 'load_claims', 'load_extras',
+__all__ = ['CLAIMS_FILE', 'Claim', 'RULES', 'RUN_ARGUMENTS', 'load_claims', 'load_extras',
            'load_notes']
 
 #: The claims table, relative to the scenario folder (a subfolder: every ``*.yaml`` directly
@@ -29,7 +29,25 @@ CLAIMS_FILE = pathlib.Path('claims', 'thesis.yaml')
 #: Measure arguments that name other scenarios: one (``compare``) or a list (``series``).
 RUN_ARGUMENTS = ('compare', 'series')
 
-_KEYS = {'thesis', 'where', 'criterion', 'measure', 'args'}
+_KEYS = {'thesis', 'where', 'rule', 'criterion', 'measure', 'args'}
+
+#: The rules a claim is judged by (printed in the document's Criteria, named in every row).
+RULES = {
+    'about': 'an error the thesis gives as "about X", "of the order of X (or less)": holds '
+             'when the measured value is at most X or within half a decade above it '
+             '(<= sqrt(10) X), in the units the thesis states X in (eq. 49 percent, or the '
+             "figure's)",
+    'bound': 'an inequality the thesis states ("< 0.15", "reaches 10 %", "falls by more than '
+             '60 ft/s"): holds when the measured value meets it',
+    'follows': 'an element "follows" its reference: after 5 s it stays within 10 % of the '
+               "reference's range of variation over the run; the verdicts at 0.5x and 2x "
+               'that tolerance are given beside it',
+    'same': 'two quantities the thesis calls "the same", or a difference it calls not '
+            'significant: within half a decade of each other (values: within the stated '
+            'relative margin)',
+    'structure': 'a structural statement (an exact row, a non-unique solution of eq. 44, an '
+                 'ordering): holds when the measured structure is there',
+}
 
 
 @dataclass(frozen=True)
@@ -38,6 +56,7 @@ class Claim:
 
     :param thesis: What the thesis says.
     :param where: Where it says it (section, figures).
+    :param rule: Which of :data:`RULES` decides it.
     :param criterion: The rule, in words.
     :param measure: A name in :data:`~.measures.MEASURES`.
     :param args: The measure's keyword arguments; ``compare`` / ``series`` name scenarios.
@@ -45,6 +64,7 @@ class Claim:
 
     thesis: str
     where: str
+    rule: str
     criterion: str
     measure: str
     args: dict = field(default_factory=dict)
@@ -81,9 +101,11 @@ def _claim(entry, where: str) -> Claim:
     if not isinstance(entry, dict) or set(entry) != _KEYS:
         keys = sorted(entry) if isinstance(entry, dict) else type(entry).__name__
         raise UserError(f'{where}: a claim has the keys {sorted(_KEYS)}, got {keys}')
-    for key in ('thesis', 'where', 'criterion', 'measure'):
+    for key in ('thesis', 'where', 'rule', 'criterion', 'measure'):
         if not isinstance(entry[key], str) or not entry[key].strip():
             raise UserError(f'{where}: {key} must be a non-empty string, got {entry[key]!r}')
+    if entry['rule'] not in RULES:
+        raise UserError(f'{where}: unknown rule {entry["rule"]!r} (known: {", ".join(RULES)})')
     name, args = entry['measure'], entry['args']
     if name not in MEASURES:
         raise UserError(f'{where}: unknown measure {name!r} (known: {", ".join(MEASURES)})')
@@ -98,7 +120,8 @@ def _claim(entry, where: str) -> Claim:
         if not (isinstance(value, str) or isinstance(value, list)
                 and all(isinstance(v, str) for v in value)):
             raise UserError(f'{where}: {key} of {name} must name scenarios, got {value!r}')
-    return Claim(thesis=entry['thesis'], where=entry['where'], criterion=entry['criterion'],
+    return Claim(thesis=entry['thesis'], where=entry['where'], rule=entry['rule'],
+                 criterion=entry['criterion'],
                  measure=name, args=dict(args))
 
 

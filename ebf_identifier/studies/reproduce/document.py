@@ -10,8 +10,16 @@ import os
 import pathlib
 import shutil
 
+import re
+
 from ebf_identifier.offline.report import captions
 from ebf_identifier.studies.reproduce.claims import CLAIMS_FILE
+from ebf_identifier.studies.reproduce.claims import RULES
+from ebf_identifier.studies.reproduce.convergence import CONVERGENCE_FILE
+from ebf_identifier.studies.reproduce.convergence import deviations
+from ebf_identifier.studies.reproduce.convergence import numbers
+from ebf_identifier.studies.reproduce.convergence import WITHIN
+from ebf_identifier.studies.reproduce.convergence import worst
 from ebf_identifier.studies.reproduce.measures import AFTER_STARTUP
 from ebf_identifier.studies.reproduce.measures import DIVERGED
 from ebf_identifier.studies.reproduce.measures import FOLLOW_AFTER
@@ -110,6 +118,8 @@ def write_doc(rows: list, doc: pathlib.Path, meta: dict) -> pathlib.Path:
          '- *rms ratio*: rms error of the linear model / rms error of the identifier '
          '(`metrics.error_summary`).',
          '- *of the order of X*: within half a decade of X (a factor sqrt(10) = 3.16).',
+         '- the rules: every claim is decided by one of these, named in its row as '
+         '[rule: ...]:'] + [f'  - *{name}*: {text}.' for name, text in RULES.items()] + [
          f'- *after start-up*: t >= {AFTER_STARTUP:g} s. Every rms error, rms ratio and '
          'comparison of errors between runs is taken over this one window.',
          '- *extra*: a scenario the thesis did not run; it is shown with no claim and no '
@@ -128,7 +138,7 @@ def write_doc(rows: list, doc: pathlib.Path, meta: dict) -> pathlib.Path:
     for r in rows:
         thesis = '<br>'.join(f'({k}) {_cell(c.quote)}' for k, (c, _) in
                              enumerate(r['outcomes'], 1)) or '-'
-        crit = '<br>'.join(f'({k}) {_cell(c.criterion)}' for k, (c, _) in
+        crit = '<br>'.join(f'({k}) {_cell(c.criterion)} [rule: {c.rule}]' for k, (c, _) in
                            enumerate(r['outcomes'], 1)) or '-'
         meas = '<br>'.join(f'({k}) {_cell(o.measured)} '
                            f'[{"holds" if o.ok else "fails" if o.ok is False else "n/a"}]'
@@ -146,11 +156,22 @@ def write_doc(rows: list, doc: pathlib.Path, meta: dict) -> pathlib.Path:
     for title, items in (('Dependence on unpublished choices', meta.get('notes') or []),):
         if items:
             L += ['', f'## {title}', ''] + [f'- {_cell(t)}' for t in items]
+    L += convergence_section(rows, meta)
     changes = meta.get('changes') or []
+    previous = meta.get('previous')
+    L += ['', '## Changes', '',
+          f'Verdicts before: {previous["counts"] if previous else "no previous document"}; '
+          f'now: {counts["reproduced"]} reproduced, {counts["partly"]} partly, '
+          f'{counts["not reproduced"]} not reproduced (joint).', '',
+          'Every number of the results table and of the experiments\' tables that moved '
+          f'against the previous document (the tables by more than {100 * WITHIN:g} %), '
+          'before and now; why, per experiment, below it.', '',
+          '| experiment | number | before | now |', '|---|---|---|---|']
+    L += moved_numbers(rows, previous)
     if changes:
         now = {r['name']: r['verdict'] for r in rows}
-        L += ['', '## Changes', '',
-              'Every verdict that changed against the previous document, and why (the '
+        L += ['',
+              'Every verdict or number that changed against the previous document, and why (the '
               f'`changes` of `config/{CLAIMS_FILE.as_posix()}`; "measured now" is this run\'s '
               'joint verdict).', '']
         for c in changes:
@@ -193,3 +214,153 @@ def write_doc(rows: list, doc: pathlib.Path, meta: dict) -> pathlib.Path:
     finally:
         tmp.unlink(missing_ok=True)
     return doc
+
+
+# ---------------------------------------------------------------------------- the previous doc
+def _float(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def previous_document(text: str) -> dict | None:
+    """What a previous reproduction document reported: per experiment its joint verdict,
+    its claims' measured texts and its tables' numbers; and the verdict counts."""
+    if not text:
+        return None
+    out, name = {}, None
+    for line in text.splitlines():
+        if line.startswith('| ['):
+            cells = [c.strip() for c in re.split(r'(?<!\\)\|', line)[1:-1]]
+            exp = re.match(r'\[([^\]]+)\]', cells[0]).group(1)
+            measured = [re.sub(r'^\(\d+\) ', '', m) for m in cells[3].split('<br>')]
+            verdict = re.sub(r'^\*+([^*:]+)\*+.*$', r'\1', cells[4]).strip()
+            out.setdefault(exp, {'table': {}})
+            out[exp].update(measured=measured, verdict=verdict)
+        elif line.startswith('### '):
+            name = line[4:].strip()
+            out.setdefault(name, {'table': {}, 'measured': [], 'verdict': ''})
+        elif name and line.startswith('| ') and not line.startswith(('| state', '| element')):
+            cells = [c.strip() for c in line.strip('|').split('|')]
+            if len(cells) == 6:
+                row = cells[0].split(' (')[0]
+                cols = (['max_id', 'rms_id', 'max_linear', 'rms_linear', 'ratio_rms']
+                        if ' (' in cells[0] else
+                        ['initial', 'final', 'reference_final', 'mean', 'reference_mean'])
+                for col, v in zip(cols, cells[1:]):
+                    f = _float(v)
+                    if f is not None:
+                        out[name]['table'][f'{row} {col}'] = f
+    counts = {v: sum(e.get('verdict') == v for e in out.values())
+              for v in ('reproduced', 'partly', 'not reproduced')}
+    return {'experiments': out,
+            'counts': f'{counts["reproduced"]} reproduced, {counts["partly"]} partly, '
+                      f'{counts["not reproduced"]} not reproduced (joint)'}
+
+
+def _table_numbers(run) -> dict:
+    out = {}
+    for e in run.summary['errors']:
+        for col in ('max_id', 'rms_id', 'max_linear', 'rms_linear', 'ratio_rms'):
+            out[f'{e["state"]} {col}'] = e[col]
+    for c in run.summary['coefficients']:
+        for col in ('initial', 'final', 'reference_final', 'mean', 'reference_mean'):
+            out[f'{c["element"]} {col}'] = c[col]
+    return out
+
+
+def moved_numbers(rows: list, previous: dict | None) -> list[str]:
+    """Table rows: each claim whose measured text changed, each table number that moved by
+    more than :data:`WITHIN` (relative), before and now."""
+    if not previous:
+        return ['| - | - | no previous document | - |']
+    lines = []
+    old = previous['experiments']
+    for r in rows:
+        before = old.get(r['name'])
+        if before is None:
+            lines.append(f'| {r["name"]} | (new experiment) | - | - |')
+            continue
+        for k, (_, o) in enumerate(r['outcomes'], 1):
+            was = before['measured'][k - 1] if k <= len(before['measured']) else '-'
+            now = f'{o.measured} [{"holds" if o.ok else "fails" if o.ok is False else "n/a"}]'
+            if _cell(now) != was:
+                lines.append(f'| {r["name"]} | claim ({k}) | {was} | {_cell(now)} |')
+        table = _table_numbers(r['run'])
+        for key, was in before['table'].items():
+            now = table.get(key)
+            if now is None or not isinstance(now, (int, float)):
+                continue
+            scale = max(abs(was), abs(now))
+            if scale > 0 and abs(now - was) > WITHIN * scale and _g(now) != _g(was):
+                lines.append(f'| {r["name"]} | {key} | {_g(was)} | {_g(now)} |')
+    return lines or ['| - | - | nothing moved | - |']
+
+
+# ---------------------------------------------------------------------------- convergence
+def convergence_section(rows: list, meta: dict) -> list[str]:
+    """The convergence table: the study's sweep (:data:`CONVERGENCE_FILE`) and this run's
+    numbers against the converged ones."""
+    study = meta.get('convergence')
+    L = ['', '## Convergence', '',
+         f'The study `tools/convergence_study.py` (its results: `config/'
+         f'{CONVERGENCE_FILE.as_posix()}`) solved every scenario\'s joint system with scipy '
+         '`solve_ivp(method=\'Radau\', rtol=1e-10)`, one solve per sample interval with the '
+         'gains held over it as the joint integration holds them, the identifier error e as '
+         'a state of its own (absolute tolerance 1e-15). Every number this document reports '
+         '(the values behind each claim and the experiments\' tables) is compared with the '
+         f'converged one: relative deviation, numbers at or below 1e-12 in their unit (the '
+         'exact attitude row\'s rounding) left out. A number must be within '
+         f'{100 * WITHIN:g} % of its converged value.', '']
+    if not study:
+        return L + ['- no convergence study found: nothing compared.', '',
+                    '| experiment | integrator | worst deviation from Radau, by HPCG '
+                    'tolerance (the study) | this run: worst deviation | the number |',
+                    '|---|---|---|---|---|']
+    made = study['made']
+    check = made.get('radau_check') or {}
+    L += [f'- the study: {made["date"]}, commit {made["commit"]}, '
+          f'{made["runtime_s"]:.0f} s; HPCG tolerances {", ".join(f"{t:g}" for t in made["tolerances"])}.',
+          f'- Radau itself: at rtol {check.get("rtol", float("nan")):g} '
+          f'{check.get("scenario", "-")} differs from rtol 1e-10 by at most '
+          f'{100 * check.get("relative", float("nan")):.2g} % ({check.get("worst", "-")}).',
+          '- the tolerance: `identifier.integrator_tolerance` is 1e-6 by default and in the '
+          'transition scenarios: the largest of the sweep at which every number of every '
+          f'HPCG scenario is within {100 * WITHIN:g} % of Radau\'s.', '',
+          '| experiment | integrator | worst deviation from Radau, by HPCG tolerance (the '
+          'study) | this run: worst deviation | the number |', '|---|---|---|---|---|']
+    scale_one = meta.get('duration_scale', 1.0) == 1.0
+    for r in rows:
+        name = r['name']
+        sw = study['sweep'].get(name)
+        conv = study['converged'].get(name)
+        if sw is None or conv is None:
+            L.append(f'| {name} | - | not in the study | - | - |')
+            continue
+        devs = sw['deviation']
+        if sw['integrator'] == 'hpcg':
+            by_tol = '; '.join(f'{t}: {100 * d["relative"]:.2g} %' for t, d in devs.items())
+        else:
+            d = next(iter(devs.values()))
+            by_tol = f'fixed step: {100 * d["relative"]:.2g} %'
+        if scale_one:
+            key, dev = worst(deviations(numbers(r), conv))
+            flag = '' if dev <= WITHIN else ' **(above 1 %)**'
+            now = f'{100 * dev:.2g} %{flag}'
+        else:
+            key, now = '-', 'not compared (durations scaled)'
+        L.append(f'| {name} | {sw["integrator"]} | {by_tol} | {now} | {key} |')
+    pair = {r['name']: r for r in rows}
+    a, b = pair.get('ebf_transition_row1_two'), pair.get('ebf_transition_rows')
+    if a and b:
+        from ebf_identifier.studies.reproduce.measures import rms_after
+        va = rms_after(a['run'], a['run'].state_index('V'))
+        vb = rms_after(b['run'], b['run'].state_index('V'))
+        rel = abs(va - vb) / max(abs(va), abs(vb))
+        L += ['', f'The symmetric pair: `ebf_transition_row1_two` and `ebf_transition_rows` '
+              'vary the same row-1 elements (g11, h12) with diagonal C and P, so their V '
+              f'errors are the same function of time: rms V error (t >= 5 s) {_g(va)} and '
+              f'{_g(vb)} ft/s, relative difference {rel:.2g} (`tests/unit/'
+              'test_reproduce_convergence.py` checks it to the tolerance).']
+    return L

@@ -26,6 +26,7 @@ Shared definitions (also in the document):
 """
 
 from dataclasses import dataclass
+from dataclasses import field
 import math
 import pathlib
 from typing import Callable
@@ -36,14 +37,15 @@ from ebf_identifier.core.config import element_index
 from ebf_identifier.core.metrics import reference_coefficients
 from ebf_identifier.offline.report import reference_subsample
 
-__all__ = ['AFTER_STARTUP', 'DIVERGED', 'FOLLOW_AFTER', 'FOLLOW_TOLERANCE', 'HALF_DECADE', 'MEASURES',
-           'Outcome', 'Run', 'divergence_time', 'number', 'peak_error', 'rms_after',
-           'typical_percent']
+__all__ = ['AFTER_STARTUP', 'DIVERGED', 'FOLLOW_AFTER', 'FOLLOW_SENSITIVITY', 'FOLLOW_TOLERANCE',
+           'HALF_DECADE', 'MEASURES', 'Outcome', 'Run', 'about', 'divergence_time', 'number',
+           'peak_error', 'rms_after', 'typical_percent']
 
 HALF_DECADE = math.sqrt(10.0)
 AFTER_STARTUP = 5.0         # s: the window "after start-up" of every error comparison
 FOLLOW_AFTER = AFTER_STARTUP
 FOLLOW_TOLERANCE = 0.1      # of the reference's range
+FOLLOW_SENSITIVITY = (0.5, 2.0)   # the "follows" verdicts also given at these x the tolerance
 DIVERGED = 1000.0           # identifier error / the linear model's largest error
 
 
@@ -78,11 +80,22 @@ class Run:
 
 @dataclass
 class Outcome:
-    """A claim judged on the numbers: ``ok`` True / False, or None when it cannot be."""
+    """A claim judged on the numbers: ``ok`` True / False, or None when it cannot be.
+
+    :ivar values: the numbers behind ``measured``, unrounded, by name (the convergence study
+        compares them with the converged run's).
+    """
 
     measured: str
     ok: bool | None
     reason: str = ''
+    values: dict = field(default_factory=dict)
+
+
+def about(measured: float, x: float) -> bool:
+    """The one rule of "about X" for an error: at most X, or within half a decade above it
+    (``measured <= sqrt(10) X``), in the units the thesis states X in."""
+    return bool(measured <= HALF_DECADE * x)
 
 
 def number(v, spec: str = '.3g') -> str:
@@ -172,7 +185,8 @@ def max_error_below(run: Run, limit: float) -> Outcome:
     """Every state's largest identifier error is below ``limit`` (the state's unit)."""
     parts = [f'max|e_{r["state"]}| = {_g(r["max_id"])}' for r in run.summary['errors']]
     ok = all(r['max_id'] < limit for r in run.summary['errors'])
-    return Outcome(', '.join(parts), ok, '' if ok else f'an error >= {limit:g}')
+    return Outcome(', '.join(parts), ok, '' if ok else f'an error >= {limit:g}',
+                   {f'max_e_{r["state"]}': r['max_id'] for r in run.summary['errors']})
 
 
 def peak_percent_below(run: Run, limit: float) -> Outcome:
@@ -183,13 +197,14 @@ def peak_percent_below(run: Run, limit: float) -> Outcome:
     ok = all(p < limit for p in peaks)
     return Outcome(', '.join(f'peak e_{s} = {_g(p)} % of max|x_{s}|'
                              for s, p in zip(names, peaks)), bool(ok),
-                   '' if ok else f'a peak error >= {limit:g} %')
+                   '' if ok else f'a peak error >= {limit:g} %',
+                   {f'peak_{s}': p for s, p in zip(names, peaks)})
 
 
 def percent_peak_then_small(run: Run, state: str, within: float, about: float,
                             after_below: float) -> Outcome:
-    """|eq. 49| of ``state`` peaks by ``within`` s, of the order of ``about`` %, then stays
-    below ``after_below`` %."""
+    """|eq. 49| of ``state`` peaks by ``within`` s, about ``about`` % (:func:`about`), then
+    stays below ``after_below`` %."""
     i = run.state_index(state)
     t = run.data['t']
     p = np.abs(run.data['percent_error'][:, i])
@@ -199,14 +214,50 @@ def percent_peak_then_small(run: Run, state: str, within: float, about: float,
     late = p[t > within]
     after = float(np.nanmax(late)) if late.size and not np.isnan(late).all() else float('nan')
     peak_ok = t[k] <= within
-    size_ok = about / HALF_DECADE <= p[k] <= about * HALF_DECADE
+    size_ok = _about(float(p[k]), about)
     after_ok = after < after_below
     fails = [w for w, good in ((f'peak not within {within:g} s', peak_ok),
                                (f'peak {_g(p[k])} % not about {about:g} %', size_ok),
                                (f'{_g(after)} % after {within:g} s, not < {after_below:g} %',
                                 after_ok)) if not good]
     return Outcome(f'peak |xi_{state}| = {_g(p[k])} % at t = {t[k]:.2f} s; max after '
-                   f'{within:g} s {_g(after)} %', not fails, '; '.join(fails))
+                   f'{within:g} s {_g(after)} %', not fails, '; '.join(fails),
+                   {'peak': float(p[k]), 't_peak': float(t[k]), 'max_after': after})
+
+
+def typical_about(run: Run, state: str, linear: float, identifier: float,
+                  factor: float) -> Outcome:
+    """Typical |eq. 49| of ``state``: the linear model's about ``linear`` %, the identifier's
+    about ``identifier`` %, and their ratio identifier / linear about ``factor`` (each by
+    :func:`about`: the thesis's "on the order of X or less")."""
+    i = run.state_index(state)
+    lin, ident = typical_percent(run, i, 'percent_error_linear'), typical_percent(run, i)
+    ratio = ident / lin if lin > 0 else float('nan')
+    checks = ((f'linear {_g(lin)} % not about {linear:g} %', _about(lin, linear)),
+              (f'identifier {_g(ident)} % not about {identifier:g} %', _about(ident, identifier)),
+              (f'ratio {_g(ratio)} not about {factor:g}', _about(ratio, factor)))
+    fails = [w for w, good in checks if not good]
+    out = Outcome(f'{state}: typical |xi| linear {_g(lin)} %, identifier {_g(ident)} %, '
+                  f'identifier / linear {_g(ratio)} (rms ratio linear / identifier, t >= '
+                  f'{AFTER_STARTUP:g} s: {_g(_ratio_after(run, state))})', not fails,
+                  '; '.join(fails), {'typical_linear': lin, 'typical_identifier': ident,
+                                     'ratio': ratio, 'rms_ratio': _ratio_after(run, state)})
+    return _with_divergence(run, out)
+
+
+def ratio_about(run: Run, state: str, factor: float) -> Outcome:
+    """Typical |eq. 49| of ``state``, identifier / linear model, about ``factor``."""
+    i = run.state_index(state)
+    lin, ident = typical_percent(run, i, 'percent_error_linear'), typical_percent(run, i)
+    ratio = ident / lin if lin > 0 else float('nan')
+    ok = _about(ratio, factor)
+    out = Outcome(f'{state}: typical |xi| identifier {_g(ident)} % / linear {_g(lin)} % = '
+                  f'{_g(ratio)} (rms ratio linear / identifier, t >= {AFTER_STARTUP:g} s: '
+                  f'{_g(_ratio_after(run, state))})', ok,
+                  '' if ok else f'{state} ratio {_g(ratio)} not about {factor:g}',
+                  {'typical_linear': lin, 'typical_identifier': ident, 'ratio': ratio,
+                   'rms_ratio': _ratio_after(run, state)})
+    return _with_divergence(run, out)
 
 
 def ratio_at_least(run: Run, state: str, limit: float) -> Outcome:
@@ -218,7 +269,8 @@ def ratio_at_least(run: Run, state: str, limit: float) -> Outcome:
             f'typical |xi| linear {_g(typical_percent(run, i, "percent_error_linear"))} %, '
             f'identifier {_g(typical_percent(run, i))} %')
     return _with_divergence(run, Outcome(text, ok, '' if ok else
-                                         f'{state} ratio {_g(ratio)} < {limit:g}'))
+                                         f'{state} ratio {_g(ratio)} < {limit:g}',
+                                         {'rms_ratio': ratio}))
 
 
 def ratios_at_least(run: Run, states: list, limit: float) -> Outcome:
@@ -228,20 +280,23 @@ def ratios_at_least(run: Run, states: list, limit: float) -> Outcome:
     out = Outcome(', '.join(f'{s}: rms ratio linear / identifier {_g(r)}'
                             for s, r in ratios.items()) + f' (t >= {AFTER_STARTUP:g} s)',
                   bool(ok),
-                  '' if ok else f'a ratio < {limit:g}')
+                  '' if ok else f'a ratio < {limit:g}',
+                  {f'rms_ratio_{s}': r for s, r in ratios.items()})
     return _with_divergence(run, out)
 
 
 def ratio_below(run: Run, state: str, limit: float) -> Outcome:
-    """The rms error ratio linear / identifier of ``state`` is below ``limit``."""
+    """The rms error ratio linear / identifier of ``state`` is below ``limit``, and the
+    typical |eq. 49| of both below ``typical_below`` % when given."""
     ratio = _ratio_after(run, state)
     i = run.state_index(state)
+    lin, ident = typical_percent(run, i, 'percent_error_linear'), typical_percent(run, i)
     ok = bool(ratio < limit)
     return Outcome(f'{state}: rms ratio (t >= {AFTER_STARTUP:g} s) = {_g(ratio)}; typical '
-                   f'|xi| linear {_g(typical_percent(run, i, "percent_error_linear"))} %, '
-                   f'identifier {_g(typical_percent(run, i))} %', ok,
+                   f'|xi| linear {_g(lin)} %, identifier {_g(ident)} %', ok,
                    '' if ok else f'the identifier reduces the {state} error '
-                                 f'{_g(ratio)} times')
+                                 f'{_g(ratio)} times',
+                   {'rms_ratio': ratio, 'typical_linear': lin, 'typical_identifier': ident})
 
 
 def negligible_error(run: Run, state: str, factor: float) -> Outcome:
@@ -250,40 +305,42 @@ def negligible_error(run: Run, state: str, factor: float) -> Outcome:
     ok = bool(r['max_id'] <= factor * r['max_linear'])
     return Outcome(f'{state}: max|e| identifier {_g(r["max_id"])} {r["unit"]}, linear '
                    f'{_g(r["max_linear"])} {r["unit"]}', ok,
-                   '' if ok else f'{state} identifier error not negligible')
+                   '' if ok else f'{state} identifier error not negligible',
+                   {'max_linear': r['max_linear']})
 
 
 def percent_peak_and_typical(run: Run, state: str, peak_at_least: float,
-                             typical: list) -> Outcome:
-    """max |eq. 49| of ``state`` >= ``peak_at_least`` %, its typical value within half a
-    decade of the range ``typical`` = [lo, hi] %."""
+                             typical: float) -> Outcome:
+    """max |eq. 49| of ``state`` >= ``peak_at_least`` %, its typical value about ``typical``
+    % (:func:`about`)."""
     i = run.state_index(state)
     p = np.abs(run.data['percent_error'][:, i])
     peak = float(np.nanmax(p)) if np.isfinite(p[~np.isnan(p)]).all() else float('nan')
     typ = typical_percent(run, i)
-    lo, hi = typical[0] / HALF_DECADE, typical[1] * HALF_DECADE
     fails = [w for w, good in (
         (f'max |xi_{state}| {_g(peak)} % < {peak_at_least:g} %', peak >= peak_at_least),
-        (f'typical {_g(typ)} % not about {typical[0]:g}-{typical[1]:g} %', lo <= typ <= hi))
+        (f'typical {_g(typ)} % not about {typical:g} %', _about(typ, typical)))
         if not good]
     out = Outcome(f'max |xi_{state}| = {_g(peak)} %, typical |xi_{state}| = {_g(typ)} %',
-                  not fails, '; '.join(fails))
+                  not fails, '; '.join(fails), {'typical': typ})
     return _with_divergence(run, out)
 
 
 def transition_v(run: Run, drop: float, order: float) -> Outcome:
-    """V falls by more than ``drop`` ft/s and its peak error is of the order of ``order`` %
-    or less (at most ``order`` x sqrt(10))."""
+    """V falls by more than ``drop`` ft/s and its typical |eq. 49| is about ``order`` % or
+    less (:func:`about`); the peak normalised error is given beside it."""
     i = run.state_index('V')
     fell = float(np.max(run.plant.x_ref[i] - run.data['x_abs'][:, i]))
     p = peak_error(run, i)
-    limit = order * HALF_DECADE
-    ok = bool(fell > drop and p <= limit)
+    typ = typical_percent(run, i)
+    ok = bool(fell > drop and _about(typ, order))
     fails = [w for w, good in ((f'V fell only {fell:.1f} ft/s', fell > drop),
-                               (f'peak V error {_g(p)} % > {limit:.3f} %', p <= limit))
+                               (f'typical V error {_g(typ)} % not about {order:g} %',
+                                _about(typ, order)))
              if not good]
-    out = Outcome(f'V fell by {fell:.1f} ft/s; peak V error {_g(p)} % of max|x_V|', ok,
-                  '; '.join(fails))
+    out = Outcome(f'V fell by {fell:.1f} ft/s; typical |xi_V| {_g(typ)} % (peak V error '
+                  f'{_g(p)} % of max|x_V|)', ok, '; '.join(fails),
+                  {'fell': fell, 'typical': typ, 'peak': p})
     t_div = divergence_time(run)
     pre = '' if t_div is None else f'peak V error {_g(peak_error(run, i, _window(run, t_div)))} %'
     return _with_divergence(run, out, pre)
@@ -313,20 +370,22 @@ def decreasing_error(run: Run, series: list, labels: list, state: str,
     reason = '' if ok else ('a run diverged' if not finite else
                             'not decreasing with fewer elements' if not order else
                             f'differences larger than a factor {factor:g}')
-    return Outcome(text, ok, reason)
+    return Outcome(text, ok, reason, {f'rms_{lab}': v for lab, v in zip(labels, rms)})
 
 
 # ---------------------------------------------------------------------------- coefficients
 def follows(run: Run, element: str, reference: str) -> Outcome:
     """``element`` follows its reference (named ``reference`` in the text) after
-    :data:`FOLLOW_AFTER` s, within :data:`FOLLOW_TOLERANCE` of the reference's range."""
+    :data:`FOLLOW_AFTER` s, within :data:`FOLLOW_TOLERANCE` of the reference's range; the
+    verdicts at the tolerances :data:`FOLLOW_SENSITIVITY` x it are in ``values``."""
     sub = reference_subsample(len(run.data['t']))
     ts = run.data['t'][sub]
     ref = reference_coefficients(run.plant, run.data['x_abs'][sub], run.data['u_abs'][sub],
                                  [element])[:, 0]
     which, r, c = element_index(element, run.plant.n, run.plant.m)
     est = (run.data['G'] if which == 'G' else run.data['H'])[sub, r, c]
-    tol = FOLLOW_TOLERANCE * float(ref.max() - ref.min())
+    span = float(ref.max() - ref.min())
+    tol = FOLLOW_TOLERANCE * span
     dev = np.abs(est - ref)
     late = ts >= FOLLOW_AFTER
     if not late.any():
@@ -342,13 +401,18 @@ def follows(run: Run, element: str, reference: str) -> Outcome:
         settle = f'{ts[outside[-1] + 1]:.1f} s'
     ok = bool(worst <= tol)
     scale = float(np.mean(np.abs(ref[late])))
-    rel_range = 100.0 * worst / (tol / FOLLOW_TOLERANCE) if tol > 0 else float('nan')
+    rel_range = 100.0 * worst / span if span > 0 else float('nan')
     rel_value = 100.0 * worst / scale if scale > 0 else float('nan')
+    values = {'worst': worst, 'of_variation': rel_range / 100.0, 'of_value': rel_value / 100.0}
+    for f in FOLLOW_SENSITIVITY:
+        values[f'ok_at_{f:g}x'] = bool(worst <= f * tol)
+    sens = ', '.join(f'{"holds" if values[f"ok_at_{f:g}x"] else "fails"} at {f:g}x'
+                     for f in FOLLOW_SENSITIVITY)
     out = Outcome(f'{element}: max|{element} - {reference}| after {FOLLOW_AFTER:g} s = '
                   f'{_g(worst)} = {_g(rel_range, ".2g")} % of its variation, '
-                  f'{_g(rel_value, ".2g")} % of |{reference}| (tolerance {_g(tol)}), within '
-                  f'it from t = {settle}', ok,
-                  '' if ok else f'{element} deviates by {_g(worst)} > {_g(tol)}')
+                  f'{_g(rel_value, ".2g")} % of |{reference}| (tolerance {_g(tol)}; {sens}), '
+                  f'within it from t = {settle}', ok,
+                  '' if ok else f'{element} deviates by {_g(worst)} > {_g(tol)}', values)
     return _with_divergence(run, out)
 
 
@@ -366,7 +430,8 @@ def stiffness_input(run: Run, within: float, residual: float) -> Outcome:
                                ('eq. 44 residual not small', eq44)) if not good]
     return Outcome(f'final g21 = {g21:.4f} vs a21 = {a21:.4f}, h21 = {h21:.4f} vs b21 = '
                    f'{b21:.4f}; eq. 44: (g21 - a21) x1 = {_g(term)}, residual {_g(resid)}',
-                   not fails, '; '.join(fails))
+                   not fails, '; '.join(fails),
+                   {'g21': g21, 'h21': h21, 'a21': a21, 'b21': b21, 'term': float(term)})
 
 
 def same_equilibrium(run: Run, compare: Run, within: float) -> Outcome:
@@ -377,7 +442,8 @@ def same_equilibrium(run: Run, compare: Run, within: float) -> Outcome:
     ok = all(r <= within for r in rel)
     return Outcome(f'final g21 step {a[0]:.4f} / ramp {b[0]:.4f}, h21 step {a[1]:.4f} / ramp '
                    f'{b[1]:.4f} (differ {_g(100 * max(rel), ".2g")} %)', ok,
-                   '' if ok else f'step and ramp equilibria differ by > {100 * within:g} %')
+                   '' if ok else f'step and ramp equilibria differ by > {100 * within:g} %',
+                   {'g21_step': a[0], 'g21_ramp': b[0], 'h21_step': a[1], 'h21_ramp': b[1]})
 
 
 def _final_differences(run: Run, compare: Run) -> dict:
@@ -393,7 +459,7 @@ def some_final_differs(run: Run, compare: Run, above: float) -> Outcome:
     out = Outcome('final values differ from the Table 1 start by ' + ', '.join(
         f'{k} {_g(100 * v, ".2g")} %' for k, v in rels.items()), bool(ok),
         '' if ok else 'a run diverged' if not finite
-        else f'all final values within {100 * above:g} %')
+        else f'all final values within {100 * above:g} %', {f'differ_{k}': v for k, v in rels.items()})
     return _with_divergence(run, out)
 
 
@@ -408,19 +474,23 @@ def same_finals_exactly(run: Run, compare: Run, elements: list, within: float) -
 
 
 def mixed_errors(run: Run, compare: Run) -> Outcome:
-    """rms identifier errors over ``compare``'s: V lower, gamma within a factor 2, q higher."""
+    """rms identifier errors over ``compare``'s: V lower, gamma the same (within half a
+    decade), q higher."""
     q = {s: rms_after(run, run.state_index(s)) / rms_after(compare, compare.state_index(s))
          for s in ('V', 'gamma', 'q')}
-    ok = bool(q['V'] < 1.0 and 0.5 <= q['gamma'] <= 2.0 and q['q'] > 1.0)
+    ok = bool(q['V'] < 1.0 and 1.0 / HALF_DECADE <= q['gamma'] <= HALF_DECADE and q['q'] > 1.0)
     return Outcome(f'rms identifier error (t >= {AFTER_STARTUP:g} s), zero start / Table 1 '
                    'start: ' + ', '.join(
         f'{s} {_g(v)}' for s, v in q.items()), ok,
-        '' if ok else 'not V lower, gamma same (factor 2), q higher')
+        '' if ok else 'not V lower, gamma the same (half a decade), q higher',
+        {f'ratio_{s}': v for s, v in q.items()})
 
+
+_about = about
 
 #: The measures by the name the claims table uses.
 MEASURES: dict[str, Callable[..., Outcome]] = {f.__name__: f for f in (
-    max_error_below, peak_percent_below, percent_peak_then_small, ratio_at_least, ratios_at_least, ratio_below,
-    negligible_error, percent_peak_and_typical, transition_v, decreasing_error, follows,
-    stiffness_input, same_equilibrium, some_final_differs, same_finals_exactly,
-    mixed_errors)}
+    max_error_below, peak_percent_below, percent_peak_then_small, typical_about, ratio_about,
+    ratio_at_least, ratios_at_least, ratio_below, negligible_error, percent_peak_and_typical,
+    transition_v, decreasing_error, follows, stiffness_input, same_equilibrium,
+    some_final_differs, same_finals_exactly, mixed_errors)}

@@ -39,6 +39,10 @@ from ebf_identifier.studies.reproduce.claims import CLAIMS_FILE
 from ebf_identifier.studies.reproduce.claims import load_claims
 from ebf_identifier.studies.reproduce.claims import load_extras
 from ebf_identifier.studies.reproduce.claims import load_notes
+from ebf_identifier.studies.reproduce.convergence import CONVERGENCE_FILE
+from ebf_identifier.studies.reproduce.convergence import joint_radau
+from ebf_identifier.studies.reproduce.convergence import load_convergence
+from ebf_identifier.studies.reproduce.document import previous_document
 from ebf_identifier.studies.reproduce.document import write_doc
 from ebf_identifier.studies.reproduce.measures import Run
 from ebf_identifier.io.results import from_history
@@ -50,8 +54,10 @@ __all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'run_offli
 #: The verdict of an extra experiment (no thesis claim).
 EXTRA = 'extra (no thesis claim)'
 
-#: The two ways of computing a scenario: name -> function(scenario) -> History.
-MODES = {'joint': run_joint, 'sampled': run_sampled}
+#: The ways of computing a scenario: name -> function(scenario) -> History (the document's
+#: two columns, and the converged references of the convergence study).
+MODES = {'joint': run_joint, 'sampled': run_sampled, 'radau': joint_radau,
+         'radau_1e-9': lambda sc: joint_radau(sc, rtol=1e-9)}
 
 
 def claims_table() -> dict:
@@ -226,6 +232,8 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print,
             'commit': commit, 'duration_scale': duration_scale,
             'runtime': time.monotonic() - t0, 'out': os.fspath(base)}
     meta['notes'], meta['changes'] = load_notes(config_dir() / CLAIMS_FILE)
+    meta['convergence'] = load_convergence(config_dir() / CONVERGENCE_FILE)
+    meta['previous'] = previous_document(doc.read_text() if doc.is_file() else '')
     path = write_doc(rows, doc, meta)
     for r in rows:
         echo(f'{r["name"]:40s} {r["verdict"]} (sampled: {r["sampled"]["verdict"]})')
