@@ -28,7 +28,11 @@
       duration: 100.0            # s
       integrator: hamming
     identifier:
-      integrator: hamming
+      # RK4, not the thesis's Hamming: the sensors' 1 ms jitter (below) leaves no sample
+      # interval equal to the one before, so Hamming's history restarted at every sample and
+      # every step was an RK4 start-up step anyway (issue 27; measured on its first 20 s:
+      # 1958 intervals, 0 steps by Hamming's formula, 1957 restarts). The file says what runs.
+      integrator: rk4
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.

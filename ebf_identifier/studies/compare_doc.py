@@ -7,9 +7,11 @@ with the reference coefficients and the local Jacobian) and writes the document:
 for the settings, the metrics, a table and a verdict per scenario, and the tallies.
 
 The verdict of a metric names the method with the lowest value, the runner-up and the
-margin, and gives the reason from :data:`REASONS` (the known mechanism of that method for
-that kind of metric, written beforehand, not derived from the numbers); methods within
-:data:`TIE` of the best tie.
+margin, and a likely reason from :data:`REASONS` (written beforehand, not derived from the
+numbers and not tested by an experiment here: it is labelled so); methods within :data:`TIE`
+of the best tie. The sensitivity sweep (:data:`~ebf_identifier.studies.compare.SWEEP`) gives
+each discrete method's range over its own settings, and the winner when every method has the
+best setting of its sweep.
 """
 
 import json
@@ -128,7 +130,7 @@ def _failures(meta: dict) -> str:
 def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
     """``(winner, sentence)`` for one metric of one scenario ('' when not scored).
 
-    For a coefficient metric the sentence replaces the mechanism by what the numbers show
+    For a coefficient metric the sentence replaces the likely reason by what the numbers show
     when the winner barely follows the variation (std below :data:`FLAT` of the
     reference's), or moved least from G0, H0 (under half the others' median change) and its
     initial values held for the whole run would already beat the runner-up.
@@ -183,7 +185,7 @@ def _verdict(meta: dict, metric: str, traces=None) -> tuple[str, str]:
                         f'values held for the whole run would score {_fmt(held)} {unit}, '
                         f'already better than {m2}.')
     return m1, (f'{label}: **{m1}** ({_fmt(v1)} {unit}; next {m2}, {_fmt(v2)} {unit}); '
-                f'the mechanism: {reason}.')
+                f'a likely reason (not tested here): {reason}.')
 
 
 def _figure(meta: dict, traces, path: pathlib.Path) -> pathlib.Path:
@@ -216,12 +218,118 @@ def _figure(meta: dict, traces, path: pathlib.Path) -> pathlib.Path:
     return figures.save(fig, path, colors=32)
 
 
+def _value(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return '(' + ', '.join(f'{x:.3g}' for x in v) + ') per row'
+    return f'{v:.4g}'
+
+
 def _settings_text(meta: dict) -> str:
     parts = []
     for method in ('rls', 'kalman', 'gradient'):
         s = meta['methods'].get(method, {}).get('settings', {})
-        parts += [f'{k.split(".", 1)[1]} = {v:.4g}' for k, v in s.items()]
+        parts += [f'{k.split(".", 1)[1]} = {_value(v)}' for k, v in s.items()]
     return '; '.join(parts)
+
+
+def _memory_text(meta: dict) -> str:
+    """The memory each discrete method really had, per estimated row (s)."""
+    parts = []
+    for method in ('rls', 'kalman', 'gradient'):
+        mem = meta['methods'].get(method, {}).get('scores', {}).get('memory_rows') or {}
+        if mem:
+            parts.append(f'{method} ' + ', '.join(f'row {int(i) + 1} {_fmt(v)} s'
+                                                  for i, v in mem.items()))
+    return '; '.join(parts)
+
+
+def _census_text(meta: dict) -> str:
+    c = meta['methods'].get('lyapunov', {}).get('scores', {}).get('census')
+    if not c:
+        return ''
+    if c['integrator'] == 'hamming':
+        return (f'the Lyapunov identifier integrated {c["intervals"]} intervals with '
+                f'Hamming\'s method: {c["hamming_steps"]} steps by its formula, the rest RK4 '
+                f'start-up steps; {c["restarts"]} history restarts')
+    return (f'the Lyapunov identifier integrated {c["intervals"]} intervals with '
+            f'{c["integrator"]} ({c["restarts"]} history restarts)')
+
+
+_SWEPT = ('coef_jacobian', 'coef_reference', 'free_1s', 'free_5s')
+
+
+def _sweep_rows(meta: dict) -> list[str]:
+    """Per discrete method and variant of the sweep: its scores (and its main setting's)."""
+    lines = []
+    for method in ('rls', 'kalman', 'gradient'):
+        r = meta['methods'].get(method)
+        if not r:
+            continue
+        variants = [('rule', r['scores'])] + list((r['scores'].get('sweep') or {}).items())
+        for label, sc in variants:
+            mem = sc.get('memory_rows') or {}
+            memory = ', '.join(_fmt(v) for v in mem.values()) or '-'
+            lines.append(f'| {method} | {label} | ' + ' | '.join(
+                _fmt(sc.get(m, float('nan'))) for m in _SWEPT) + f' | {memory} |')
+    return lines
+
+
+def _best_over_sweep(meta: dict, metric: str) -> dict:
+    """Per method its best value of ``metric`` over the rule's setting and the sweep."""
+    out = {}
+    for method, r in meta['methods'].items():
+        vals = [r['scores'].get(metric)] + [v.get(metric) for v in
+                                            (r['scores'].get('sweep') or {}).values()]
+        vals = [v for v in vals if v is not None and not math.isnan(v)]
+        if vals:
+            out[method] = min(vals)
+    return out
+
+
+def _range(meta: dict, method: str, metric: str) -> tuple[float, float]:
+    r = meta['methods'][method]
+    vals = [r['scores'].get(metric)] + [v.get(metric) for v in
+                                        (r['scores'].get('sweep') or {}).values()]
+    vals = [v for v in vals if v is not None and not math.isnan(v)]
+    return (min(vals), max(vals)) if vals else (float('nan'), float('nan'))
+
+
+def _sensitivity_section(metas: list) -> list[str]:
+    """Whether each verdict on the coefficient and free-run metrics survives the sweep."""
+    lines = ['## Sensitivity to each method\'s own settings', '',
+             'Each discrete method was also run with one of its own settings changed from the '
+             'rule\'s (`SWEEP` in `ebf_identifier/studies/compare.py`: RLS with trace(P) <= '
+             '1e4 instead of 1e6, the Kalman filter with the memory 2T (Q_theta / 4), the '
+             'gradient with twice the gain; the Lyapunov identifier keeps the thesis\'s gains). Per scenario and metric: the winner at the rule\'s settings, '
+             'the winner when every method has the best setting of its own sweep, and the '
+             'range (best to worst setting) of each discrete method, in %.', '',
+             '| scenario | metric | winner (rule) | winner (best of each sweep) | rls range '
+             '| kalman range | gradient range |', '|---|---|---|---|---|---|---|']
+    changed = 0
+    for meta in metas:
+        for metric in _SWEPT:
+            scores = {m: r['scores'] for m, r in meta['methods'].items()}
+            rank = _ranking(scores, metric, list(meta['methods']))
+            if not rank:
+                continue
+            best = _best_over_sweep(meta, metric)
+            w_rule = rank[0][1]
+            w_best = min(best, key=best.get)
+            if w_rule != w_best:
+                changed += 1
+            ranges = []
+            for m in ('rls', 'kalman', 'gradient'):
+                if m in meta['methods']:
+                    lo, hi = _range(meta, m, metric)
+                    ranges.append(f'{_fmt(lo)}-{_fmt(hi)}')
+                else:
+                    ranges.append('-')
+            lines.append(f'| {meta["name"]} | {METRICS[metric][0]} | {w_rule} | {w_best} | '
+                         + ' | '.join(ranges) + ' |')
+    lines += ['', f'The winner changes with the settings in {changed} of the scenario-metric '
+              'pairs above: a verdict of the tables below is about the rule\'s settings, '
+              'and holds for the methods only where it does not change here.', '']
+    return lines
 
 
 def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
@@ -254,7 +362,8 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
     for metric in metrics:
         lines.append(f'| {METRICS[metric][0]} | ' + ' | '.join(
             str(tallies[metric][k]) for k in METHODS) + ' |')
-    lines += ['', _noise_section(metas), '', '## Per scenario', '']
+    lines += ['', _noise_section(metas), ''] + _sensitivity_section(metas) + [
+        '## Per scenario', '']
     for meta in metas:
         traces = np.load(out / f'{meta["name"]}.npz')
         fig = _figure(meta, traces, fig_dir / f'compare-{meta["name"]}.png')
@@ -262,7 +371,10 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
                   f'{meta["samples"]} samples at dt = {meta["dt"]} s'
                   f'{", noisy sensors" if meta["noisy"] else ""}); varying: '
                   f'{", ".join(meta["elements"])}. Variation time T = '
-                  f'{meta["variation_time"]:.3g} s; settings: {_settings_text(meta)}.', '',
+                  f'{meta["variation_time"]:.3g} s; settings: {_settings_text(meta)}. '
+                  f'Memory each row really had (1 / median phi^T K after start-up, s): '
+                  f'{_memory_text(meta) or "-"}. Integration: {_census_text(meta) or "-"}.',
+                  '',
                   '| method | ' + ' | '.join(f'{METRICS[m][0]} ({METRICS[m][1]})'
                                             for m in metrics) + ' |',
                   '|' + '---|' * (len(metrics) + 1)]
@@ -276,6 +388,9 @@ def write_comparison(out: pathlib.Path, names: list, doc: pathlib.Path, *,
                 lines.append(f'- {sentence}')
         failed = _failures(meta)
         lines += ([f'- {failed}'] if failed else []) + [
+            '', 'Sensitivity (the rule\'s setting and the sweep; memory per estimated row, s):',
+            '', '| method | setting | ' + ' | '.join(f'{METRICS[m][0]} (%)' for m in _SWEPT)
+            + ' | memory |', '|' + '---|' * (len(_SWEPT) + 3)] + _sweep_rows(meta) + [
             '', f'![{meta["name"]}](figures/{fig.name})', '']
     # the generated document is replaced whole: written complete under a fresh name, then
     # renamed over the old one
@@ -317,10 +432,12 @@ def _noise_section(metas: list) -> str:
         'The noisy variants are the same experiments seen through the sensors of '
         '`config/noisy/` (white noise, bias, quantisation, drops, jitter). Noise enters '
         'the discrete regression twice, in the target x[k+1] and in the regressor x[k] '
-        '(errors in variables), so least squares is biased towards smaller |Phi - I| in '
-        'proportion to the noise-to-signal ratio of x; the Lyapunov law sees the noise in '
-        'e = y - x and in x of P e x^T, which it integrates with its gains. Noise-free -> '
-        'noisy, in %:', '',
+        '(errors in variables): the noise in the regressor biases least squares towards '
+        'zero (attenuation: Phi is multiplied by about s_x^2 / (s_x^2 + s_noise^2), Ljung '
+        '1999, sec. 7.3 on the bias of least squares with noisy regressors), which makes '
+        '|Phi - I| larger, so log(Phi) / dt more negative: G is pulled towards faster decay. '
+        'The Lyapunov law sees the noise in e = y - x and in x of P e x^T, which it '
+        'integrates with its gains. Noise-free -> noisy, in %:', '',
         '| scenario | method | coef. vs. Jacobian | coef. vs. reference | free run 1 s |',
         '|---|---|---|---|---|'] + rows)
 
@@ -352,9 +469,12 @@ def _preamble(duration_scale: float) -> list:
         'reference; T clamped to [1 s, 10 s].', '',
         '- RLS: lambda = 1 - dt / T (memory T); P0 = 1e3 I, trace(P) <= 1e6.',
         '- Kalman: R = the largest `sensors.x_sigma`^2, or (1e-5 rms x)^2 without sensors; '
-        'Q_theta = (1 - lambda)^2 R / phi2 (the random walk whose steady-state gain gives '
-        'the memory T), phi2 the mean square regressor element over the first 10 % of the '
-        'samples (a calibration window); P0 = 1e3 I.',
+        'per row i, Q_i = (1 - lambda)^2 R / phi2_i (the random walk whose steady-state gain '
+        'gives the memory T in that row: phi^T K = sqrt(Q phi2 / R)), phi2_i the mean square '
+        'of row i\'s unknown regressors over the run (the excitation the filter sees, from '
+        'the regressors alone: no error or score enters it); P0 = 1e3 I. The memory each row really had (1 / the median fraction '
+        'phi^T K of the error an update takes in, after start-up) is given per scenario, '
+        'for every discrete method.',
         '- gradient: gamma = min(1, p (1 - lambda)), p the most unknowns in a row (the same '
         'memory along the best-excited direction); alpha = 1e-3 p phi2.', '',
         '## The metrics', '',
@@ -384,7 +504,8 @@ def _preamble(duration_scale: float) -> list:
         '- **compute per sample**: wall-clock time of the run / samples, in the same process '
         '(the machine was shared: ratios are more telling than values; see '
         '`bench/bench_methods.py`).', '',
-        'A verdict names the lowest value of each metric and the runner-up; the reason '
-        'given is the known mechanism of the winning method for that kind of metric, '
-        'written before the runs (`REASONS` in `ebf_identifier/studies/compare_doc.py`), not a '
-        'conclusion drawn from one number: the tables are the evidence.', '']
+        'A verdict names the lowest value of each metric and the runner-up at the rule\'s '
+        'settings; the sentence after it is a likely reason written before the runs '
+        '(`REASONS` in `ebf_identifier/studies/compare_doc.py`), not tested by an experiment '
+        'here, and labelled so. What was tested: the sensitivity sweep below (each '
+        'method\'s own settings) and, for RLS, its trace bound (the wind-up).', '']

@@ -99,6 +99,17 @@ class DiscreteEstimator(Identifier):
         self._masks = None
         self._linear = {}            # h_ns -> ZOH (Phi, Gamma_d) of A, B
 
+    def memory(self, after: int = 0) -> dict[int, float]:
+        """The memory each row really had, in samples: 1 / the median of ``phi^T K`` (the
+        fraction of the a-priori error an update takes in) over its updates from the
+        ``after``-th on; RLS in its steady state gives ``1 / (1 - lambda)``."""
+        out = {}
+        for i, _, _, row in self._rows or ():
+            taken = np.asarray(row.taken[after:])
+            med = float(np.median(taken)) if taken.size else float('nan')
+            out[i] = 1.0 / med if med > 0 else float('inf')
+        return out
+
     @property
     def covariance_resets(self) -> int:
         """How often a row's trace(P) was scaled back (RLS)."""
@@ -143,7 +154,7 @@ class DiscreteEstimator(Identifier):
             unknown = np.concatenate([mg[i], mh[i]])
             if unknown.any():
                 cols, known = np.flatnonzero(unknown), np.flatnonzero(~unknown)
-                rows.append((i, cols, known, make_row(self.settings, Theta[i, cols])))
+                rows.append((i, cols, known, make_row(self.settings, Theta[i, cols], i)))
         self._rows = rows
 
     def _linear_step(self, h_ns: int, xl: np.ndarray, u0: np.ndarray) -> np.ndarray:

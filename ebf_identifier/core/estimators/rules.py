@@ -60,7 +60,8 @@ class MethodSettings:
         P scales as theta^2 / target^2 for RLS).
     :param kalman_p0: Kalman: initial covariance, > 0 (theta^2).
     :param process_noise: Kalman: Q_theta = process_noise I, the random walk's variance per
-        sample, >= 0 (units of theta^2).
+        sample, >= 0 (units of theta^2); or one value per row of the model (a tuple of n),
+        so that each row's memory can be set by its own regressors.
     :param measurement_noise: Kalman: R, the variance of the target's noise, > 0
         (state^2).
     :param gain: gradient: gamma, (0, 2).
@@ -71,7 +72,7 @@ class MethodSettings:
     forgetting: float = 0.995
     trace_max: float = 1e6
     rls_p0: float = 1e3
-    process_noise: float = 1e-8
+    process_noise: float | tuple = 1e-8
     measurement_noise: float = 1e-6
     kalman_p0: float = 1e3
     gain: float = 0.5
@@ -82,10 +83,19 @@ class MethodSettings:
             raise ConfigError(f'expected one of {sorted(METHODS)}, got {self.method!r}',
                               field='method')
         set_ = object.__setattr__
+        if isinstance(self.process_noise, (tuple, list)):
+            set_(self, 'process_noise', tuple(
+                _number('process_noise', q, 0.0, 1e100, low_open=False)
+                for q in self.process_noise))
+            if not self.process_noise:
+                raise ConfigError('expected a number or one per row, got ()',
+                                  field='process_noise')
+        else:
+            set_(self, 'process_noise', _number('process_noise', self.process_noise, 0.0,
+                                                1e100, low_open=False))
         for name, low, high, kw in (
                 ('forgetting', 0.0, 1.0, {}), ('trace_max', 0.0, 1e100, {}),
                 ('rls_p0', 0.0, 1e100, {}), ('kalman_p0', 0.0, 1e100, {}),
-                ('process_noise', 0.0, 1e100, {'low_open': False}),
                 ('measurement_noise', 0.0, 1e100, {}), ('gain', 0.0, 2.0, {'high_open': True}),
                 ('alpha', 0.0, 1e100, {})):
             set_(self, name, _number(name, getattr(self, name), low, high, **kw))
@@ -104,6 +114,9 @@ class RLSRow:
         self.trace_max = s.trace_max
         #: how often trace(P) was scaled back to trace_max
         self.resets = 0
+        #: phi^T K of every update: the fraction of the a-priori error taken in, 1 / the
+        #: memory in samples once the estimate is in its steady state
+        self.taken = []
 
     def update(self, phi: np.ndarray, y: float) -> float:
         """Take one regressor and target; return the a-priori error eps."""
@@ -113,6 +126,7 @@ class RLSRow:
         eps = y - phi @ self.theta
         # K = P phi / (lambda + phi^T P phi)                      (Ljung sec. 11.2)
         K = Pphi / (self.lam + phi @ Pphi)
+        self.taken.append(float(phi @ K))
         # theta = theta + K eps                                   (Ljung sec. 11.2)
         self.theta = self.theta + K * eps
         # P = (P - K phi^T P) / lambda                            (Ljung sec. 11.2)
@@ -130,12 +144,19 @@ class RLSRow:
 class KalmanRow:
     """The Kalman filter on random-walk parameters for one row."""
 
-    def __init__(self, theta: np.ndarray, s: MethodSettings):
+    def __init__(self, theta: np.ndarray, s: MethodSettings, row: int = 0):
         self.theta = np.array(theta, dtype=float)
         self.P = s.kalman_p0 * np.eye(self.theta.size)
-        self.Q = s.process_noise * np.eye(self.theta.size)
+        q = s.process_noise
+        if isinstance(q, tuple):
+            if row >= len(q):
+                raise ConfigError(f'expected one value per row (at least {row + 1}), got '
+                                  f'{len(q)}', field='process_noise')
+            q = q[row]
+        self.Q = q * np.eye(self.theta.size)
         self.R = s.measurement_noise
         self.resets = 0
+        self.taken = []
 
     def update(self, phi: np.ndarray, y: float) -> float:
         """Take one regressor and target; return the a-priori error eps."""
@@ -144,6 +165,7 @@ class KalmanRow:
         eps = y - phi @ self.theta
         # K = P phi / (R + phi^T P phi)                           (Ljung sec. 11.2, R2 = R)
         self.K = K = Pphi / (self.R + phi @ Pphi)
+        self.taken.append(float(phi @ K))
         # theta = theta + K eps                                   (Ljung sec. 11.2, KF)
         self.theta = self.theta + K * eps
         # P = P - K phi^T P + Q_theta  (next prior; Ljung 11.2, R1 = Q)
@@ -160,19 +182,25 @@ class GradientRow:
         self.gain = s.gain
         self.alpha = s.alpha
         self.resets = 0
+        self.taken = []
 
     def update(self, phi: np.ndarray, y: float) -> float:
         """Take one regressor and target; return the a-priori error eps."""
         # eps = y - phi^T theta
         eps = y - phi @ self.theta
         # theta = theta + gamma phi eps / (alpha + phi^T phi)     (A & W ch. 2)
-        self.theta = self.theta + (self.gain * eps / (self.alpha + phi @ phi)) * phi
+        k = self.gain / (self.alpha + phi @ phi)
+        self.taken.append(float(k * (phi @ phi)))
+        self.theta = self.theta + (k * eps) * phi
         return eps
 
 
 _ROWS = {'rls': RLSRow, 'kalman': KalmanRow, 'gradient': GradientRow}
 
 
-def make_row(settings: MethodSettings, theta: np.ndarray):
-    """The row estimator of ``settings.method`` (not 'lyapunov'), starting at ``theta``."""
+def make_row(settings: MethodSettings, theta: np.ndarray, row: int = 0):
+    """The row estimator of ``settings.method`` (not 'lyapunov') for row ``row`` of the
+    model, starting at ``theta``."""
+    if settings.method == 'kalman':
+        return KalmanRow(theta, settings, row)
     return _ROWS[settings.method](theta, settings)
