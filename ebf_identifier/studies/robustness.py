@@ -220,9 +220,9 @@ def run_case(case: Case, duration: float, levels=LEVELS, laws=LAWS, progress=Non
         sensors = long.with_parameters(**_level(sigma_src, level)).make_sensors()
         measured = _noisy(truth, sensors, plant)
         for law in laws:
-            if level == 0.0 and law != 'plain':
-                continue            # without noise: the thesis law alone, the baseline
-            sc = long.with_parameters(**law_settings(law, base, x_sigma, level))
+            # without noise every law runs with its level-1 settings, as it would be set for
+            # the expected noise: the bias it costs on exact samples
+            sc = long.with_parameters(**law_settings(law, base, x_sigma, level or 1.0))
             run = _run(sc, measured, names)
             m = _measures(t, run['theta'], ref, run['e2'])
             m['theta'], m['divergences'] = run['theta'], run['divergences']
@@ -344,6 +344,17 @@ def _findings(case: dict) -> list[str]:
     lines = [f'- The thesis law without noise: drift rate {clean["drift_rate"]:.3g} /1000 s, '
              f'|theta(T) - theta(0)| = {clean["distance"]:.3g}, final error '
              f'{clean["final_error"]:.3g}.']
+    biased = [law for law in case['laws'] if law != 'plain' and (law, min(levels)) in res]
+    if biased:
+        lines.append('- Without noise, each law\'s final error (its bias) against the thesis '
+                     'law\'s: ' + ', '.join(
+                         f'{law} {res[(law, min(levels))]["final_error"]:.3g}' for law in biased)
+                     + f' (plain {clean["final_error"]:.3g}).')
+    if ('dead_zone', max(levels)) in res:
+        dz = [f'{res[("dead_zone", lv)]["drift_rate"]:.3g} at x{lv:g}' for lv in levels
+              if lv and ('dead_zone', lv) in res]
+        lines.append('- The dead zone, measured (no bound is proven for this noise, see the '
+                     'settings rule): drift rate ' + ', '.join(dz) + ' per 1000 s.')
     for level in levels:
         if level == min(levels):
             continue
@@ -432,8 +443,9 @@ def _doc(cases, figures, rel: str, command: str, duration: float, checks=(),
           f'times the level ({levels}); no bias, quantisation, drops or jitter, so that '
           'drift has one cause. One noise-free plant simulation per case, so every law sees '
           'the same samples.',
-          f'- The grid: {len(cases)} cases x (the thesis law without noise + '
-          f'{len(cases[0]["laws"])} laws x {len(cases[0]["levels"]) - 1} noise levels), and '
+          f'- The grid: {len(cases)} cases x {len(cases[0]["laws"])} laws (the thesis law and '
+          f'{len(cases[0]["laws"]) - 1} modifications) x {len(cases[0]["levels"])} noise '
+          'levels, and '
           f'the Hamming check below; in {PROCESSES} processes'
           + (f', {elapsed / 60:.1f} min of wall time on this project\'s 2-core machine '
              '(shared with other jobs at the time).'
@@ -445,7 +457,13 @@ def _doc(cases, figures, rel: str, command: str, duration: float, checks=(),
           'the same leakage as sigma when |e| is at the level-1 noise (at x0.1, where |e| is '
           'about ten times smaller, ten times weaker).',
           '- dead zone: the threshold derived from the run\'s noise level, `4 sum_i P_ii '
-          's_i^2` (`identifier.law.dead_zone.noise`, default factor); off without noise.',
+          's_i^2` (`identifier.law.dead_zone.noise`, default factor); without noise, the '
+          'level-1 threshold. Measured, not proven: the argument of `core/laws.py` bounds '
+          'theta when the zone contains every error at which the noise can make Vdot '
+          'positive, which needs a bound on the noise; white Gaussian noise has none, and '
+          '4 tr(P diag(s^2)) is a heuristic multiple of the mean of nu^T P nu. So no bound on '
+          'theta is claimed for these runs: the drift rates of the table below are what the '
+          'dead zone does here.',
           '- projection: each varying element in `[theta0 - 2 |theta0|, theta0 + 2 |theta0|]`, '
           'theta0 its initial value (the linearisation at the reference). The box bounds '
           'theta, not its rate: an element drifts as under the thesis law until it reaches '
@@ -455,9 +473,12 @@ def _doc(cases, figures, rel: str, command: str, duration: float, checks=(),
           'is not expected to hold the drift alone.',
           '- normalise_sigma: normalise and sigma together, the combination of Ioannou & Sun, '
           'ch. 8.5.',
-          '- without noise only the thesis law is run: the baseline of the drift rate and of '
-          'the final error (the reference is not exactly reachable: the identifier tracks a '
-          'varying coefficient with a lag).', '',
+          '- without noise every law runs with its level-1 settings (as it would be set for '
+          'the expected noise): the thesis law\'s row is the baseline of the drift rate and '
+          'of the final error (the reference is not exactly reachable: the identifier tracks '
+          'a varying coefficient with a lag), each modification\'s row its bias on exact '
+          'samples (sigma, e1 pull towards theta0, the dead zone stops adapting inside its '
+          'zone, projection and normalisation should cost nothing).', '',
           '## Measures', '',
           '- drift rate: least-squares slope of |theta(t) - theta(0)| (Euclidean over the '
           'varying elements) over the second half of the run, per 1000 s;',

@@ -27,7 +27,9 @@ def test_each_case_is_a_valid_scenario(case):
 def test_a_short_experiment_writes_its_table_and_figures(tmp_path):
     case = R.run_case(R.CASES[1], 1.0, levels=(0.0, 1.0), laws=('plain', 'projection'),
                       progress=lambda s: None)
-    assert set(case['results']) == {('plain', 0.0), ('plain', 1.0), ('projection', 1.0)}
+    # every law without noise too (its bias on exact samples)
+    assert set(case['results']) == {('plain', 0.0), ('plain', 1.0), ('projection', 0.0),
+                                    ('projection', 1.0)}
     noisy = case['results'][('plain', 1.0)]
     assert noisy['rms_e'] > case['results'][('plain', 0.0)]['rms_e']
     check = {'level': 1.0, 'results': {(law, integ): {'rms_e': 1.0, 'max_g22': 2.0,
@@ -67,3 +69,17 @@ def test_the_spring_case_drifts_where_its_regressor_is_unexcited():
     assert away[end, 1] > 1.6 * away[mid, 1]              # still growing, not settling
     assert away[end, 0] < 0.2 * away[end, 1]
     assert np.abs(clean.G[mid:, 1, 1] - clean.G[end, 1, 1]).max() < 1e-3
+
+
+def test_without_noise_sigma_is_biased_and_projection_is_not():
+    """Exact samples of the damping step: sigma-modification pulls g22 towards its initial
+    value (-5) away from a22 = -5 (1 + 0.2 x1^2), a bias the thesis law does not have; the
+    projection's box contains the path and changes nothing."""
+    case = R.run_case(R.CASES[1], 50.0, levels=(0.0,), laws=('plain', 'sigma', 'projection'),
+                      progress=lambda s: None)
+    res = case['results']
+    assert res[('sigma', 0.0)]['final_error'] > res[('plain', 0.0)]['final_error']
+    g22 = list(case['names']).index('g22')
+    pull = [abs(res[(law, 0.0)]['theta'][-1, g22] - (-5.0)) for law in ('sigma', 'plain')]
+    assert pull[0] < pull[1]                     # sigma ends nearer its target theta0 = -5
+    assert res[('projection', 0.0)]['final_error'] == res[('plain', 0.0)]['final_error']
