@@ -12,7 +12,7 @@ PYTEST_ARGS ?=
 PYTEST_WORKERS ?= auto
 XDIST := -n $(PYTEST_WORKERS) --dist loadfile
 
-.PHONY: setup run test test-unit test-integration reproduce robustness compare bench clean distclean
+.PHONY: setup run test test-unit test-integration reproduce convergence robustness compare bench clean distclean
 
 setup:
 	@PYTHON=$(PYTHON) bash tools/bootstrap.sh
@@ -36,6 +36,13 @@ test-integration: setup
 ## make reproduce: every thesis experiment in config/, reports and docs/reproduction.md.
 reproduce: setup
 	@$(ENV) python -m ebf_identifier reproduce --out $(OUT)/reproduce --doc docs/reproduction.md
+
+## make convergence: the convergence study behind docs/reproduction.md's tolerance (every
+## scenario's joint system by scipy's Radau at rtol 1e-10, HPCG at several tolerances; about
+## 30 min on a shared 2-core machine): writes config/claims/convergence.yaml, which
+## make reproduce reads.
+convergence: setup
+	@$(ENV) python tools/convergence_study.py
 
 ## make robustness: the noise experiment of the adaptive laws and docs/robustness.md (2 processes,
 ## 5 to 30 min: about 10 min of CPU time per process).

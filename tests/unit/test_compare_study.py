@@ -50,7 +50,7 @@ def test_settings_give_each_row_its_own_q():
     sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 10.0})
     samples = simulate_plant(sc)
     q = settings_for(sc, samples)['kalman']['identifier.kalman.process_noise']
-    X, U = samples['x'], samples['u']
+    X = samples['x']
     # rows 1, 2, 3 estimate g11 (V), g22 (gamma), g32 (gamma): Q_i ~ 1 / mean x_j^2
     ratio = q[0] / q[1]
     want = np.mean(X[:, 1] ** 2) / np.mean(X[:, 0] ** 2)

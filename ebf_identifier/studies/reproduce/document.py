@@ -299,6 +299,18 @@ def moved_numbers(rows: list, previous: dict | None) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- convergence
+def _default_tolerance() -> float:
+    from ebf_identifier.core.schema import PARAMETERS
+    return next(p.default for p in PARAMETERS if p.name == 'identifier.integrator_tolerance')
+
+
+def _largest_passing(study: dict) -> str:
+    ok = [t for t in study['made']['tolerances']
+          if all(sw['deviation'][f'{t:g}']['relative'] <= WITHIN
+                 for sw in study['sweep'].values() if sw['integrator'] == 'hpcg')]
+    return f'{max(ok):g}' if ok else 'none of them'
+
+
 def convergence_section(rows: list, meta: dict) -> list[str]:
     """The convergence table: the study's sweep (:data:`CONVERGENCE_FILE`) and this run's
     numbers against the converged ones."""
@@ -325,9 +337,9 @@ def convergence_section(rows: list, meta: dict) -> list[str]:
           f'- Radau itself: at rtol {check.get("rtol", float("nan")):g} '
           f'{check.get("scenario", "-")} differs from rtol 1e-10 by at most '
           f'{100 * check.get("relative", float("nan")):.2g} % ({check.get("worst", "-")}).',
-          '- the tolerance: `identifier.integrator_tolerance` is 1e-6 by default and in the '
-          'transition scenarios: the largest of the sweep at which every number of every '
-          f'HPCG scenario is within {100 * WITHIN:g} % of Radau\'s.', '',
+          f'- the tolerance: `identifier.integrator_tolerance` is {_default_tolerance():g} by '
+          'default; the largest of the sweep at which every number of every HPCG scenario is '
+          f'within {100 * WITHIN:g} % of Radau\'s is {_largest_passing(study)}.', '',
           '| experiment | integrator | worst deviation from Radau, by HPCG tolerance (the '
           'study) | this run: worst deviation | the number |', '|---|---|---|---|---|']
     scale_one = meta.get('duration_scale', 1.0) == 1.0
