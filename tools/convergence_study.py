@@ -52,6 +52,9 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default=str(pathlib.Path(__file__).resolve().parents[1]
                                          / 'config' / CONVERGENCE_FILE))
     ap.add_argument('--names', nargs='*', default=None)
+    ap.add_argument('--reuse-radau', metavar='FILE', default=None,
+                    help='take the converged numbers (and the Radau check) from FILE, a '
+                         'previous output, and run only the project\'s integrations')
     args = ap.parse_args(argv)
     t_start = time.monotonic()
     names = args.names or list_scenarios()
@@ -60,12 +63,20 @@ def main(argv=None) -> int:
     scenarios = {n: load_scenario(n) for n in names}
     controlled = [n for n, sc in scenarios.items() if sc.identifier.integrator == 'hpcg']
 
-    radau = {}
-    for name, sc in scenarios.items():
-        t0 = time.monotonic()
-        radau[name] = run_offline(sc, None, 'radau')
-        print(f'radau {name}: {time.monotonic() - t0:.0f} s', flush=True)
-    converged = {n: numbers(r) for n, r in _judged(radau, claims, extras).items()}
+    reused = None
+    if args.reuse_radau:
+        reused = yaml.safe_load(pathlib.Path(args.reuse_radau).read_text())
+        converged = {n: reused['converged'][n] for n in names}
+        verdicts = {n: {'radau': reused['verdicts'][n]['radau']} for n in names}
+    else:
+        radau = {}
+        for name, sc in scenarios.items():
+            t0 = time.monotonic()
+            radau[name] = run_offline(sc, None, 'radau')
+            print(f'radau {name}: {time.monotonic() - t0:.0f} s', flush=True)
+        judged = _judged(radau, claims, extras)
+        converged = {n: numbers(r) for n, r in judged.items()}
+        verdicts = {n: {'radau': r['verdict']} for n, r in judged.items()}
 
     fixed = {}
     for name, sc in scenarios.items():
@@ -73,7 +84,6 @@ def main(argv=None) -> int:
             fixed[name] = run_offline(sc, None, 'joint')
     sweep = {n: {'integrator': scenarios[n].identifier.integrator, 'deviation': {}}
              for n in names}
-    verdicts = {n: {'radau': r['verdict']} for n, r in _judged(radau, claims, extras).items()}
     for tol in TOLERANCES:
         runs = dict(fixed)
         for name in controlled:
@@ -86,8 +96,8 @@ def main(argv=None) -> int:
             sweep[name]['deviation'][f'{tol:g}'] = {'worst': key, 'relative': float(dev)}
             verdicts[name][f'{tol:g}'] = row['verdict']
     check_name = next((n for n in controlled if n == 'ebf_transition_rows'), None)
-    check = None
-    if check_name:
+    check = None if reused is None else reused['made']['radau_check']
+    if check_name and reused is None:
         t0 = time.monotonic()
         loose = run_offline(scenarios[check_name], None, 'radau_1e-9')
         rows = _judged({**radau, check_name: loose}, claims, extras)
@@ -104,7 +114,9 @@ def main(argv=None) -> int:
                  'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),
                  'commit': commit or 'unknown', 'radau_rtol': RADAU_RTOL,
                  'tolerances': [float(t) for t in TOLERANCES],
-                 'runtime_s': round(time.monotonic() - t_start, 1),
+                 'runtime_s': round(time.monotonic() - t_start, 1)
+                 + (reused['made']['runtime_s'] if reused else 0.0),
+                 'radau_reused_from': None if reused is None else reused['made']['date'],
                  'radau_check': check},
         'sweep': sweep,
         'verdicts': verdicts,

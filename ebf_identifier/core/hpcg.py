@@ -191,6 +191,7 @@ class HPCG:
         self._h: float | None = None      # output step (PRMT(3))
         self._k: float | None = None      # increment in force
         self._t_end: float | None = None
+        self._t_f: float | None = None    # time of the newest point (its f's time)
         self._ihlf = 0                    # bisections of h in force
         self._istep = 0                   # steps since the last change of k
 
@@ -302,6 +303,7 @@ class HPCG:
         y3 = y0 + (3.0 * k / 8.0) * (f0 + 3.0 * (f1 + f2) + f3)
         f3 = fun(t0 + 3.0 * k, y3)
         self._ys, self._fs = [y0, y1, y2, y3], [f0, f1, f2, f3]
+        self._t_f = t0 + 3.0 * k
         self._dpc = np.zeros_like(y0)
         self._h, self._k, self._ihlf, self._istep = h, k, ihlf, 3
 
@@ -373,7 +375,10 @@ class HPCG:
         """
         if not (math.isfinite(h) and h > 0):
             raise ValueError(f'hpcg: output step: expected a finite number > 0, got {h!r}')
-        if self._continues(t, y, h) and not np.array_equal(fun(t, self._ys[-1]), self._fs[-1]):
+        # (at the time the history's last derivative was evaluated: t up to rounding, so that
+        # a caller's time-dependent input gives the same value when nothing changed)
+        if (self._continues(t, y, h)
+                and not np.array_equal(fun(self._t_f, self._ys[-1]), self._fs[-1])):
             # the caller's right-hand side changed at t (a gain schedule's band, a new
             # setting): the history belongs to the old one, so start again
             self.rhs_changes += 1
@@ -392,6 +397,8 @@ class HPCG:
         while left > 0:
             k = self._k
             t_n = t + (h - left * k)
+            # the new point's time, t + h exactly at the last sub-step
+            t_new = t + (h - (left - 1) * k)
             ys, fs = self._ys, self._fs
             # p_{n+1} = y_{n-3} + 4k/3 (2 f_n - f_{n-1} + 2 f_{n-2})
             p = ys[-4] + (4.0 * k / 3.0) * (2.0 * fs[-1] - fs[-2] + 2.0 * fs[-3])
@@ -399,7 +406,7 @@ class HPCG:
             m = p - (112.0 / 121.0) * self._dpc
             # c_{n+1} = (9 y_n - y_{n-2} + 3k (f(m_{n+1}) + 2 f_n - f_{n-1})) / 8
             c = (9.0 * ys[-1] - ys[-3]
-                 + 3.0 * k * (fun(t_n + k, m) + 2.0 * fs[-1] - fs[-2])) / 8.0
+                 + 3.0 * k * (fun(t_new, m) + 2.0 * fs[-1] - fs[-2])) / 8.0
             dpc = p - c
             # y_{n+1} = c_{n+1} + 9/121 (p_{n+1} - c_{n+1})
             y_next = c + (9.0 / 121.0) * dpc
@@ -418,8 +425,9 @@ class HPCG:
                     left = self._start_again(fun, t_n, left)
                     continue
                 else:
-                    self._limit(t_n + k, delta)
-            f_next = fun(t_n + k, y_next)
+                    self._limit(t_new, delta)
+            f_next = fun(t_new, y_next)
+            self._t_f = t_new
             self._dpc = dpc
             self._ys = (ys + [y_next])[-7:]
             self._fs = (fs + [f_next])[-7:]
