@@ -55,6 +55,10 @@ def main(argv=None) -> int:
     ap.add_argument('--reuse-radau', metavar='FILE', default=None,
                     help='take the converged numbers (and the Radau check) from FILE, a '
                          'previous output, and run only the project\'s integrations')
+    ap.add_argument('--save-runs', metavar='FILE', default=None,
+                    help='only run the project\'s integrations and save their numbers to FILE')
+    ap.add_argument('--reuse-runs', metavar='FILE', default=None,
+                    help='take the project\'s numbers from FILE (of --save-runs)')
     args = ap.parse_args(argv)
     t_start = time.monotonic()
     names = args.names or list_scenarios()
@@ -64,6 +68,23 @@ def main(argv=None) -> int:
     controlled = [n for n, sc in scenarios.items() if sc.identifier.integrator == 'hpcg']
 
     reused = None
+    if args.save_runs:
+        saved = {}
+        fixed = {n: run_offline(sc, None, 'joint') for n, sc in scenarios.items()
+                 if n not in controlled}
+        for tol in TOLERANCES:
+            runs = dict(fixed)
+            for name in controlled:
+                t0 = time.monotonic()
+                sc = scenarios[name].with_parameters(
+                    **{'identifier.integrator_tolerance': tol})
+                runs[name] = run_offline(sc, None, 'joint')
+                print(f'hpcg {tol:g} {name}: {time.monotonic() - t0:.0f} s', flush=True)
+            saved[f'{tol:g}'] = {n: {'numbers': numbers(r), 'verdict': r['verdict']} for n, r
+                                 in _judged({n: runs[n] for n in names}, claims,
+                                            extras).items()}
+        pathlib.Path(args.save_runs).write_text(yaml.safe_dump(saved, width=100))
+        return 0
     if args.reuse_radau:
         reused = yaml.safe_load(pathlib.Path(args.reuse_radau).read_text())
         converged = {n: reused['converged'][n] for n in names}
@@ -78,13 +99,21 @@ def main(argv=None) -> int:
         converged = {n: numbers(r) for n, r in judged.items()}
         verdicts = {n: {'radau': r['verdict']} for n, r in judged.items()}
 
-    fixed = {}
-    for name, sc in scenarios.items():
-        if name not in controlled:
-            fixed[name] = run_offline(sc, None, 'joint')
     sweep = {n: {'integrator': scenarios[n].identifier.integrator, 'deviation': {}}
              for n in names}
-    for tol in TOLERANCES:
+    if args.reuse_runs:
+        saved = yaml.safe_load(pathlib.Path(args.reuse_runs).read_text())
+        for tol in TOLERANCES:
+            for name in names:
+                entry = saved[f'{tol:g}'][name]
+                key, dev = worst(deviations(entry['numbers'], converged[name]))
+                sweep[name]['deviation'][f'{tol:g}'] = {'worst': key, 'relative': float(dev)}
+                verdicts[name][f'{tol:g}'] = entry['verdict']
+    fixed = {}
+    for name, sc in scenarios.items():
+        if name not in controlled and not args.reuse_runs:
+            fixed[name] = run_offline(sc, None, 'joint')
+    for tol in (() if args.reuse_runs else TOLERANCES):
         runs = dict(fixed)
         for name in controlled:
             t0 = time.monotonic()

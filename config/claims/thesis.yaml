@@ -192,10 +192,10 @@ notes:
     Trim target. The thesis does not publish the 120 ft/s equilibrium of the transitions; the
     scenarios use a steady descent at delta_f = 45 deg. Measured with the sampled core at three
     flap angles (tools/trim_study.py, docs/scenarios.md): the typical |eq. 49| of q in the
-    rows run is 0.029 % at 45 deg, 0.073 % at 47.5 deg and 0.97 % at 50 deg (the criterion's
-    0.63-9.5 % is met only near 50 deg), and the row1 rms V errors are six < four < two at
-    every one of them (3.1e-6 / 3.8e-6 / 6.0e-6 ft/s at 45 deg, 5.5e-6 / 7.6e-6 / 7.9e-6 at
-    50 deg), so the ordering claim fails whatever the target, the q claim depends on it.
+    rows run is 0.013 % at 45 deg, 0.073 % at 47.5 deg and 0.97 % at 50 deg, all "about 2-3 %"
+    by the about rule (errors smaller than the thesis's hold), and the row1 rms V errors are
+    six < four < two at every one of them (3.4e-6 / 3.7e-6 / 4.8e-6 ft/s at 45 deg,
+    5.5e-6 / 7.6e-6 / 7.8e-6 at 50 deg), so the ordering claim fails whatever the target.
   - >-
     Value-relative beside variation-relative. The "follows" criterion measures the deviation
     against the reference's variation over the run. For the damping element g22 of the step

@@ -20,6 +20,7 @@ import math
 import multiprocessing
 import os
 import pathlib
+import pickle
 import subprocess
 import time
 
@@ -48,7 +49,8 @@ from ebf_identifier.studies.reproduce.measures import Run
 from ebf_identifier.io.results import from_history
 from ebf_identifier.io.results import save_results
 
-__all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'run_offline', 'reproduce', 'run_scenario_offline', 'scaled', 'verdict']
+__all__ = ['EXTRA', 'MODES', 'claims_table', 'extras_table', 'judge', 'reproduce',
+           'rewrite_doc', 'run_offline', 'run_scenario_offline', 'scaled', 'verdict']
 
 
 #: The verdict of an extra experiment (no thesis claim).
@@ -234,7 +236,23 @@ def reproduce(out, doc, duration_scale: float = 1.0, names=None, echo=print,
     meta['notes'], meta['changes'] = load_notes(config_dir() / CLAIMS_FILE)
     meta['convergence'] = load_convergence(config_dir() / CONVERGENCE_FILE)
     meta['previous'] = previous_document(doc.read_text() if doc.is_file() else '')
+    # the judged runs, so that the document can be written again from them (rewrite_doc)
+    with open(base / 'reproduce.pickle', 'wb') as fh:
+        pickle.dump({'rows': rows, 'meta': meta}, fh)
     path = write_doc(rows, doc, meta)
     for r in rows:
         echo(f'{r["name"]:40s} {r["verdict"]} (sampled: {r["sampled"]["verdict"]})')
     return path
+
+
+def rewrite_doc(run_folder, doc, notes: bool = True) -> pathlib.Path:
+    """Write ``doc`` again from the judged runs :func:`reproduce` kept in ``run_folder``
+    (``reproduce.pickle``), with the claims table's notes and changes and the convergence
+    study as they are now; the previous document stays the one that run replaced."""
+    with open(pathlib.Path(run_folder) / 'reproduce.pickle', 'rb') as fh:
+        kept = pickle.load(fh)
+    meta = dict(kept['meta'])
+    if notes:
+        meta['notes'], meta['changes'] = load_notes(config_dir() / CLAIMS_FILE)
+    meta['convergence'] = load_convergence(config_dir() / CONVERGENCE_FILE)
+    return write_doc(kept['rows'], pathlib.Path(doc), meta)
