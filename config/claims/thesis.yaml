@@ -220,35 +220,57 @@ notes:
 # Every change of verdict against the previous document, with its reason (printed under
 # "Changes"; the document marks a note whose "after" disagrees with the run as stale).
 changes:
-  - scenario: spring_stiffness_G0_zero_ramp
-    before: not reproduced
-    after: extra (no thesis claim)
-    why: >-
-      The thesis ran the G0 = 0 start with the step only (Fig. 5, 7); the ramp was scored
-      against claims made for the step. It is now an extra experiment with no claim.
-  - scenario: spring_stiffness_damping_G0_zero_ramp
-    before: not reproduced
-    after: extra (no thesis claim)
-    why: >-
-      As above: the thesis ran the G0 = 0 damping case with the step only (Fig. 13, 14).
-  - scenario: ebf_transition_rows_G0_zero
-    before: partly
-    after: partly
-    why: >-
-      Unchanged verdict, changed measure: the "mixed" check now takes the rms errors after
-      start-up (t >= 5 s), as every other comparison; this flips its gamma sub-claim (now
-      0.89, within 0.5-2) but V (1.35, not < 1) still fails.
-  - scenario: spring_stiffness_step
+  - scenario: ebf_sinusoid
     before: reproduced
     after: reproduced
     why: >-
-      Unchanged verdicts for every Fig. 4 run: the claim is now tested in percent (peak error
-      < 0.15 % of max|x_i|) instead of absolute units, where it could not fail; the measured
-      peaks are 0.02 % of max|x2|.
+      Issue 27, one rule for every claim: the velocity and flight-path claims are now judged
+      by the "about" rule in the thesis's own units (typical |eq. 49|: the linear model about
+      3 %, the identifier about 0.01 %, their ratio about 1e-2; gamma's ratio about 0.1)
+      instead of rms ratios, and "no significant reduction" of q is a ratio below half a
+      decade (sqrt(10)) instead of 3. The numbers of the claims changed form; the verdict
+      did not.
   - scenario: ebf_transition_row1_six
     before: reproduced
     after: reproduced
     why: >-
-      Unchanged verdicts for the transitions, now identified with HPCG (Hamming with step
-      control, the thesis's routine) at the 0.01 s output step instead of RK4, and judged on
-      the joint integration.
+      Issue 27: HPCG as IBM SSP wrote it (its error test is 13.4 times tighter at the same
+      tolerance than the earlier one's, SSP's halving and start, restarts where the gains
+      change), so the transitions' numbers carry less integration error (every one within
+      1 % of Radau's, see Convergence); and the V claim is judged by the typical |eq. 49| of
+      V, the thesis's unit for "of the order of 1e-2 % or less", with the peak normalised
+      error beside it. The same holds for row1_four and row1_two.
+  - scenario: ebf_transition_row1_two
+    before: partly
+    after: partly
+    why: >-
+      The ordering claim still fails: converged, the rms V errors are six < four < two, the
+      opposite of the thesis's order ("slightly" is now half a decade, not a factor 3). The
+      earlier 1.03e-5 ft/s of the two-element run was integration error: it now equals the
+      rows run's, as symmetry requires (Convergence).
+  - scenario: ebf_transition_rows
+    before: partly
+    after: reproduced
+    why: >-
+      The q claim "otherwise 2-3 %" failed by a magnitude for errors smaller than the
+      thesis's (0.0336 %); by the one "about" rule (at most X or within half a decade
+      above) it holds. The value itself moved to 0.0154 % with HPCG as SSP's (the earlier
+      0.0336 % was mostly integration error; Convergence gives the converged one).
+  - scenario: ebf_transition_rows_G0_zero
+    before: partly
+    after: partly
+    why: >-
+      "gamma the same" is now within half a decade (one rule for "the same"), not a factor
+      2; V (zero start / Table 1 start above 1) still fails. Numbers moved with HPCG.
+  - scenario: spring_stiffness_G0_zero_step
+    before: not reproduced
+    after: not reproduced
+    why: >-
+      Unchanged: the x2 peak (20.4 %) is not "about 3 %" by the one rule (<= 9.5 %), and g21
+      fails "follows" at 0.5x, 1x and 2x its tolerance (shown beside it now).
+  - scenario: spring_stiffness_step
+    before: reproduced
+    after: reproduced
+    why: >-
+      Unchanged verdicts for the spring runs; the "follows" claims now give their verdicts at
+      0.5x and 2x the tolerance, and every row names its rule.

@@ -16,10 +16,19 @@ VERDICTS = ('reproduced', 'partly', 'not reproduced')
 
 
 def _section() -> list[str]:
+    """The section's paragraphs and bullets, each joined into one line."""
     text = (ROOT / 'README.md').read_text().splitlines()
     start = next(i for i, line in enumerate(text) if line.startswith('## What the thesis finds'))
     end = next(i for i in range(start + 1, len(text)) if text[i].startswith('## '))
-    return text[start + 1:end]
+    out = []
+    for line in text[start + 1:end]:
+        if out and line.startswith('  ') and out[-1]:
+            out[-1] += ' ' + line.strip()
+        elif out and line and not line.startswith('- ') and out[-1] and not out[-1].startswith('- '):
+            out[-1] += ' ' + line
+        else:
+            out.append(line)
+    return out
 
 
 def _documented() -> dict[str, str]:
@@ -40,7 +49,7 @@ def _listed() -> dict[str, str]:
     for line in _section():
         m = re.match(r'- \*\*(reproduced|partly|not reproduced)\*\*', line)
         if m:
-            for name in re.findall(r'`([a-z0-9_]+)`', line):
+            for name in re.findall(r'`([A-Za-z0-9_]+)`', line):
                 assert name not in out, f'README lists {name} twice'
                 out[name] = m.group(1)
     return out
@@ -60,7 +69,7 @@ def test_no_line_of_the_section_calls_an_experiment_reproduced_that_is_not():
         words = re.sub(r'not reproduced', '', line)
         if 'reproduced' not in words:
             continue
-        for name in re.findall(r'`([a-z0-9_]+)`', line):
+        for name in re.findall(r'`([A-Za-z0-9_]+)`', line):
             if name in documented and not line.startswith(('- **partly**',
                                                            '- **not reproduced**')):
                 assert documented[name] == 'reproduced', (name, line)
