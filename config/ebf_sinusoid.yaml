@@ -27,7 +27,11 @@
       duration: 100.0            # s
       integrator: hamming
     identifier:
-      integrator: hamming
+      # HPCG (Hamming with IBM SSP's step control, the thesis's routine), not fixed-step
+      # Hamming: at 0.01 s fixed-step Hamming puts the reported gamma error 5 % from its
+      # converged value (the convergence study of docs/reproduction.md, issue 27).
+      integrator: hpcg
+      integrator_tolerance: 1.0e-8     # the convergence study (docs/reproduction.md)
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.

@@ -36,7 +36,7 @@
       # diverges after 14-37 s). HPCG halves its sub-step where the predictor-corrector
       # difference exceeds the tolerance and keeps the output step 0.01 s. docs/scenarios.md.
       integrator: hpcg
-      integrator_tolerance: 1.0e-6
+      integrator_tolerance: 1.0e-8     # the convergence study (docs/reproduction.md)
       C: [-50.0, 0.0, 0.0, 0.0,  0.0, -50.0, 0.0, 0.0,  0.0, 0.0, -50.0, 0.0,  0.0, 0.0, 0.0, -50.0]
       P: [1000.0, 0.0, 0.0, 0.0,  0.0, 1000.0, 0.0, 0.0,  0.0, 0.0, 1000.0, 0.0,  0.0, 0.0, 0.0, 1000.0]
       # Table 2 (row-major 4 x 4 and 4 x 3); row 4 (thetadot = q) is exact and never varies.

@@ -228,16 +228,18 @@ changes:
       by the "about" rule in the thesis's own units (typical |eq. 49|: the linear model about
       3 %, the identifier about 0.01 %, their ratio about 1e-2; gamma's ratio about 0.1)
       instead of rms ratios, and "no significant reduction" of q is a ratio below half a
-      decade (sqrt(10)) instead of 3. The numbers of the claims changed form; the verdict
-      did not.
+      decade (sqrt(10)) instead of 3. The run now identifies with HPCG at the tolerance of
+      the convergence study (1e-8): fixed-step Hamming at 0.01 s put the typical gamma error
+      of the identifier 5 % from its converged value. The numbers changed form and moved; the
+      verdict did not.
   - scenario: ebf_transition_row1_six
     before: reproduced
     after: reproduced
     why: >-
       Issue 27: HPCG as IBM SSP wrote it (its error test is 13.4 times tighter at the same
       tolerance than the earlier one's, SSP's halving and start, restarts where the gains
-      change), so the transitions' numbers carry less integration error (every one within
-      1 % of Radau's, see Convergence); and the V claim is judged by the typical |eq. 49| of
+      change) at the tolerance the convergence study chose, 1e-8 instead of 1e-6, so the
+      transitions' numbers carry no integration error above 1 % (see Convergence); and the V claim is judged by the typical |eq. 49| of
       V, the thesis's unit for "of the order of 1e-2 % or less", with the peak normalised
       error beside it. The same holds for row1_four and row1_two.
   - scenario: ebf_transition_row1_two

@@ -68,10 +68,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        "'hpcg'"),
     _P('identifier.integrator', 'string', 'rk4', "Identifier integrator: 'rk4', 'hamming' or "
        "'hpcg' (Hamming with step-size control, as IBM SSP's HPCG)"),
-    _P('identifier.integrator_tolerance', 'double', 1e-6, "Local error tolerance of 'hpcg' "
+    _P('identifier.integrator_tolerance', 'double', 1e-8, "Local error tolerance of 'hpcg' "
        "(IBM SSP's PRMT(4)): a sub-step is halved when the weighted mean |predictor - "
-       'corrector| (weights 1/N) reaches it; 1e-6 from the convergence study of '
-       'docs/reproduction.md'),
+       'corrector| (weights 1/N) reaches it; 1e-8 from the convergence study of '
+       'docs/reproduction.md (every reported number within 1 % of Radau\'s)'),
     # issue 27 hook: HPCG's IHLF = 11 stops a run unless the user chooses to go on
     _P('identifier.integrator_past_limit', 'bool', False, "'hpcg': at IHLF = 11 (the error "
        'test still failing with the output step bisected 10 times) accept the step and go '

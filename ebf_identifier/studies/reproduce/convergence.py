@@ -34,7 +34,7 @@ __all__ = ['CONVERGENCE_FILE', 'FLOOR', 'RADAU_RTOL', 'TOLERANCES', 'WITHIN', 'd
 CONVERGENCE_FILE = pathlib.Path('claims', 'convergence.yaml')
 RADAU_RTOL = 1e-10
 #: HPCG tolerances of the sweep
-TOLERANCES = (1e-5, 1e-6, 1e-7)
+TOLERANCES = (1e-5, 1e-6, 1e-7, 1e-8)
 #: a reported number must be within this (relative) of its converged value
 WITHIN = 0.01
 #: numbers at or below this magnitude in their unit are rounding (the exact attitude row's
