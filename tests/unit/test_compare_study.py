@@ -67,6 +67,7 @@ def test_a_jittered_scenario_takes_no_hamming_step_and_the_census_says_so():
                                   'identifier.integrator': 'hamming'})
     c = integration_census(sc, simulate_plant(sc))
     assert c['hamming_steps'] == 0 and c['restarts'] == c['intervals'] - 1
-    clean = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 2.0})
+    clean = load_scenario('ebf_sinusoid').with_parameters(
+        **{'simulation.duration': 2.0, 'identifier.integrator': 'hamming'})
     c = integration_census(clean, simulate_plant(clean))
     assert c['restarts'] == 0 and c['hamming_steps'] == c['intervals'] - 3
