@@ -256,8 +256,8 @@ changes:
     why: >-
       The q claim "otherwise 2-3 %" failed by a magnitude for errors smaller than the
       thesis's (0.0336 %); by the one "about" rule (at most X or within half a decade
-      above) it holds. The value itself moved to 0.0154 % with HPCG as SSP's (the earlier
-      0.0336 % was mostly integration error; Convergence gives the converged one).
+      above) it holds. The value itself moved to 0.0132 %, the converged one, with HPCG as
+      SSP's at 1e-8 (the earlier 0.0336 % was 2.5 times it: integration error).
   - scenario: ebf_transition_rows_G0_zero
     before: partly
     after: partly
