@@ -61,6 +61,11 @@ def main(argv=None) -> int:
                     help='take the project\'s numbers from FILE (of --save-runs)')
     args = ap.parse_args(argv)
     t_start = time.monotonic()
+    try:   # the commit whose code runs (taken now, not at the end)
+        commit = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True,
+                                text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = 'unknown'
     names = args.names or list_scenarios()
     claims, extras = load_claims(config_dir() / CLAIMS_FILE), load_extras(
         config_dir() / CLAIMS_FILE)
@@ -133,11 +138,6 @@ def main(argv=None) -> int:
         key, dev = worst(deviations(numbers(rows[check_name]), converged[check_name]))
         check = {'scenario': check_name, 'rtol': 1e-9, 'worst': key, 'relative': float(dev)}
         print(f'radau 1e-9 {check_name}: {time.monotonic() - t0:.0f} s, worst {dev:.2g}')
-    try:
-        commit = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True,
-                                text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = 'unknown'
     doc = {
         'made': {'command': 'tools/env.sh python tools/convergence_study.py',
                  'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),

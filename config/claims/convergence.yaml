@@ -2,7 +2,8 @@
 made:
   command: tools/env.sh python tools/convergence_study.py
   date: '2026-12-25T13:26:14+00:00'
-  commit: 5e4104b6049391e96acd9e9424b1c08217266fc3
+  commit: 04df2f1 (the code its Radau runs and HPCG sweep ran; the HPCG fix d03a4cb, no spurious restarts
+    at time-dependent inputs, came after, so this run's column is the reference for the current code)
   radau_rtol: 1.0e-10
   tolerances:
   - 1.0e-05
