@@ -187,15 +187,20 @@ def test_first_row_experiments_keep_the_velocity_error_small(name):
 def test_sampled_close_to_joint(name):
     """Sampled identification (what the node runs) against the thesis's joint integration.
 
-    The plant samples are identical (the plant integrator is independent of the identifier);
-    the identifier differs only through the first-order hold of RK4's midpoint stages
-    (spring) or RK4's three Hamming start-up steps (EBF). Measured: |dG| <= 5e-4 (spring),
-    6e-8 (EBF sinusoid); see docs/scenarios.md for every scenario.
+    With the same integrator for plant and identifier (the spring: RK4) the plant samples are
+    identical; the identifier differs only through the first-order hold of RK4's midpoint
+    stages. The EBF/STOL sinusoid identifies with HPCG (issue 27) while the sampled plant
+    steps with fixed-step Hamming: the joint run integrates the plant with HPCG too, so the
+    samples differ by the plant integrator's error (measured 4e-9 in V of up to 7.9 ft/s),
+    and the identifier also by HPCG's hold between samples (|dG| 1e-5, |de| 5e-6).
     """
     scenario, _, hist = run(name)
     joint = run_joint(scenario)
-    assert np.array_equal(joint.x, hist.x)
-    assert np.abs(joint.G - hist.G).max() < (1e-3 if name.startswith('spring') else 1e-6)
+    if scenario.identifier.integrator == scenario.plant_integrator:
+        assert np.array_equal(joint.x, hist.x)
+    else:
+        assert np.abs(joint.x - hist.x).max() < 1e-7 * np.abs(joint.x).max()
+    assert np.abs(joint.G - hist.G).max() < (1e-3 if name.startswith('spring') else 1e-4)
     assert np.abs(joint.e - hist.e).max() < 1e-4
 
 
