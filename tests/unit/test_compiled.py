@@ -188,7 +188,8 @@ def test_compiled_joint_rhs_is_plant_and_identifier():
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
-JOINT = [('ebf_sinusoid', {}, {'G': 1e-9, 'y': 1e-12, 'e': 1e-9}),
+JOINT = [('ebf_sinusoid', {'identifier.integrator': 'hamming'},   # the file: hpcg (issue 27)
+          {'G': 1e-9, 'y': 1e-12, 'e': 1e-9}),
          ('ebf_sinusoid', {'identifier.integrator': 'rk4'}, {'G': 1e-9, 'y': 1e-12, 'e': 1e-9}),
          ('spring_stiffness_damping_ramp', {}, {'G': 1e-12, 'y': 1e-12, 'e': 1e-10}),
          ('spring_stiffness_input_step', {}, {'G': 1e-12, 'y': 1e-12, 'e': 1e-10})]

@@ -91,7 +91,8 @@ def test_compiled_on_the_ebf_stol_with_schedules():
     member A and B: the compiled singles exactly, the numpy path far below e."""
     from ebf_identifier.core.simulate import simulate_plant
     from ebf_identifier.io.scenario_file import load_scenario
-    sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 3.0})
+    sc = load_scenario('ebf_sinusoid').with_parameters(   # the file identifies with hpcg
+        **{'simulation.duration': 3.0, 'identifier.integrator': 'hamming'})
     s = simulate_plant(sc)
     cfg = sc.identifier
     over = [{}, {'Gamma': cfg.Gamma * 3.0}, {'Lambda': cfg.Lambda * 0.2}]

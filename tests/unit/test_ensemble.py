@@ -143,7 +143,8 @@ def test_one_diverging_member_leaves_the_others_unchanged():
 def test_scheduled_gains_on_the_ebf_stol_are_the_singles():
     from ebf_identifier.core.simulate import simulate_plant
     from ebf_identifier.io.scenario_file import load_scenario
-    sc = load_scenario('ebf_sinusoid').with_parameters(**{'simulation.duration': 2.0})
+    sc = load_scenario('ebf_sinusoid').with_parameters(   # the file identifies with hpcg
+        **{'simulation.duration': 2.0, 'identifier.integrator': 'hamming'})
     s = simulate_plant(sc)
     base = sc.identifier
     rng = np.random.default_rng(7)
