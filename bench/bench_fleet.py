@@ -38,8 +38,8 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from ebf_identifier.graph.fleet import run_fleet  # noqa: E402
-from tests.integration.graph import scenario_copy  # noqa: E402
-from tests.integration.graph import scratch  # noqa: E402
+from ebf_identifier.graph.harness import scenario_copy  # noqa: E402
+from ebf_identifier.graph.harness import scratch  # noqa: E402
 
 DOMAIN = 79
 SCENARIO = 'ebf_sinusoid'

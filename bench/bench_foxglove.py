@@ -33,11 +33,11 @@ from ebf_identifier.nodes.foxglove_bridge import REFERENCE_TOPIC  # noqa: E402
 from ebf_identifier.ros.ros2run import get_executable_path  # noqa: E402
 from tests.integration.foxglove_client import FoxgloveClient  # noqa: E402
 from tests.integration.foxglove_client import free_port  # noqa: E402
-from tests.integration.graph import node_env  # noqa: E402
-from tests.integration.graph import Processes  # noqa: E402
-from tests.integration.graph import RclpyGraph  # noqa: E402
-from tests.integration.graph import scratch  # noqa: E402
-from tests.integration.graph import wait_until  # noqa: E402
+from ebf_identifier.graph.harness import node_env  # noqa: E402
+from ebf_identifier.graph.harness import Processes  # noqa: E402
+from ebf_identifier.graph.harness import RclpyGraph  # noqa: E402
+from ebf_identifier.graph.harness import scratch  # noqa: E402
+from ebf_identifier.graph.harness import wait_until  # noqa: E402
 
 DOMAIN = 78
 PHASE = 1000   # samples per phase (10 s at 100 Hz)

@@ -41,10 +41,10 @@ from ebf_identifier.io.scenario_file import load_scenario  # noqa: E402
 from ebf_identifier.core.simulate import simulate_plant  # noqa: E402
 from ebf_identifier.graph.orchestrate import run_scenario  # noqa: E402
 from ebf_identifier.ros.ros2run import get_executable_path  # noqa: E402
-from tests.integration.graph import node_env  # noqa: E402
-from tests.integration.graph import Processes  # noqa: E402
-from tests.integration.graph import RclpyGraph  # noqa: E402
-from tests.integration.graph import scratch  # noqa: E402
+from ebf_identifier.graph.harness import node_env  # noqa: E402
+from ebf_identifier.graph.harness import Processes  # noqa: E402
+from ebf_identifier.graph.harness import RclpyGraph  # noqa: E402
+from ebf_identifier.graph.harness import scratch  # noqa: E402
 
 DOMAIN = 77
 SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'

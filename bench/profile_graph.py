@@ -33,6 +33,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from ebf_identifier.graph import orchestrate  # noqa: E402
+from ebf_identifier.graph import runner  # noqa: E402
 
 DOMAIN = 79
 NODES = ('plant_simulator', 'identifier', 'recorder')
@@ -141,7 +142,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='profile_graph_'))
     if args.cprofile:
-        orchestrate.ros2_run_command = profiled_command(tmp, args.cpu)
+        runner.ros2_run_command = profiled_command(tmp, args.cpu)
     with CpuSampler() as cpu:
         result = orchestrate.run_scenario(args.scenario, mode='fast', out_root=tmp / 'runs',
                                           domain_id=DOMAIN, record=not args.no_record,

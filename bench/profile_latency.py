@@ -37,9 +37,9 @@ from bench_graph import SCENARIO  # noqa: E402
 from bench_graph import samples  # noqa: E402
 from bench_graph import take_turns  # noqa: E402
 from ebf_identifier.io import topics  # noqa: E402
-from tests.integration.graph import node_env  # noqa: E402
-from tests.integration.graph import Processes  # noqa: E402
-from tests.integration.graph import RclpyGraph  # noqa: E402
+from ebf_identifier.graph.harness import node_env  # noqa: E402
+from ebf_identifier.graph.harness import Processes  # noqa: E402
+from ebf_identifier.graph.harness import RclpyGraph  # noqa: E402
 
 DOMAIN = 79
 NODE = str(REPO / 'bench' / 'latency_stages_node.py')

@@ -5,7 +5,7 @@ import os
 import pytest
 
 # One domain per pytest process, so parallel runs on a shared machine do not see each other.
-# Integration fixtures derive per-test domains from this base (see tests/integration/graph.py).
+# Integration fixtures derive per-test domains from this base (see ebf_identifier/graph/harness.py).
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 

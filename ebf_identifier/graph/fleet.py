@@ -1,5 +1,9 @@
 """A fleet on one machine: ``run SCENARIO --fleet N``, N plant/identifier pairs side by side.
 
+The graph runner (:func:`ebf_identifier.graph.runner.run_graph`) with N members, one recorder
+and one monitor; what this module adds is the members' variations, their collection and the
+fleet's summary.
+
 Member k (``p1`` .. ``pN``) is a plant simulator and an identifier started in the ROS
 namespace ``/fleet/pk`` (``--ros-args -r __ns:=/fleet/pk``). The nodes create their topics
 under relative names (:func:`ebf_identifier.io.topics.relative`), so member k's are
@@ -20,7 +24,7 @@ member's scenario file is written to the run folder, ``pk/scenario.yaml``: it is
 member's parameter file, and what ``offline pk/scenario.yaml`` runs in the core alone.
 
 The run ends when every plant simulator has exited 0 and every estimate has arrived (or
-none has come for :data:`~ebf_identifier.graph.orchestrate.ESTIMATE_SILENCE` s). The nodes are
+none has come for :data:`~ebf_identifier.graph.runner.ESTIMATE_SILENCE` s). The nodes are
 stopped in order (plants, identifiers, recorder), and each member's samples and estimates
 are read from the bag (:func:`~ebf_identifier.ros.history.history_from_bag` with its
 namespace; without a bag, from what the monitor saw) into ``pk/results.npz``. The summary
@@ -31,49 +35,40 @@ one clock: this machine's), and the RMS identification error of each state.
 
 from dataclasses import dataclass
 from dataclasses import field
-import functools
 import pathlib
 import shutil
 import time
 
 import numpy as np
 
-from ebf_identifier.io.scenario_file import scenario_yaml
-from ebf_identifier.graph import roles
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import ms
+from ebf_identifier.core.clock import sample_time_ns
+from ebf_identifier.core.config import ConfigError
+from ebf_identifier.core.errors import UserError
+from ebf_identifier.graph.environment import check_domain
+from ebf_identifier.graph.orchestrate import collect_member
+from ebf_identifier.graph.orchestrate import incomplete
+from ebf_identifier.graph.orchestrate import summarise
+from ebf_identifier.graph.runner import default_timeout
+from ebf_identifier.graph.runner import MEMBER_TOPICS
+from ebf_identifier.graph.runner import MemberPlan
+from ebf_identifier.graph.runner import new_run_dir
+from ebf_identifier.graph.runner import Plan
+from ebf_identifier.graph.runner import run_graph
+from ebf_identifier.graph.runner import RunStopped
 from ebf_identifier.io import topics
 from ebf_identifier.io.bag import BagReader
-from ebf_identifier.ros.history import history_from_bag
-from ebf_identifier.ros.history import history_from_messages
 from ebf_identifier.io.cdr import read_index
-from ebf_identifier.core.config import ConfigError
-from ebf_identifier.ros.discovery import Discovery
-from ebf_identifier.core.errors import UserError
-from ebf_identifier.graph.processes import NodeProcesses
-from ebf_identifier.graph.processes import StopSignals
-from ebf_identifier.nodes.affinity import parameter_override
-from ebf_identifier.nodes.drain import subscribe
-from ebf_identifier.graph.orchestrate import DEFAULT_DOMAIN_ID
-from ebf_identifier.graph.orchestrate import ESTIMATE_SILENCE
-from ebf_identifier.graph.orchestrate import GraphNode
-from ebf_identifier.graph.orchestrate import MONITOR_PAUSE
-from ebf_identifier.graph.orchestrate import RawMessages
-from ebf_identifier.graph.orchestrate import RunFailed
-from ebf_identifier.graph.orchestrate import RunStopped
-from ebf_identifier.graph.orchestrate import STOP_TIMEOUT
-from ebf_identifier.graph.orchestrate import incomplete
-from ebf_identifier.graph.orchestrate import node_environment
-from ebf_identifier.graph.orchestrate import summarise
-from ebf_identifier.graph.orchestrate import _DRAIN_MAX
-from ebf_identifier.graph.orchestrate import _new_run_dir
-from ebf_identifier.graph.orchestrate import _tail
 from ebf_identifier.io.paths import atomic_write
 from ebf_identifier.io.results import save_results
-from ebf_identifier.ros.ros2run import ros2_run_command
 from ebf_identifier.io.scenario_file import find_scenario
 from ebf_identifier.io.scenario_file import load_scenario
+from ebf_identifier.io.scenario_file import scenario_yaml
+from ebf_identifier.ros.discovery import Discovery
 
-__all__ = ['AMPLITUDE_STEP', 'FLEET_NAMESPACE', 'FleetResult', 'Member', 'format_fleet',
-           'member_namespace', 'member_scenario', 'run_fleet']
+__all__ = ['AMPLITUDE_STEP', 'FLEET_NAMESPACE', 'FleetResult', 'MEMBER_TOPICS', 'Member',
+           'format_fleet', 'member_namespace', 'member_scenario', 'run_fleet']
 
 #: the namespace under which the members run: /fleet/p1, /fleet/p2, ...
 FLEET_NAMESPACE = '/fleet'
@@ -81,9 +76,6 @@ FLEET_NAMESPACE = '/fleet'
 AMPLITUDE_STEP = 0.02
 #: the largest fleet ``run`` accepts (each member is two processes of about 60 MiB)
 MAX_FLEET = 64
-#: the topics the recorder records of each member
-MEMBER_TOPICS = (topics.SAMPLE, topics.DESCRIPTION, topics.STATUS, topics.ESTIMATE,
-                 topics.IDENTIFIABILITY)
 
 
 def member_namespace(k: int) -> str:
@@ -176,53 +168,6 @@ class FleetResult:
         return self.stopped_by is None and not any(m.problem for m in self.members)
 
 
-class _FleetMonitor(GraphNode):
-    """In-process rclpy node: every member's status, samples and estimates.
-
-    As the run's monitor (:class:`~ebf_identifier.graph.orchestrate.RawMessages`): samples and
-    estimates come raw, only their index read in place
-    (:func:`~ebf_identifier.io.cdr.read_index`), each wakeup taking every one received
-    (:func:`~ebf_identifier.nodes.drain.subscribe`); one is deserialized when it is looked
-    at (the results of a fleet without a bag).
-    """
-
-    def __init__(self, domain_id: int, namespaces):
-        from ebf_identifier_msgs.msg import IdentifierEstimate
-        from ebf_identifier_msgs.msg import PlantSample
-        from ebf_identifier_msgs.msg import RunStatus
-        from ebf_identifier.nodes import qos
-        super().__init__(domain_id, roles.MONITOR)
-        self.samples = {ns: RawMessages(PlantSample) for ns in namespaces}
-        self.estimates = {ns: RawMessages(IdentifierEstimate) for ns in namespaces}
-        self.status = {ns: None for ns in namespaces}
-        self.estimate_times: list[float] = []
-        # partial, not a lambda with a default: rclpy passes the message info to a callback
-        # that takes two arguments (the status's; the drains call theirs with the bytes only)
-        for ns in namespaces:
-            subscribe(self.node, PlantSample, topics.in_namespace(topics.SAMPLE, ns),
-                      self.samples[ns].add, qos.STREAM_DEEP,
-                      _DRAIN_MAX, raw=True)
-            subscribe(self.node, IdentifierEstimate, topics.in_namespace(topics.ESTIMATE, ns),
-                      functools.partial(self._on_estimate, self.estimates[ns]),
-                      qos.STREAM_DEEP, _DRAIN_MAX, raw=True)
-            self.node.create_subscription(RunStatus, topics.in_namespace(topics.STATUS, ns),
-                                          functools.partial(self._on_status, ns), qos.LATCHED)
-
-    def _on_estimate(self, estimates, data):
-        if estimates.add(data):
-            self.estimate_times.append(time.monotonic())
-
-    def _on_status(self, ns, msg):
-        self.status[ns] = msg
-
-    def estimate_count(self) -> int:
-        return sum(len(e) for e in self.estimates.values())
-
-    def nodes(self) -> set:
-        """``(namespace, name)`` of every node on the graph."""
-        return {(ns, name) for name, ns in self.node.get_node_names_and_namespaces()}
-
-
 def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',
               domain_id: int | None = None, record: bool = True,
               discovery: Discovery | None = None, timeout: float | None = None,
@@ -246,20 +191,14 @@ def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',
     n = int(n)
     path = find_scenario(scenario_path).resolve()
     base = load_scenario(path)
-    domain_id = DEFAULT_DOMAIN_ID if domain_id is None else int(domain_id)
-    if not 0 <= domain_id <= 232:
-        raise UserError(f'domain id: expected 0..232 (0..101 are safe), got {domain_id}')
-    if timeout is None:
-        timeout = 3 * base.duration + 60 if mode == 'realtime' else 600.0
-    discovery = discovery or Discovery('localhost')
-    run_dir = _new_run_dir(pathlib.Path(out_root).absolute(), f'{base.name}-fleet{n}')
+    domain_id = check_domain(domain_id)
+    run_dir = new_run_dir(pathlib.Path(out_root).absolute(), f'{base.name}-fleet{n}')
     shutil.copyfile(path, run_dir / 'scenario.yaml')
-    members, scenarios = [], []
+    members, plans = [], []
     for k in range(1, n + 1):
         sc = member_scenario(base, k)
         folder = run_dir / f'p{k}'
         folder.mkdir()
-        (run_dir / 'logs' / f'p{k}').mkdir()
         with atomic_write(folder / 'scenario.yaml') as fh:
             fh.write(scenario_yaml(sc))
         members.append(Member(name=f'p{k}', namespace=member_namespace(k),
@@ -267,138 +206,38 @@ def run_fleet(scenario_path, n: int, *, mode: str = 'fast', out_root='runs',
                               seed=int(sc.parameters.get('sensors.seed', 0)),
                               scenario_file=folder / 'scenario.yaml',
                               samples_total=sc.samples_total))
-        scenarios.append(sc)
-    env = node_environment(domain_id, discovery)
-    procs = NodeProcesses(env, run_dir / 'logs', STOP_TIMEOUT)
+        plans.append(MemberPlan(name=f'p{k}', namespace=member_namespace(k), scenario=sc,
+                                scenario_file=folder / 'scenario.yaml'))
     bag = run_dir / base.name if record else None
-    namespaces = [m.namespace for m in members]
-    with StopSignals() as stop:
-        monitor = _FleetMonitor(domain_id, namespaces)
-        t_start = time.monotonic()
-        try:
-            _start(procs, monitor, members, mode, bag, run_dir, t_start + timeout, stop,
-                   identifier_cpus)
-            echo(f'fleet of {n} x {base.name} ({mode} mode, ROS domain {domain_id}, '
-                 f'{discovery.describe()} discovery): {run_dir}')
-            _watch(procs, monitor, members, timeout, t_start, stop, echo)
-            order = [f'{m.name}/plant_simulator' for m in members]
-            order += [f'{m.name}/identifier' for m in members] + ['recorder']
-            procs.stop(order)
-            bad = procs.failed()
-            if bad and stop.signum is None:
-                raise _node_failed(procs, bad, 'on shutdown ')
-        finally:
-            procs.stop()
-            monitor.close()
-    if stop.signum is not None and not monitor.estimate_count():
-        raise RunStopped(stop.signum, f'stopped by a signal before any estimate; {run_dir}')
-    for member, sc in zip(members, scenarios):
-        _collect(member, sc, monitor, bag, stop.signum is None)
+    plan = Plan(label=f'fleet of {n} x {base.name}', members=tuple(plans), mode=mode,
+                run_dir=run_dir, bag=bag, domain_id=domain_id,
+                discovery=discovery or Discovery('localhost'),
+                timeout=default_timeout(mode, base.duration) if timeout is None else timeout,
+                identifier_cpus=tuple(identifier_cpus))
+
+    def collect(outcome):
+        if outcome.stopped_by is not None and not outcome.monitor.estimates_received():
+            raise RunStopped(outcome.stopped_by,
+                             f'stopped by a signal before any estimate; {run_dir}')
+        for member, mp in zip(members, plans):
+            _collect(member, mp.scenario, outcome.monitor.feeds[member.namespace], bag,
+                     outcome.stopped_by is None)
+
+    outcome = run_graph(plan, echo=echo, collect=collect)
     return FleetResult(run_dir=run_dir, bag=bag, mode=mode, scenario_name=base.name,
-                       members=members, elapsed=time.monotonic() - t_start,
-                       estimate_times=np.array(monitor.estimate_times),
-                       stopped_by=stop.signum)
+                       members=members, elapsed=time.monotonic() - outcome.t_start,
+                       estimate_times=np.array(outcome.monitor.estimate_times),
+                       stopped_by=outcome.stopped_by)
 
 
-def _node_failed(procs, bad, when: str = '') -> RunFailed:
-    name, code = bad
-    return RunFailed(f'node {name} failed {when}(exit code {code}); its last log lines '
-                     f'({procs.logs[name]}):\n{_tail(procs.logs[name])}')
-
-
-def _start(procs, monitor, members, mode, bag, run_dir, deadline, stop,
-           identifier_cpus=()) -> None:
-    """The recorder and every identifier; once the monitor sees them, every plant simulator.
-
-    Each plant simulator waits for the subscriptions of its own member, as ``run`` does for
-    its one pair (:func:`ebf_identifier.graph.roles.plant_subscriptions`): the monitor, its
-    identifier, the recorder (and itself, fast mode). A recorder started before the run
-    records the root namespace's topics, not the members': it is not waited for.
-    """
-    record = bag is not None
-    if record:
-        wanted = [topics.in_namespace(t, m.namespace) for m in members for t in MEMBER_TOPICS]
-        params = run_dir / 'recorder.yaml'
-        with atomic_write(params) as fh:
-            fh.write('/**:\n  ros__parameters:\n    topics:\n'
-                     + ''.join(f'      - {t}\n' for t in wanted + [topics.DIAGNOSTICS]))
-        procs.start('recorder', ros2_run_command('ebf_identifier', 'recorder', [
-            '--ros-args', '--params-file', str(params), '-p', f'output:={bag}',
-            '-p', f'output_root:={run_dir}']))
-    for m in members:
-        procs.start(f'{m.name}/identifier', ros2_run_command('ebf_identifier', 'identifier', [
-            '--ros-args', '-r', f'__ns:={m.namespace}', '--params-file', str(m.scenario_file),
-            *parameter_override(identifier_cpus)]))
-    expected = {(m.namespace, 'identifier') for m in members}
-    if record:
-        expected.add(('/', 'recorder'))
-    while not expected <= monitor.nodes():
-        monitor.spin(0.05)
-        bad = procs.failed()
-        if bad:
-            raise _node_failed(procs, bad)
-        if stop.signum is not None:
-            return
-        if time.monotonic() > deadline:
-            missing = sorted(f'{ns.rstrip("/")}/{name}' for ns, name in
-                             expected - monitor.nodes())
-            raise RunFailed(f'the fleet\'s nodes did not appear in time: {", ".join(missing)}')
-    subs_sample, subs_estimate = roles.plant_subscriptions('all', mode, record, (), 0)
-    for m in members:
-        procs.start(f'{m.name}/plant_simulator', ros2_run_command(
-            'ebf_identifier', 'plant_simulator', [
-                '--ros-args', '-r', f'__ns:={m.namespace}', '--params-file',
-                str(m.scenario_file), '-p', f'mode:={mode}',
-                '-p', f'wait_for_sample_subscribers:={subs_sample}',
-                '-p', f'wait_for_estimate_subscribers:={subs_estimate}']))
-
-
-def _watch(procs, monitor, members, timeout, t_start, stop, echo) -> None:
-    """Spin until every plant has exited 0 and every estimate is in (or a silence, a stop).
-
-    :raises RunFailed: a node failed, or the run took longer than ``timeout`` s.
-    """
-    sims = [procs.procs.get(f'{m.name}/plant_simulator') for m in members]
-    want = sum(m.samples_total for m in members)
-    t_end = None
-    seen, t_seen, t_say = -1, 0.0, time.monotonic()
-    while stop.signum is None and all(s is not None for s in sims):
-        monitor.spin(0.05)
-        # let messages gather, as the run's monitor does: the next wakeup takes all of one
-        # stream's. A wakeup serves one of the 2 N streams, so an estimate's receive time is
-        # late by up to 2 N pauses (80 ms for N = 8; the throughput spans seconds)
-        time.sleep(MONITOR_PAUSE)
-        bad = procs.failed()
-        if bad:
-            raise _node_failed(procs, bad)
-        now = time.monotonic()
-        count = monitor.estimate_count()
-        if all(s.poll() == 0 for s in sims):
-            t_end = t_end or now
-            if count != seen:
-                seen, t_seen = count, now
-            if count >= want or now - max(t_end, t_seen) > ESTIMATE_SILENCE:
-                return
-        if now - t_start > timeout:
-            raise RunFailed(f'fleet run timed out after {timeout:.0f} s ({count}/{want} '
-                            f'estimates)')
-        if now - t_say > 5.0:
-            t_say = now
-            echo(f'  {count}/{want} estimates')
-
-
-def _collect(member, scenario, monitor, bag, whole: bool) -> None:
-    """Read member's data (the bag, else the monitor's), write its results, summarise it."""
-    ns = member.namespace
-    status = monitor.status[ns]
+def _collect(member, scenario, feed, bag, whole: bool) -> None:
+    """Read member's data (the bag, else the monitor's ``feed``), write its results,
+    summarise it."""
+    status = feed.status
     member.published = (int(status.samples) if status is not None
                         and status.state == status.FINISHED else None)
     try:
-        if bag is not None:
-            run = history_from_bag(bag, ns)
-        else:
-            run = history_from_messages(monitor.samples[ns].values(),
-                                        monitor.estimates[ns].values())
+        run = collect_member(feed, bag, member.namespace)
     except (ValueError, UserError) as exc:
         member.problem = f'no usable estimate: {exc}'
         return
@@ -410,10 +249,10 @@ def _collect(member, scenario, monitor, bag, whole: bool) -> None:
         member.problem = incomplete(data, scenario.samples_total, member.published)
     member.errors, member.coefficients = summarise(data, scenario, scenario.make_plant())
     if bag is not None:
-        _latencies(member, bag, scenario.dt)
+        _latencies(member, bag, dt_ns(scenario.dt))
 
 
-def _latencies(member, bag, dt: float) -> None:
+def _latencies(member, bag, step_ns: int) -> None:
     """Latency (sample publication -> estimate publication) and the plant's lateness, ms."""
     sample_topic = topics.in_namespace(topics.SAMPLE, member.namespace)
     estimate_topic = topics.in_namespace(topics.ESTIMATE, member.namespace)
@@ -425,14 +264,14 @@ def _latencies(member, bag, dt: float) -> None:
             (sent if msg.topic == sample_topic else answered)[index] = msg.publish_time
     both = sorted(set(sent) & set(answered))
     if both:
-        lat = np.array([answered[i] - sent[i] for i in both]) * 1e-6
+        lat = ms(np.array([answered[i] - sent[i] for i in both]))
         member.latency_p50, member.latency_p99 = (float(np.percentile(lat, q))
                                                   for q in (50, 99))
     if len(sent) > 1:
         index = np.array(sorted(sent))
-        t = np.array([sent[i] for i in index], dtype=float) * 1e-6
-        # against the schedule that the first sample defines: late only, never early
-        late = t - t[0] - (index - index[0]) * dt * 1e3
+        t = np.array([sent[i] for i in index], dtype=np.int64)
+        # against the schedule that the first sample defines, in ns: late only, never early
+        late = ms(t - t[0] - sample_time_ns(index - index[0], step_ns))
         member.lateness_p99 = float(np.percentile(late, 99))
 
 

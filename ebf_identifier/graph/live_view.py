@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from ebf_identifier.core.clock import join_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.schedule import element_index
 
 __all__ = ['LiveView', 'Snapshot', 'monitor_snapshot', 'plain_line', 'render_frame',
@@ -70,7 +72,7 @@ class Snapshot:
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return seconds(join_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
 
 
 def _level(status) -> str:
@@ -138,10 +140,16 @@ def snapshot(title: str, elapsed: float, total: int, *, estimate=None, sample=No
 
 
 def monitor_snapshot(monitor, title: str, elapsed: float, total: int, plant,
-                     element_names) -> Snapshot:
-    """:func:`snapshot` of the orchestrator's monitor: its ``samples`` and ``estimates``
-    (by index), ``estimate_times``, ``status`` and ``diagnostics``."""
-    estimates, samples = monitor.estimates, monitor.samples
+                     element_names, namespace: str = '') -> Snapshot:
+    """:func:`snapshot` of one member of the run's monitor
+    (:class:`~ebf_identifier.graph.monitor.Monitor`): its feed's ``samples`` and
+    ``estimates`` (by index) and ``status``, the monitor's ``estimate_times`` and
+    ``diagnostics``.
+
+    :param namespace: the member's (``''``: the root namespace).
+    """
+    feed = monitor.feeds[namespace]
+    estimates, samples = feed.estimates, feed.samples
     newest = estimates[max(estimates)] if estimates else None
     first = None
     if estimates:
@@ -150,7 +158,7 @@ def monitor_snapshot(monitor, title: str, elapsed: float, total: int, plant,
                     sample=samples[max(samples)] if samples else None,
                     reference_sample=samples.get(newest.index) if newest else None,
                     estimate_count=len(estimates), estimate_times=monitor.estimate_times,
-                    first_estimate=first, status=monitor.status,
+                    first_estimate=first, status=feed.status,
                     diagnostics=monitor.diagnostics, plant=plant, element_names=element_names)
 
 

@@ -52,49 +52,87 @@ def die_with_parent(parent_pid: int):
 
 
 class NodeProcesses:
-    """The node processes of a run: start (dying with us), watch, stop in order."""
+    """A group of node processes -- a run's, a test's, a benchmark's: start (each in its own
+    session, dying with the thread that started it), watch, stop in order.
+
+    :param env: the processes' environment (:func:`start` may give one its own).
+    :param log_dir: where ``<name>.log`` goes (a ``name`` with ``/`` in it: a sub-folder,
+        which must exist).
+    :param stop_timeout: s a process gets to exit after SIGINT before it is killed.
+    """
 
     def __init__(self, env: dict, log_dir: pathlib.Path, stop_timeout: float = 4.0):
-        self.env, self.log_dir, self.stop_timeout = env, log_dir, stop_timeout
+        self.env, self.log_dir, self.stop_timeout = env, pathlib.Path(log_dir), stop_timeout
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, pathlib.Path] = {}
 
-    def start(self, name: str, argv: list[str]) -> None:
-        """Start ``argv`` as node ``name``, its output to ``<log_dir>/<name>.log``."""
+    def start(self, name: str, argv: list[str], *, env: dict | None = None,
+              preexec_fn=None, **popen) -> subprocess.Popen:
+        """Start ``argv`` as process ``name``, its output to ``<log_dir>/<name>.log``.
+
+        :param env: its environment (default: the group's).
+        :param preexec_fn: run in the child after :func:`die_with_parent`'s set-up (e.g. a
+            CPU affinity).
+        :param popen: further arguments of :class:`subprocess.Popen` (``cwd``).
+        """
         log = self.log_dir / f'{name}.log'
         self.logs[name] = log
+        die = die_with_parent(os.getpid())
+
+        def preexec():
+            die()
+            if preexec_fn is not None:
+                preexec_fn()
         with open(log, 'wb') as fh:
-            self.procs[name] = subprocess.Popen(
-                argv, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL, start_new_session=True,
-                preexec_fn=die_with_parent(os.getpid()))
+            proc = self.procs[name] = subprocess.Popen(
+                argv, env=self.env if env is None else env, stdout=fh,
+                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
+                preexec_fn=preexec, **popen)
+        return proc
+
+    def log(self, name: str) -> str:
+        """What process ``name`` has written so far (its ``<log_dir>/<name>.log``)."""
+        return self.logs.get(name, self.log_dir / f'{name}.log').read_text(errors='replace')
 
     def failed(self) -> tuple[str, int] | None:
-        """``(name, exit code)`` of the first node that ended with a non-zero code, or None."""
+        """``(name, exit code)`` of the first process that ended with a non-zero code, or
+        None."""
         for name, p in self.procs.items():
             code = p.poll()
             if code is not None and code != 0:
                 return name, code
         return None
 
-    def stop(self, names=None) -> None:
-        """Stop ``names`` one after the other (default: all, the last started first).
+    def stop(self, *names: str, timeout: float | None = None) -> int | None:
+        """Stop ``names`` one after the other (none given: all, the last started first).
 
-        Each gets SIGINT and ``stop_timeout`` s to exit, then SIGKILL.
+        Each gets SIGINT and ``timeout`` s (default :attr:`stop_timeout`) to exit, then
+        SIGKILL.
+
+        :return: the exit code of the last one named (None: none named, or not started).
         """
-        names = list(reversed(self.procs)) if names is None else names
-        for name in names:
+        timeout = self.stop_timeout if timeout is None else timeout
+        code = None
+        for name in names or list(reversed(self.procs)):
             p = self.procs.get(name)
-            if p is None or p.poll() is not None:
+            if p is None:
+                code = None
                 continue
-            try:
-                p.send_signal(signal.SIGINT)
-                p.wait(timeout=self.stop_timeout)
-            except ProcessLookupError:
-                pass
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+            if p.poll() is None:
+                try:
+                    p.send_signal(signal.SIGINT)
+                    p.wait(timeout=timeout)
+                except ProcessLookupError:
+                    pass
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+            code = p.returncode
+        return code if names else None
+
+    def close(self) -> None:
+        """Stop every process (the last started first)."""
+        self.stop()
 
 
 class StopSignals:

@@ -2,11 +2,11 @@
 
 import pytest
 
-from tests.integration.graph import new_domain
-from tests.integration.graph import node_env
-from tests.integration.graph import Processes
-from tests.integration.graph import RclpyGraph
-from tests.integration.graph import release_domain
+from ebf_identifier.graph.harness import new_domain
+from ebf_identifier.graph.harness import node_env
+from ebf_identifier.graph.harness import Processes
+from ebf_identifier.graph.harness import RclpyGraph
+from ebf_identifier.graph.harness import release_domain
 
 
 @pytest.fixture

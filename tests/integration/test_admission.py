@@ -9,9 +9,9 @@ import pytest
 
 from ebf_identifier.io import topics
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import envelope_left_for_good
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
+from tests.integration.helpers import envelope_left_for_good
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
 from tests.integration.test_faults import exe
 from tests.integration.test_faults import Listener
 from tests.integration.test_faults import sample_stream

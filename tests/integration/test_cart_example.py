@@ -22,8 +22,8 @@ from ebf_identifier.offline.report import write_report
 from ebf_identifier.ros.ros2run import get_executable_path
 from ebf_identifier.io.scenario_file import parse_parameter_file
 from examples.cart_pendulum import simulate
-from tests.integration.graph import python
-from tests.integration.graph import REPO
+from ebf_identifier.graph.harness import python
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

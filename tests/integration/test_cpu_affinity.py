@@ -10,9 +10,9 @@ import subprocess
 import pytest
 
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import wait_until
 
 SCENARIO = REPO / 'config' / 'spring_stiffness_step.yaml'
 ALLOWED = sorted(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else []

@@ -22,7 +22,7 @@ from ebf_identifier.studies.reproduce.runner import scaled
 from ebf_identifier.io.results import from_history
 from ebf_identifier.io.results import save_results
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import recorded_run
+from tests.integration.helpers import recorded_run
 
 pytestmark = pytest.mark.integration
 

@@ -18,9 +18,9 @@ import yaml
 from ebf_identifier.io import topics
 from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
 
 pytestmark = pytest.mark.integration
 

@@ -24,7 +24,7 @@ from ebf_identifier.graph.fleet import MEMBER_TOPICS
 from ebf_identifier.graph.fleet import run_fleet
 from ebf_identifier.io.results import load_results
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import scenario_copy
+from ebf_identifier.graph.harness import scenario_copy
 
 pytestmark = pytest.mark.integration
 

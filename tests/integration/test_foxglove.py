@@ -26,11 +26,11 @@ from ebf_identifier.nodes.foxglove_bridge import REFERENCE_TOPIC
 from ebf_identifier.ros.ros2run import get_executable_path
 from tests.integration.foxglove_client import FoxgloveClient
 from tests.integration.foxglove_client import free_port
-from tests.integration.graph import node_env
-from tests.integration.graph import Processes
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from ebf_identifier.graph.harness import Processes
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
+from ebf_identifier.graph.harness import wait_until
 
 pytestmark = pytest.mark.integration
 

@@ -12,10 +12,10 @@ from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.graph.orchestrate import run_scenario
 from ebf_identifier.io.results import load_results
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
+from ebf_identifier.graph.harness import wait_until
 
 pytestmark = pytest.mark.integration
 

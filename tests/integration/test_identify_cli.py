@@ -10,7 +10,7 @@ from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.io.results import load_results
 from tests.foreign_bags import cart_data
 from tests.foreign_bags import write_mcap_zstd
-from tests.integration.graph import REPO
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

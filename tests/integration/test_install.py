@@ -9,8 +9,8 @@ import pytest
 
 from ebf_identifier.ros.ros2run import get_executable_path
 from ebf_identifier.ros.ros2run import get_package_prefix
-from tests.integration.graph import REPO
-from tests.integration.graph import wait_until
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import wait_until
 
 pytestmark = pytest.mark.integration
 

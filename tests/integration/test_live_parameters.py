@@ -12,7 +12,7 @@ import pytest
 
 from ebf_identifier.core.schema import is_live
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import REPO
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

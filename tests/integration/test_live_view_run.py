@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from tests.integration.graph import node_env
-from tests.integration.graph import scenario_copy
+from ebf_identifier.graph.harness import node_env
+from ebf_identifier.graph.harness import scenario_copy
 
 pytestmark = pytest.mark.integration
 

@@ -13,10 +13,10 @@ import sys
 
 import pytest
 
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
+from ebf_identifier.graph.harness import wait_until
 from tests.integration.test_signals import GONE_TIMEOUT
 from tests.integration.test_signals import _alive
 from tests.integration.test_signals import _children

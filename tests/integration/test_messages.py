@@ -2,7 +2,8 @@
 
 import pytest
 
-from tests.integration.graph import python
+from ebf_identifier.graph.harness import python
+from tests.integration.helpers import REPO
 from tests.integration.msg_cases import build
 from tests.integration.msg_cases import TYPES
 from tests.integration.msg_cases import VARIANTS
@@ -27,11 +28,11 @@ def fields_equal(a, b, path=''):
 @pytest.fixture(scope='module')
 def received(tmp_path_factory, module_domain):
     """Run the peer publisher in its own process and collect everything it published."""
-    from tests.integration.graph import node_env
-    from tests.integration.graph import Processes
-    from tests.integration.graph import RclpyGraph
+    from ebf_identifier.graph.harness import node_env
+    from ebf_identifier.graph.harness import Processes
+    from ebf_identifier.graph.harness import RclpyGraph
     domain = module_domain
-    procs = Processes(tmp_path_factory.mktemp('peer'), node_env(domain))
+    procs = Processes(tmp_path_factory.mktemp('peer'), node_env(domain, pythonpath=[REPO]))
     graph = RclpyGraph(domain)
     got: dict = {t: [] for t in TYPES}
     try:

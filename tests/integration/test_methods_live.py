@@ -7,7 +7,7 @@ import pytest
 from ebf_identifier.ros.conversions import estimate_from_msg
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import scenario_copy
+from ebf_identifier.graph.harness import scenario_copy
 from tests.integration.test_faults import Listener
 from tests.integration.test_nodes import start_pair
 

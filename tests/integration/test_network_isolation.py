@@ -24,9 +24,9 @@ import warnings
 
 import pytest
 
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import wait_until
 from tests.integration.netns import ip
 from tests.integration.netns import namespace_pair
 

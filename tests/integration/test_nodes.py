@@ -12,8 +12,8 @@ import pytest
 
 from ebf_identifier.io import topics
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
 from tests.integration.test_faults import Listener
 
 pytestmark = pytest.mark.integration

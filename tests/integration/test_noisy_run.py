@@ -7,8 +7,8 @@ import pytest
 from ebf_identifier.ros.history import history_from_bag
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import recorded_run
-from tests.integration.graph import REPO
+from tests.integration.helpers import recorded_run
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

@@ -21,9 +21,9 @@ from ebf_identifier.io.scenario_file import load_scenario
 from ebf_identifier.core.simulate import run_sampled
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.results import load_results
-from tests.integration.graph import node_env
-from tests.integration.graph import recorded_run
-from tests.integration.graph import scenario_copy
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import recorded_run
+from ebf_identifier.graph.harness import scenario_copy
 
 pytestmark = pytest.mark.integration
 

@@ -17,8 +17,9 @@ import pytest
 from ebf_identifier.io import topics
 from ebf_identifier.io.bag import BagError
 from ebf_identifier.io.bag import BagReader
-from tests.integration.graph import node_env
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import wait_until
 
 PUBLISHER = textwrap.dedent('''
     """Publish N PlantSamples (STREAM QoS) and one latched PlantDescription, log their bytes."""
@@ -102,7 +103,7 @@ pytestmark = pytest.mark.integration
 def start(tmp_path, domain):
     """A process starter on this test's domain; teardown kills them all."""
     procs: list = []
-    env = node_env(domain)
+    env = node_env(domain, pythonpath=[REPO])      # runs tests.integration.peer_publisher
 
     def start(*args: str, stdout=subprocess.DEVNULL) -> subprocess.Popen:
         proc = subprocess.Popen([sys.executable, *args], env=env, cwd=tmp_path,

@@ -7,7 +7,7 @@ One run of ``spring_stiffness_step`` (fast mode, recorded) per module; then:
   (divided by ``rate``) after the start, and ``rate`` scales that schedule;
 - a topic whose type is not installed is skipped with a warning, the rest replayed.
 
-Domains: from the suite's allocator (tests/integration/graph.py), one for the recording run
+Domains: from the suite's allocator (ebf_identifier/graph/harness.py), one for the recording run
 and one per test.
 """
 
@@ -18,10 +18,10 @@ import pytest
 from ebf_identifier.io import topics
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.io.bag import BagWriter
-from tests.integration.graph import envelope_left_for_good
-from tests.integration.graph import message_fields
-from tests.integration.graph import python
-from tests.integration.graph import recorded_run
+from tests.integration.helpers import envelope_left_for_good
+from tests.integration.helpers import message_fields
+from ebf_identifier.graph.harness import python
+from tests.integration.helpers import recorded_run
 
 pytestmark = pytest.mark.integration
 

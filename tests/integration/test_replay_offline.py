@@ -16,8 +16,8 @@ from ebf_identifier.io.bag import BagReader
 from ebf_identifier.io.bag import BagWriter
 from ebf_identifier.core.errors import UserError
 from ebf_identifier.io.results import load_results
-from tests.integration.graph import message_fields
-from tests.integration.graph import recorded_run
+from tests.integration.helpers import message_fields
+from tests.integration.helpers import recorded_run
 
 pytestmark = pytest.mark.integration
 

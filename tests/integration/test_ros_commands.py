@@ -14,10 +14,10 @@ import pytest
 import yaml
 
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import node_env
-from tests.integration.graph import Processes
-from tests.integration.graph import RclpyGraph
-from tests.integration.graph import REPO
+from ebf_identifier.graph.harness import node_env
+from ebf_identifier.graph.harness import Processes
+from ebf_identifier.graph.harness import RclpyGraph
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

@@ -9,7 +9,7 @@ from ebf_identifier.io import topics
 from ebf_identifier.io.cdr import serialize
 from ebf_identifier.nodes import qos
 from ebf_identifier.nodes.sample_reader import SampleReader
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import wait_until
 
 
 def test_the_readers_own_wait_set_takes_every_sample_without_an_executor(graph):

@@ -17,10 +17,10 @@ import sys
 import numpy as np
 import pytest
 
-from tests.integration.graph import node_env
-from tests.integration.graph import REPO
-from tests.integration.graph import scenario_copy
-from tests.integration.graph import wait_until
+from ebf_identifier.graph.harness import node_env
+from tests.integration.helpers import REPO
+from ebf_identifier.graph.harness import scenario_copy
+from ebf_identifier.graph.harness import wait_until
 
 #: s a node may take to be gone after its orchestrator died: it stops in well under a second
 #: on an idle machine (a recorder finishing its bag takes longest); the bound only ends a wait

@@ -10,7 +10,7 @@ import yaml
 
 from ebf_identifier.io import topics
 from ebf_identifier.ros.ros2run import get_executable_path
-from tests.integration.graph import REPO
+from tests.integration.helpers import REPO
 
 pytestmark = pytest.mark.integration
 

@@ -26,10 +26,10 @@ from ebf_identifier.io import topics
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.graph.orchestrate import run_scenario
 from ebf_identifier.io.scenario_file import load_scenario
-from tests.integration.graph import message_fields
-from tests.integration.graph import node_env
-from tests.integration.graph import Processes
-from tests.integration.graph import scenario_copy
+from tests.integration.helpers import message_fields
+from ebf_identifier.graph.harness import node_env
+from ebf_identifier.graph.harness import Processes
+from ebf_identifier.graph.harness import scenario_copy
 from tests.integration.netns import namespace_pair
 
 pytestmark = pytest.mark.integration

@@ -25,7 +25,7 @@ from ebf_identifier.io.cdr import parse
 from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.simulate import PlantSample as CoreSample
-from ebf_identifier.graph.orchestrate import RawMessages
+from ebf_identifier.graph.monitor import RawMessages
 
 #: values a float64 field must carry bit for bit
 SPECIAL = [float('nan'), -0.0, 0.0, float('inf'), -float('inf'), 5e-324, -1.7976931348623157e308]

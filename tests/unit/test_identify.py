@@ -26,7 +26,7 @@ from tests.foreign_bags import cart_data
 from tests.foreign_bags import JOINTS
 from tests.foreign_bags import write_mcap_zstd
 from tests.foreign_bags import write_rosbags
-from tests.integration.graph import REPO
+from tests.integration.helpers import REPO
 
 MAPPING = REPO / 'examples' / 'cart_pendulum_mapping.yaml'
 CONFIG = REPO / 'examples' / 'cart_pendulum_identifier.yaml'

@@ -254,7 +254,7 @@ def test_an_estimate_filled_into_a_used_message_is_the_fresh_message_byte_for_by
     """The identifier fills one message for every estimate: nothing of the one before stays,
     and the float64 arrays keep every bit (including -0.0 and a NaN's payload). Fields, not
     serialized bytes: Fast CDR leaves its alignment padding as the buffer had it."""
-    from tests.integration.graph import message_fields    # arrays as their bytes
+    from tests.integration.helpers import message_fields    # arrays as their bytes
     scenario = load_scenario('ebf_sinusoid')
     core = scenario.make_identifier()
     s = simulate_plant(scenario.with_parameters(**{'simulation.duration': 0.05}))

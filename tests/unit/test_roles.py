@@ -11,7 +11,7 @@ from ebf_identifier import cli
 from ebf_identifier.ros.discovery import Discovery
 from ebf_identifier.ros.discovery import parse_peers
 from ebf_identifier.core.errors import UserError
-from ebf_identifier.graph.orchestrate import _choose_fastdds_profile
+from ebf_identifier.graph.environment import choose_fastdds_profile
 from ebf_identifier.graph.roles import expected_nodes
 from ebf_identifier.graph.roles import local_nodes
 from ebf_identifier.graph.roles import parse_wait_for
@@ -98,20 +98,20 @@ def test_discovery_maps_onto_the_ros_variables():
 def test_subnet_or_peers_never_apply_the_loopback_profile(tmp_path, discovery):
     shipped = str(tmp_path / 'share' / 'config' / 'fastdds' / 'localhost_only.xml')
     env = {'FASTRTPS_DEFAULT_PROFILES_FILE': shipped}     # as tools/env.sh sets it
-    _choose_fastdds_profile(env, discovery.loopback_only)
+    choose_fastdds_profile(env, discovery.loopback_only)
     assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
     env = {}
-    _choose_fastdds_profile(env, discovery.loopback_only)
+    choose_fastdds_profile(env, discovery.loopback_only)
     assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
     own = str(tmp_path / 'udp_only.xml')                  # a user's own profile stays
     env = {'FASTRTPS_DEFAULT_PROFILES_FILE': own}
-    _choose_fastdds_profile(env, discovery.loopback_only)
+    choose_fastdds_profile(env, discovery.loopback_only)
     assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == own
 
 
 def test_localhost_applies_the_loopback_profile():
     env = {}
-    _choose_fastdds_profile(env, Discovery().loopback_only)
+    choose_fastdds_profile(env, Discovery().loopback_only)
     assert env['FASTRTPS_DEFAULT_PROFILES_FILE'].endswith('localhost_only.xml')
 
 
