@@ -98,6 +98,7 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
+from ebf_identifier.core.clock import ns
 from ebf_identifier.io import topics
 from ebf_identifier.ros.conversions import check_sample_bounds
 from ebf_identifier.ros.conversions import estimate_from_msg
@@ -183,10 +184,10 @@ class IdentifierNode(Node):
         self.resumed_from = None          # index of the estimate resumed from
         self._resume_msg = None
         self.join = JoinBuffer(max_count=_BUFFER_MAX, max_bytes=_BUFFER_MAX_BYTES,
-                               timeout=self.resume_timeout, settle=self.join_settle,
-                               created=self._now())
+                               timeout_ns=ns(self.resume_timeout),
+                               settle_ns=ns(self.join_settle), created_ns=self._now_ns())
         self._div_reported = 0
-        self._last_error_diag = -1.0
+        self._last_error_diag = None      # steady-clock ns of the last immediate one
         self._lag_max = 0.0
         self._lag_max_run = 0.0
         self._lag_sum = 0.0
@@ -243,9 +244,9 @@ class IdentifierNode(Node):
         for k in range(8):        # Hamming's start-up steps, then its own
             warm.update(k * step, np.zeros(n), np.zeros(m), index=k)
 
-    def _now(self) -> float:
-        """The steady clock, s."""
-        return self._steady.now().nanoseconds * 1e-9
+    def _now_ns(self) -> int:
+        """The node's one clock: the steady clock, ns."""
+        return self._steady.now().nanoseconds
 
     def _core_config(self, config):
         """``config`` with the plant's dt, once it is known."""
@@ -300,7 +301,7 @@ class IdentifierNode(Node):
                     f'first sample {msg.index} before the plant description: waiting up to '
                     f'{self.resume_timeout} s for it (its dt)')
             self._received(info)
-            self.join.hold(self._now(), msg, _sample_bytes(msg))
+            self.join.hold(self._now_ns(), msg, _sample_bytes(msg))
             self._check_join()
             return
         # counted first (the diagnostics a divergence publishes count this sample); its lag
@@ -364,8 +365,9 @@ class IdentifierNode(Node):
             self._published_report = report
             self.pub_identifiability.publish(identifiability_msg(report, msg.frame_id))
         if self.core.divergences > self._div_reported:
-            now = self._now()
-            if now - self._last_error_diag >= _ERROR_DIAG_PERIOD:
+            now = self._now_ns()
+            if (self._last_error_diag is None
+                    or now - self._last_error_diag >= ns(_ERROR_DIAG_PERIOD)):
                 self._last_error_diag = now
                 self.get_logger().error(f'divergence at sample {self.core.last_divergence[0]}: '
                                         f'{self.core.last_divergence[1]}; back to a good state')
@@ -471,7 +473,7 @@ class IdentifierNode(Node):
         first = self.join.peek()
         resume_ok = not self._joining(first) or self._resume_msg is not None
         description_ok = not self._description_pending()
-        decision = self.join.poll(self._now(), ready=resume_ok and description_ok)
+        decision = self.join.poll(self._now_ns(), ready=resume_ok and description_ok)
         if decision == TIMEOUT:
             if not resume_ok:
                 self.get_logger().warn(

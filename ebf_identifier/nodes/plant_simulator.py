@@ -12,9 +12,9 @@ has ended, 1 when it failed.
 
 Pacing (parameter ``mode``):
 
-- ``realtime``: sample k is published at ``t_start + k dt`` of the steady clock. The
-  schedule is computed, never accumulated, so there is no drift; a late timer callback
-  publishes every sample that is due, so none is skipped.
+- ``realtime``: sample k is published at ``t_start + k dt_ns`` of the steady clock, in
+  integer ns (the sample's own stamp). The schedule is computed, never accumulated, so
+  there is no drift; a late wakeup publishes every sample that is due, so none is skipped.
 - ``fast``: as fast as the graph goes, with flow control: at most ``window`` samples are
   published ahead of the last sample acknowledged: by its estimate on
   ``/ebf/identifier/estimate``, or, for a sample the identifier rejected, by its
@@ -51,13 +51,17 @@ matched to its sample publisher and ``wait_for_estimate_subscribers`` subscripti
 estimate topic exist (the orchestrator sets them: identifier, monitor, recorder), then
 ``settle_time`` more seconds for DDS matching, or fails after ``wait_timeout``.
 
-The rules are the ROS-free protocols of :mod:`ebf_identifier.protocols` -- the window is an
+The rules are the ROS-free flow-controlled sender,
+:class:`~ebf_identifier.protocols.sender.FlowSender` -- the window an
 :class:`~ebf_identifier.protocols.AckWindow` (only acknowledgements of samples this node sent
 count: a rogue estimate is ignored and counted), the wait a
 :class:`~ebf_identifier.protocols.StartGate`, the stall handling a
 :class:`~ebf_identifier.protocols.StallWatch` -- told the time by one clock, the steady
-clock its timers run on. SIGINT, SIGTERM or SIGHUP mid-run: exit 128 + the signal (130 for
-SIGINT); after the end of the program, the run's own code.
+clock, in integer ns; the replayer sends through the same one. Its rclpy side
+(:class:`~ebf_identifier.nodes.sender.SenderLink`) runs the waits of :meth:`PlantSimulator.run`:
+for the subscribers, before each sample, and for the last acknowledgements. SIGINT, SIGTERM
+or SIGHUP mid-run: exit 128 + the signal (130 for SIGINT); after the end of the program, the
+run's own code.
 """
 
 import functools
@@ -67,15 +71,12 @@ from ebf_identifier_msgs.msg import IdentifierEstimate
 from ebf_identifier_msgs.msg import PlantDescription
 from ebf_identifier_msgs.msg import PlantSample
 from ebf_identifier_msgs.msg import RunStatus
-from ebf_identifier_msgs.msg import SampleRejection
-from rclpy.clock import Clock
-from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
+from ebf_identifier.core.clock import ns
 from ebf_identifier.io import topics
-from ebf_identifier.io.cdr import read_index
 from ebf_identifier.ros.conversions import check_sample_bounds
 from ebf_identifier.ros.conversions import description_msg
 from ebf_identifier.ros.conversions import new_run_id
@@ -86,19 +87,17 @@ from ebf_identifier.core.simulate import PlantSimulation
 from ebf_identifier.core.simulate import SampleQueue
 from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos
-from ebf_identifier.nodes.drain import subscribe
 from ebf_identifier.nodes.identifier import RESUME_TOPIC
 from ebf_identifier.nodes.params import declare_node_parameter
 from ebf_identifier.nodes.params import declare_scenario
-from ebf_identifier.protocols import AckWindow
-from ebf_identifier.protocols import StallWatch
-from ebf_identifier.protocols import StartGate
+from ebf_identifier.nodes.sender import SenderLink
 from ebf_identifier.protocols import TIMEOUT
-from ebf_identifier.protocols import WAIT
+from ebf_identifier.protocols.sender import FlowSender
 
 MODES = ('realtime', 'fast')
-#: s of each 0.05 s wait tick spent computing samples ahead, and samples computed at a time
-AHEAD_BUDGET = 0.04
+#: ns of each look at the start gate spent computing samples ahead, and samples computed at
+#: a time
+AHEAD_BUDGET_NS = 40_000_000
 AHEAD_CHUNK = 16
 #: s the end of a run waits for the subscribers to acknowledge the last samples and status
 FLUSH_TIMEOUT = 2.0
@@ -162,41 +161,40 @@ class PlantSimulator(Node):
         self.run_id = new_run_id()
         self.pub_desc.publish(description_msg(self.scenario, self.sim.plant, self.run_id))
         fast = self.mode == 'fast'
-        self.flow = AckWindow(self.window)
-        self.gate = StartGate({f'on {topics.SAMPLE}': self.wait_samples,
-                               f'on {topics.ESTIMATE}': self.wait_estimates},
-                              settle=self.settle_time, timeout=self.wait_timeout)
-        self.watch = StallWatch(stall_timeout=self.stall_timeout,
-                                trickle_period=self.trickle_period if fast else None,
-                                ack_timeout=self.ack_timeout if fast else None)
+        self.sender = FlowSender(
+            fast=fast, window=self.window,
+            required={f'on {topics.SAMPLE}': self.wait_samples,
+                      f'on {topics.ESTIMATE}': self.wait_estimates},
+            settle_ns=ns(self.settle_time), wait_timeout_ns=ns(self.wait_timeout),
+            stall_timeout_ns=ns(self.stall_timeout),
+            trickle_period_ns=ns(self.trickle_period) if fast else None,
+            ack_timeout_ns=ns(self.ack_timeout) if fast else None)
+        self.link = SenderLink(self, self.sender, estimate_topic=rel(topics.ESTIMATE),
+                               rejection_topic=rel(topics.REJECTED), run_id=lambda: self.run_id,
+                               on_resume=self.pub_resume.publish)
         self.published = 0
-        self.trickled = 0
-        #: samples acknowledged by the identifier's rejection, not by an estimate
-        self.rejected = 0
-        self.resume_published = 0
         self.exit_code = None
         self.failure = ''
-        self._last_estimate = None
         self._next = None            # next sample to publish
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # the node's one clock
-        self._t_start = None
-        self._tick = None
-        self._estimates = None
         if fast:
-            self._subscribe_estimates()
-            # a rejected sample's acknowledgement (one message per rejected sample)
-            self.create_subscription(SampleRejection, topics.relative(topics.REJECTED),
-                                     self.on_rejection, qos.STREAM)
+            # the estimates pace the plant: subscribed from the start (this node counts among
+            # the estimate subscribers waited for), and a rejected sample's acknowledgement
+            self.link.listen(rejections=True)
         self._status(RunStatus.STARTING, 'waiting for subscribers')
-        self._wait_timer = self.create_timer(0.05, self.on_wait, clock=self._steady)
         self.get_logger().info(
             f'scenario {self.scenario.name}: {self.sim.samples_total} samples at dt = '
             f'{self.scenario.dt} s, mode {self.mode}')
 
     # ------------------------------------------------------------------ helpers
-    def _now(self) -> float:
-        """The steady clock, s (timers, protocols and pacing all use it)."""
-        return self._steady.now().nanoseconds * 1e-9
+    @property
+    def trickled(self) -> int:
+        """Samples let past the full window while no estimate came."""
+        return self.sender.trickled
+
+    @property
+    def rejected(self) -> int:
+        """Samples acknowledged by the identifier's rejection, not by an estimate."""
+        return self.link.rejected
 
     def _status(self, state, message=''):
         t_ns = 0 if self._next is None else self._next.t_ns
@@ -209,193 +207,93 @@ class PlantSimulator(Node):
         if self.exit_code is not None:
             return
         self.failure = message if code else ''
-        if self._tick is not None:
-            self._tick.cancel()
         self._status(state, message)
         (self.get_logger().info if code == 0 else self.get_logger().error)(message)
         self.exit_code = code
 
-    def _publish_next(self) -> bool:
-        """Publish the pending sample and compute the one after; False at the end."""
+    def _take(self) -> bool:
+        """The next sample into ``_next``; False (and the run failed) if the plant left its
+        envelope."""
+        try:
+            self._next = self.samples.take()
+        except PlantLeftEnvelope as exc:
+            self._next = None
+            self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
+            return False
+        return True
+
+    def _publish_next(self) -> None:
+        """Publish the pending sample (its sensor model applied; a dropped one is counted)."""
         last = self._next.index >= self.sim.samples_total - 1
         measured = self.sensors.measure(self._next, self.sim.plant.x_ref, self.sim.plant.u_ref,
                                         self._sensor_rng, keep=self._next.index == 0 or last)
         if measured is None:
             self.dropped += 1                  # a dropped sample (sensors.drop_rate)
-        else:
-            # its CDR bytes, written from the arrays (no Python message; raw publishing)
-            self.pub_sample.publish(sample_cdr(measured, self.scenario.name, self.run_id))
-            self.flow.sent(self._next.index)
-            self.published += 1
-        if last:
-            self._next = None
-            return False
-        try:
-            self._next = self.samples.take()
-        except PlantLeftEnvelope as exc:
-            self._next = None
-            self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
-            return False
-        return True
+            return
+        # its CDR bytes, written from the arrays (no Python message; raw publishing)
+        self.pub_sample.publish(sample_cdr(measured, self.scenario.name, self.run_id))
+        self.sender.sent(self._next.index)
+        self.published += 1
 
     def _compute_ahead(self):
-        """While waiting: compute samples ahead for most of a wait tick (the plant's
-        integration was about half of this node's work per sample in fast mode)."""
-        until = self._now() + AHEAD_BUDGET
-        while not self.samples.exhausted and self._now() < until:
+        """While waiting: compute samples ahead for most of the wait (the plant's integration
+        was about half of this node's work per sample in fast mode)."""
+        until = self.link.now_ns() + AHEAD_BUDGET_NS
+        while not self.samples.exhausted and self.link.now_ns() < until:
             if not self.samples.fill(AHEAD_CHUNK):
                 break
 
-    # ------------------------------------------------------------------ callbacks
-    def on_wait(self):
-        """Wait for the subscribers, then start the pacing."""
-        # samples: readers matched to this publisher, not merely discovered ones -- a reliable
-        # reader matched before the first sample loses none of them
-        state = self.gate.update(self._now(), {
-            f'on {topics.SAMPLE}': self.pub_sample.get_subscription_count(),
-            f'on {topics.ESTIMATE}': self.count_subscribers(topics.relative(topics.ESTIMATE))})
-        if state == WAIT:
-            self._compute_ahead()
+    def _counts(self) -> dict:
+        """The start gate's counts: readers matched to the sample publisher (not merely
+        discovered ones: a reliable reader matched before the first sample loses none of
+        them) and subscriptions to the estimate topic."""
+        return {f'on {topics.SAMPLE}': self.pub_sample.get_subscription_count(),
+                f'on {topics.ESTIMATE}': self.count_subscribers(topics.relative(topics.ESTIMATE))}
+
+    # ------------------------------------------------------------------ process
+    def run(self, spin) -> int:
+        """Wait for the subscribers, publish the program's samples as the sender paces them,
+        let the last messages out; the exit code."""
+        self._send(spin)
+        if self.exit_code:
+            print(f'plant_simulator: {self.failure}', file=sys.stderr)
+        # let the latched status and the last samples reach the subscribers
+        deadline = self.link.now_ns() + ns(FLUSH_TIMEOUT)
+        for pub in (self.pub_status, self.pub_sample):
+            left = max(0, deadline - self.link.now_ns())
+            pub.wait_for_all_acked(Duration(nanoseconds=left))
+        return self.exit_code
+
+    def _send(self, spin) -> None:
+        """The run: the start gate, every sample when the sender lets it go, the end."""
+        if self.link.wait_for_start(spin, self._counts, idle=self._compute_ahead) == TIMEOUT:
+            self._finish(1, RunStatus.FAILED, f'no subscribers after {self.wait_timeout} s: '
+                                              f'{self.sender.gate.reason}')
             return
-        self._wait_timer.cancel()
-        if state == TIMEOUT:
-            self._finish(1, RunStatus.FAILED,
-                         f'no subscribers after {self.wait_timeout} s: {self.gate.reason}')
-            return
-        try:
-            self._next = self.samples.take()
-        except PlantLeftEnvelope as exc:
-            self._finish(1, RunStatus.FAILED, f'plant stopped: {exc}')
+        if not self._take():
             return
         self._status(RunStatus.RUNNING)
         self.get_logger().info(f'subscribers there: running ({len(self.samples) + 1} samples '
                                'computed while waiting)')
-        self._t_start = self._now()
-        self.watch.start(self._t_start)
         if self.mode == 'realtime':
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
-            self._subscribe_estimates()
-            self._tick = self.create_timer(self.scenario.dt, self.on_tick, clock=self._steady)
-            self._watchdog = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
-            self.on_tick()
-        else:
-            self._tick = self.create_timer(0.05, self.on_watchdog, clock=self._steady)
-            self._pump()
-
-    def on_tick(self):
-        """Realtime: publish every sample whose scheduled time has come."""
-        elapsed = self._now() - self._t_start
-        while self._next is not None and self._next.index * self.scenario.dt <= elapsed + 1e-6:
-            if not self._publish_next():
-                break
-        if self._next is None and self.exit_code is None:
-            self._finish(0, RunStatus.FINISHED,
-                         f'program finished: {self.published} samples published')
-
-    def _pump(self):
-        """Fast: publish while fewer than ``window`` samples are unacknowledged."""
-        while self._next is not None and self.flow.can_send(self._next.index):
-            if not self._publish_next():
-                break
-        if self._next is None and self.exit_code is None and self.flow.all_acked:
-            self._finish(0, RunStatus.FINISHED,
-                         f'program finished: {self.published} samples published and '
-                         f'acknowledged' + (f' ({self.rejected} by their rejection)'
-                                            if self.rejected else ''))
-
-    def _subscribe_estimates(self):
-        """The estimates, raw: of each only its index is read (:func:`on_estimate`)."""
-        # one wakeup takes every estimate already received (one wait-set rebuild of the
-        # executor for a burst, as the identifier's sample reader)
-        self._estimates = subscribe(self, IdentifierEstimate, topics.relative(topics.ESTIMATE),
-                                    self.on_estimate, qos.STREAM, qos.STREAM_DEPTH, raw=True)
-
-    def on_estimate(self, data: bytes):
-        """An estimate (its serialized bytes) acknowledges its sample (fast mode) and is
-        kept for a restart. Only its index is read: the node needs no more of it, and
-        converting ~15 arrays into a message cost more than the rest of its work."""
-        index = read_index(data)
-        if index is None:
-            self.get_logger().warning(f'ignored an estimate of {len(data)} bytes that does not '
-                                      'decode', throttle_duration_sec=1.0)
-            return
-        if self._acknowledged(index, 'an estimate'):
-            self._last_estimate = data
-            self._pump_on()
-
-    def on_rejection(self, msg: SampleRejection):
-        """Fast mode: a sample of this run the identifier rejected is acknowledged by that,
-        as by an estimate; a stretch of them then neither fills the window nor ends the run
-        after ``ack_timeout``. (The run still lacks their estimates: the orchestrator's
-        completeness check names the first one missing.)"""
-        if msg.run_id != self.run_id:
-            return                        # of another run: another plant's
-        if self._acknowledged(msg.index, 'a rejection'):
-            self.rejected += 1
-            self.get_logger().warning(
-                f'sample {msg.index} rejected by the identifier ({msg.reason}): {msg.message}'
-                f' ({self.rejected} rejected in all)', throttle_duration_sec=1.0)
-            self._pump_on()
-
-    def _acknowledged(self, index: int, what: str) -> bool:
-        """Sample ``index`` acknowledged (by ``what``): the window moves, a stall ends (the
-        caller then pumps); False for an acknowledgement that does not count (not sent, or
-        already acknowledged)."""
-        rogue = self.flow.rogue
-        if not self.flow.ack(index):
-            if self.flow.rogue > rogue:
-                self.get_logger().warning(
-                    f'ignored {what} of sample {index}, which this node did not send '
-                    f'(last sent {self.flow.last_sent}; {self.flow.rogue} such in all)',
-                    throttle_duration_sec=1.0)
-            return False
-        if self.watch.ack(self._now()):
-            self.get_logger().info(f'acknowledgements again (sample {index}); '
-                                   f'{self.trickled} samples trickled out meanwhile')
-        return True
-
-    def _pump_on(self):
-        """Fast mode, running: publish what the window now lets out."""
-        if self.mode == 'fast' and self._t_start is not None and self.exit_code is None:
-            self._pump()
-
-    def on_watchdog(self):
-        """No estimate for a while: publish the last one for a restart; fast: trickle, fail."""
-        if self.exit_code is not None or (self.mode != 'fast' and self._next is None):
-            return
-        now = self._now()
-        act = self.watch.poll(now)
-        if act.resume:
-            if self._last_estimate is not None:
-                self.pub_resume.publish(self._last_estimate)
-                self.resume_published += 1
-            self.get_logger().warn(
-                f'no estimate for {self.watch.quiet(now):.2f} s (last acknowledged sample '
-                f'{self.flow.acked}); last estimate published on {RESUME_TOPIC} for a restart'
-                + ('; letting samples trickle out' if self.mode == 'fast' else ''))
-        if act.fail:
-            self._finish(1, RunStatus.FAILED,
-                         f'no estimate for {self.ack_timeout} s (last acknowledged sample '
-                         f'{self.flow.acked}, published {self.published})')
-        elif act.trickle and self._next is not None:
-            self.trickled += 1
+            self.link.listen(rejections=False)
+        # sample k at t_start + k dt_ns (realtime), or when the window lets it go (fast)
+        while self.link.wait_to_send(spin, self._next.index, self._next.t_ns):
             self._publish_next()
-        elif self._next is None and self.flow.all_acked:
-            self._pump()
-
-    # ------------------------------------------------------------------ process
-    def run(self, spin) -> int:
-        """Spin until the program has ended; let the last messages out; the exit code."""
-        while self.exit_code is None:
-            spin(0.05)
-        if self.exit_code:
-            print(f'plant_simulator: {self.failure}', file=sys.stderr)
-        # let the latched status and the last samples reach the subscribers
-        deadline = self._now() + FLUSH_TIMEOUT
-        for pub in (self.pub_status, self.pub_sample):
-            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - self._now())))
-        return self.exit_code
+            if self._next.index >= self.sim.samples_total - 1:
+                self._next = None
+                break
+            if not self._take():
+                return
+        if self._next is None and self.link.wait_for_end(spin):
+            rejected = self.link.rejected
+            self._finish(0, RunStatus.FINISHED, f'program finished: {self.published} samples '
+                         'published' + (' and acknowledged' if self.mode == 'fast' else '')
+                         + (f' ({rejected} by their rejection)' if rejected else ''))
+            return
+        self._finish(1, RunStatus.FAILED, f'{self.link.failure}, published {self.published}')
 
     def stopped_code(self, signum: int) -> int:
         """Exit code after a stop signal: 128 + signum while running, else the run's own."""

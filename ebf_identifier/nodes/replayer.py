@@ -40,21 +40,20 @@ It exits 0 at the end of the bag (never, with ``loop``), 1 when the waiting or t
 control timed out, 2 on a bad parameter or bag, 128 + the signal when SIGINT (130), SIGTERM
 or SIGHUP stops it (0 with ``loop``, which runs until stopped).
 
-The flow control, the wait and the acknowledgement timeout are the plant simulator's, the
-ROS-free :class:`~ebf_identifier.protocols.AckWindow`,
-:class:`~ebf_identifier.protocols.StartGate` and :class:`~ebf_identifier.protocols.StallWatch`
-(only acknowledgements of samples this node replayed count), on one clock: ``time.monotonic``. A progress bar goes to stderr when the replay
-takes more than a few seconds.
+The pacing, the wait, the flow control and the acknowledgement timeout are the plant
+simulator's: one ROS-free :class:`~ebf_identifier.protocols.sender.FlowSender` (timed mode is
+its paced mode, each message at its log time after the first divided by ``rate``; only
+acknowledgements of samples this node replayed count) and its one rclpy adapter
+(:class:`~ebf_identifier.nodes.sender.SenderLink`), on one clock: the steady clock, in integer
+ns. A progress bar goes to stderr when the replay takes more than a few seconds.
 
 Run: ``ros2 run ebf_identifier replayer --ros-args -p bag:=runs/run1 -p mode:=fast`` or
 ``ebf_identifier replay runs/run1 --fast``.
 """
 
 import sys
-import time
 from typing import Any
 from typing import Callable
-from typing import Optional
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -64,6 +63,8 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 
+from ebf_identifier.core.clock import ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.io import topics as topic_names
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.io.bag.qos_yaml import normalize_profile
@@ -73,11 +74,9 @@ from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
 from ebf_identifier.io.progress import Progress
-from ebf_identifier.protocols import AckWindow
-from ebf_identifier.protocols import GO
-from ebf_identifier.protocols import StallWatch
-from ebf_identifier.protocols import StartGate
+from ebf_identifier.nodes.sender import SenderLink
 from ebf_identifier.protocols import TIMEOUT
+from ebf_identifier.protocols.sender import FlowSender
 
 MODES = ('timed', 'fast')
 
@@ -88,8 +87,6 @@ STREAM_TOPICS = (topic_names.SAMPLE, topic_names.ESTIMATE)
 PLAYER_DEPTH = 10
 
 SAMPLE_TYPE = 'ebf_identifier_msgs/msg/PlantSample'
-ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
-REJECTION_TYPE = 'ebf_identifier_msgs/msg/SampleRejection'
 
 
 def playback_qos(topic: str, offers: list) -> tuple[QoSProfile, bool]:
@@ -108,7 +105,7 @@ def playback_qos(topic: str, offers: list) -> tuple[QoSProfile, bool]:
 
 
 class Replayer(Node):
-    """Publish a bag's messages on their topics; :meth:`play` does the replay.
+    """Publish a bag's messages on their topics; :meth:`run` does the replay.
 
     :param kwargs: Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``).
     :raises UserError: On an invalid parameter or an unreadable bag.
@@ -134,7 +131,7 @@ class Replayer(Node):
         for warning in self.reader.warnings:
             self.get_logger().warning(warning)
         start = self.reader.start_time or 0
-        self.t_first = start + int(round(p['start_offset'] * 1e9))
+        self.t_first = start + ns(p['start_offset'])
         self.t_last = self.reader.end_time or start
 
         infos = {t.name: t for t in self.reader.topics()}
@@ -155,14 +152,25 @@ class Replayer(Node):
             raise UserError(f'{self.reader.path}: nothing to replay (no topic with an '
                             'installed type selected)')
 
-        self.flow: Optional[AckWindow] = None        # fast mode, per pass
-        self.watch = StallWatch(ack_timeout=self.ack_timeout)
         self._sample_cls = None
         self.published = 0
-        #: fast mode: samples acknowledged by their rejection; the run id of the last sample
-        self.rejected = 0
+        #: the run id of the last sample replayed (its rejections acknowledge it)
         self._run_id = None
-        if self.mode == 'fast':
+        fast = self.mode == 'fast'
+        # the sample topic; a bag without one: every replayed topic
+        self._watched = ([topic_names.SAMPLE] if topic_names.SAMPLE in self._pubs
+                         else sorted(self._pubs))
+        self._subs_label = f'on {", ".join(self._watched)}'
+        self._acks_label = f'publisher(s) of {topic_names.ESTIMATE}'
+        self.sender = FlowSender(
+            fast=fast, window=self.window,
+            required={self._subs_label: self.wait_subscribers, self._acks_label: int(fast)},
+            settle_ns=ns(self.settle_time), wait_timeout_ns=ns(self.wait_timeout),
+            ack_timeout_ns=ns(self.ack_timeout) if fast else None)
+        self.link = SenderLink(self, self.sender, estimate_topic=topic_names.ESTIMATE,
+                               rejection_topic=topic_names.REJECTED,
+                               run_id=lambda: self._run_id)
+        if fast:
             if topic_names.SAMPLE not in self._pubs:
                 raise UserError(f'fast mode paces {topic_names.SAMPLE}, which is not replayed '
                                 '(not selected or not in the bag); use mode timed')
@@ -170,12 +178,9 @@ class Replayer(Node):
                 raise UserError(f'{topic_names.SAMPLE} has type '
                                 f'{infos[topic_names.SAMPLE].type}, not {SAMPLE_TYPE}')
             self._sample_cls = message_class(SAMPLE_TYPE)
-            self._estimates = self.create_subscription(
-                message_class(ESTIMATE_TYPE), topic_names.ESTIMATE, self._on_estimate,
-                project_qos.STREAM)
-            # a sample the identifier rejected is acknowledged by its rejection
-            self.create_subscription(message_class(REJECTION_TYPE), topic_names.REJECTED,
-                                     self._on_rejection, project_qos.STREAM)
+            # the estimates acknowledge their samples, and a sample the identifier rejected
+            # is acknowledged by its rejection
+            self.link.listen(rejections=True)
         self.get_logger().info(
             f'replaying {self.reader.path} ({self.mode}'
             + (f', rate {self.rate:g}' if self.mode == 'timed' else f', window {self.window}')
@@ -235,45 +240,18 @@ class Replayer(Node):
                                       'it reliable/volatile')
         self._pubs[info.name] = self.create_publisher(cls, info.name, profile)
 
-    # ------------------------------------------------------------------ callbacks
-    def _on_estimate(self, msg: Any) -> None:
-        self._acknowledged(msg.index)
-
-    def _on_rejection(self, msg: Any) -> None:
-        # of the run being replayed only (the bag's samples' run id)
-        if msg.run_id == self._run_id and self._acknowledged(msg.index):
-            self.rejected += 1
-
-    def _acknowledged(self, index: int) -> bool:
-        """Sample ``index`` acknowledged (fast mode): the window moves and the ack clock
-        restarts; False for one that does not count (:class:`AckWindow`)."""
-        if self.flow is None or not self.flow.ack(index):
-            return False
-        self.watch.ack(time.monotonic())
-        return True
+    @property
+    def rejected(self) -> int:
+        """Fast mode: samples acknowledged by their rejection."""
+        return self.link.rejected
 
     # ------------------------------------------------------------------ replay
-    def _wait_for_graph(self, spin: Callable[[float], None]) -> bool:
-        # the sample topic; a bag without one: every replayed topic
-        watched = ([topic_names.SAMPLE] if topic_names.SAMPLE in self._pubs
-                   else sorted(self._pubs))
-        subs, acks = f'on {", ".join(watched)}', f'publisher(s) of {topic_names.ESTIMATE}'
-        gate = StartGate({subs: self.wait_subscribers, acks: int(self.mode == 'fast')},
-                         settle=self.settle_time, timeout=self.wait_timeout)
-        while True:
-            # matched endpoints, not merely discovered ones: a reliable reader matched before
-            # the first message loses none
-            state = gate.update(time.monotonic(), {
-                subs: min(self._pubs[t].get_subscription_count() for t in watched),
-                acks: (self._estimates.get_publisher_count() if self.mode == 'fast' else 0)})
-            if state == GO:
-                return True
-            if state == TIMEOUT:
-                self.get_logger().error(
-                    f'no subscribers after {self.wait_timeout:g} s: {gate.reason}'
-                    + (' (fast mode needs a live identifier)' if self.mode == 'fast' else ''))
-                return False
-            spin(0.05)
+    def _counts(self) -> dict:
+        # matched endpoints, not merely discovered ones: a reliable reader matched before
+        # the first message loses none
+        return {self._subs_label: min(self._pubs[t].get_subscription_count()
+                                      for t in self._watched),
+                self._acks_label: self.link.estimate_publishers()}
 
     def run(self, spin: Callable[[float], None]) -> int:
         """Replay the bag (again and again with ``loop``); return the exit code.
@@ -281,8 +259,12 @@ class Replayer(Node):
         :param spin: ``spin(timeout_s)`` runs this node's callbacks (the estimates, in fast
             mode) for at most that long.
         """
-        if (self.wait_subscribers or self.mode == 'fast') and not self._wait_for_graph(spin):
-            return 1
+        if self.wait_subscribers or self.mode == 'fast':
+            if self.link.wait_for_start(spin, self._counts) == TIMEOUT:
+                self.get_logger().error(
+                    f'no subscribers after {self.wait_timeout:g} s: {self.sender.gate.reason}'
+                    + (' (fast mode needs a live identifier)' if self.mode == 'fast' else ''))
+                return 1
         passes = 0
         while True:
             code = self._play_once(spin)
@@ -291,7 +273,7 @@ class Replayer(Node):
                 break
         self._flush()
         if code == 0:
-            ignored = self.flow.rogue if self.flow is not None else 0
+            ignored = self.sender.rogue
             self.get_logger().info(
                 f'replay finished: {self.published} messages' + (
                     f' in {passes} passes' if passes > 1 else '') + (
@@ -308,65 +290,54 @@ class Replayer(Node):
         return 0 if self.loop else 128 + signum
 
     def _play_once(self, spin: Callable[[float], None]) -> int:
-        span = max(self.t_last - self.t_first, 0) * 1e-9
+        """One pass over the bag, paced by the sender: timed, each message at its log time
+        after the first divided by ``rate``; fast, each sample when the window lets it go."""
+        span = seconds(max(self.t_last - self.t_first, 0))
         progress = Progress(span, 'replay', unit='s')
-        wall0, t0 = time.monotonic(), None
-        self.flow = AckWindow(self.window) if self.mode == 'fast' else None
-        self.watch = StallWatch(ack_timeout=self.ack_timeout)
+        fast, t0 = self.mode == 'fast', None
+        self.sender.start(self.link.now_ns())
         try:
             for m in self.reader.messages(topics=list(self._pubs)):
                 if m.log_time < self.t_first:
                     continue
                 t0 = m.log_time if t0 is None else t0
                 index = None
-                if self.mode == 'timed':
-                    due = wall0 + (m.log_time - t0) * 1e-9 / self.rate
-                    while (left := due - time.monotonic()) > 0:
-                        spin(min(left, 0.05))
-                elif m.topic == topic_names.SAMPLE:
+                if fast and m.topic == topic_names.SAMPLE:
                     sample = deserialize_message(bytes(m.data), self._sample_cls)
                     index, self._run_id = sample.index, sample.run_id
-                    if not self.watch.started:
-                        self.watch.start(time.monotonic())
-                    if self.flow.last_sent is not None and index <= self.flow.last_sent:
+                    last = self.sender.last_sent
+                    if last is not None and index <= last:
                         self.get_logger().warning(
-                            f'sample {index} after sample {self.flow.last_sent} (a new run in '
-                            'the bag?): flow control starts again')
-                        self.flow = AckWindow(self.window)
-                    # publish while fewer than `window` samples are unacknowledged
-                    while not self.flow.can_send(index):
-                        if not self._wait_ack(spin):
-                            return 1
+                            f'sample {index} after sample {last} (a new run in the bag?): flow '
+                            'control starts again')
+                        self.sender.new_window()
+                if not self.link.wait_to_send(spin, index, round((m.log_time - t0) / self.rate)):
+                    self.get_logger().error(
+                        f'{self.link.failure} on {topic_names.ESTIMATE}; is an identifier '
+                        'running?')
+                    return 1
                 data = m.data if isinstance(m.data, bytes) else bytes(m.data)
                 self._pubs[m.topic].publish(data)
                 self.published += 1
                 if index is not None:
-                    self.flow.sent(index)
-                if self.mode == 'fast':
+                    self.sender.sent(index)
+                if fast:
                     spin(0.0)
-                progress.update((m.log_time - self.t_first) * 1e-9)
+                progress.update(seconds(m.log_time - self.t_first))
             # fast: the last sample acknowledged too
-            while self.flow is not None and not self.flow.all_acked:
-                if not self._wait_ack(spin):
-                    return 1
+            if not self.link.wait_for_end(spin):
+                self.get_logger().error(f'{self.link.failure} on {topic_names.ESTIMATE}; is an '
+                                        'identifier running?')
+                return 1
         finally:
             progress.close()
         return 0
 
-    def _wait_ack(self, spin: Callable[[float], None]) -> bool:
-        spin(0.05)
-        if self.watch.poll(time.monotonic()).fail:
-            self.get_logger().error(
-                f'no estimate on {topic_names.ESTIMATE} for {self.ack_timeout:g} s (last '
-                f'acknowledged sample {self.flow.acked}); is an identifier running?')
-            return False
-        return True
-
     def _flush(self) -> None:
         """Let the last messages reach reliable subscribers (at most 2 s)."""
-        deadline = time.monotonic() + 2.0
+        deadline = self.link.now_ns() + ns(2.0)
         for pub in self._pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+            pub.wait_for_all_acked(Duration(nanoseconds=max(0, deadline - self.link.now_ns())))
 
 
 #: ``run`` for the commands (with parameter overrides), ``main`` for the executable

@@ -10,28 +10,30 @@ class StartGate:
 
     :meth:`update` is called periodically with the counts seen now (subscriptions to a topic,
     publishers of another). Once every count reaches its requirement and stays there for
-    ``settle`` s, the answer is :data:`GO`; a count that drops starts the settle time again.
-    If the requirements are still unmet ``timeout`` s after the first update, it is
-    :data:`TIMEOUT`. Both are final.
+    ``settle_ns``, the answer is :data:`GO`; a count that drops starts the settle time again.
+    If the requirements are still unmet ``timeout_ns`` after the first update, it is
+    :data:`TIMEOUT`. Both are final. Times are integer ns of the sender's one clock.
 
     :param required: ``{label: count}``, e.g. ``{'on /ebf/plant/sample': 2}``; the label
         names the count in :attr:`reason` ("1/2 on /ebf/plant/sample").
-    :param settle: s the requirements must hold before GO (DDS endpoint matching), >= 0.
-    :param timeout: s the requirements may stay unmet, >= 0.
+    :param settle_ns: ns the requirements must hold before GO (DDS endpoint matching), >= 0.
+    :param timeout_ns: ns the requirements may stay unmet, >= 0.
     """
 
-    def __init__(self, required: dict, settle: float, timeout: float):
-        if settle < 0 or timeout < 0:
-            raise ValueError(f'settle, timeout: expected >= 0, got {settle!r}, {timeout!r}')
+    def __init__(self, required: dict, *, settle_ns: int, timeout_ns: int):
+        if settle_ns < 0 or timeout_ns < 0:
+            raise ValueError(f'settle_ns, timeout_ns: expected >= 0, got {settle_ns!r}, '
+                             f'{timeout_ns!r}')
         self.required = {str(k): int(v) for k, v in required.items()}
-        self.settle, self.timeout = float(settle), float(timeout)
+        self.settle, self.timeout = int(settle_ns), int(timeout_ns)
         self.state = WAIT
         self._counts: dict = {}
-        self._since: float | None = None
-        self._ready_since: float | None = None
+        self._since: int | None = None
+        self._ready_since: int | None = None
 
-    def update(self, now: float, counts: dict) -> str:
-        """The counts seen at ``now`` (s); returns :data:`WAIT`, :data:`GO` or :data:`TIMEOUT`."""
+    def update(self, now: int, counts: dict) -> str:
+        """The counts seen at ``now`` (ns); returns :data:`WAIT`, :data:`GO` or
+        :data:`TIMEOUT`."""
         if self.state != WAIT:
             return self.state
         self._counts = {k: int(counts.get(k, 0)) for k in self.required}
