@@ -39,7 +39,6 @@ import operator
 
 import numpy as np
 
-from ebf_identifier.core.clock import dt_ns
 
 __all__ = ['CONFIRM_SAMPLES', 'REJECT_REASONS', 'SampleRejected', 'Timeline', 'beyond_run',
            'check_early', 'check_sample', 'check_stamp', 'step_problem',
@@ -194,7 +193,7 @@ def check_sample(index: int, t_ns: int, x: np.ndarray, u: np.ndarray, last, conf
             what = f'|u{j + 1}| = {abs(u[j]):.6g} > u_max {config.u_max[j]:.6g}'
         raise SampleRejected('envelope', f'sample {index}: {what} (outside the sample '
                              'envelope)')
-    step = None if config.dt is None else dt_ns(config.dt)
+    step = config.dt_ns
     beyond = beyond_run(index, t_ns, step, samples_total)
     if beyond:
         raise SampleRejected('implausible_jump', beyond)

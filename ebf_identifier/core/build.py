@@ -19,6 +19,7 @@ import re
 
 import numpy as np
 
+from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import make_estimator
 from ebf_identifier.core.estimators import MethodSettings
@@ -38,7 +39,7 @@ from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['IDENTIFIER_FIELDS', 'LAW_FIELDS', 'MAX_SAMPLES', 'METHOD_FIELDS', 'MONITOR_FIELDS',
            'PROGRAM_FIELDS', 'build_estimator', 'build_identifier', 'build_method',
-           'build_plant', 'build_program', 'build_simulation']
+           'build_plant', 'build_program', 'build_simulation', 'sample_step_ns']
 
 #: Most samples a scenario may have (duration / dt), so that a typo cannot ask for years.
 MAX_SAMPLES = 10**8
@@ -56,7 +57,7 @@ IDENTIFIER_FIELDS = {
     'H0': 'identifier.H0', 'vary': 'identifier.vary', 'schedules': 'identifier.schedules',
     'integrator': 'identifier.integrator',
     'integrator_tolerance': 'identifier.integrator_tolerance', 'error_floor': 'identifier.error_floor',
-    'dt': 'simulation.dt', 'max_gap': 'identifier.limits.max_gap',
+    'dt_ns': 'simulation.dt', 'max_gap': 'identifier.limits.max_gap',
     'x_max': 'identifier.limits.x_max', 'u_max': 'identifier.limits.u_max',
     'max_jump': 'identifier.limits.max_jump',
     'bound': 'identifier.guard.bound', 'on_divergence': 'identifier.guard.reset',
@@ -102,13 +103,14 @@ def _positive(name: str, value: float) -> None:
 
 # ---------------------------------------------------------------------------- simulation
 def build_simulation(values: dict) -> dict:
-    """``name``, ``dt`` (s), ``duration`` (s) and ``plant_integrator`` of the scenario.
+    """``name``, ``dt_ns`` (the step ``simulation.dt`` in whole ns), ``duration`` (s) and
+    ``plant_integrator`` of the scenario.
 
-    :raises ConfigError: a bad name, dt or duration not finite and > 0, duration < dt or
-        more than :data:`MAX_SAMPLES` samples, an unknown integrator.
+    :raises ConfigError: a bad name, dt or duration not finite and > 0 (dt at least 1 ns),
+        duration < dt or more than :data:`MAX_SAMPLES` samples, an unknown integrator.
     """
     dt, duration = values['simulation.dt'], values['simulation.duration']
-    _positive('simulation.dt', dt)
+    step = sample_step_ns(dt)
     _positive('simulation.duration', duration)
     if duration < dt:
         raise ConfigError(f'expected >= simulation.dt ({dt}), got {duration}',
@@ -122,8 +124,24 @@ def build_simulation(values: dict) -> dict:
     if not re.match(r'^[A-Za-z0-9_.-]+$', name):
         raise ConfigError(f'expected letters, digits, _ . -, got {name!r}',
                           parameter='scenario.name')
-    return {'name': name, 'dt': dt, 'duration': duration,
+    return {'name': name, 'dt_ns': step, 'duration': duration,
             'plant_integrator': values['simulation.integrator']}
+
+
+def sample_step_ns(dt) -> int | None:
+    """``simulation.dt`` (s; None: unknown) as the step in whole ns
+    (:func:`~ebf_identifier.core.clock.dt_ns`), the one conversion of the user's float.
+
+    :raises ConfigError: not finite and > 0, or below 1 ns, naming ``simulation.dt``.
+    """
+    if dt is None:
+        return None
+    _positive('simulation.dt', dt)
+    try:
+        return dt_ns(dt)
+    except ValueError:
+        raise ConfigError(f'expected at least 1 ns, got {dt!r} s',
+                          parameter='simulation.dt') from None
 
 
 # ---------------------------------------------------------------------------- plant
@@ -230,7 +248,8 @@ def build_identifier(values: dict, A: np.ndarray, B: np.ndarray) -> IdentifierCo
             integrator=values['identifier.integrator'],
             integrator_tolerance=values['identifier.integrator_tolerance'],
             error_floor=values['identifier.error_floor'] or None,
-            dt=values['simulation.dt'], max_gap=values['identifier.limits.max_gap'],
+            dt_ns=sample_step_ns(values['simulation.dt']),
+            max_gap=values['identifier.limits.max_gap'],
             max_jump=values['identifier.limits.max_jump'],
             bound=values['identifier.guard.bound'],
             on_divergence=values['identifier.guard.reset'],

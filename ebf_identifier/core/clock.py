@@ -11,16 +11,16 @@ bag -- computes from these integer stamps, and seconds come from them through
 
 Every conversion between seconds and nanoseconds in the package goes through this module:
 :func:`dt_ns` (a sample step, at least 1 ns), :func:`ns` (any span or offset, e.g. a
-timeout), :func:`seconds`, :func:`ms`, and :func:`join_ns` / :func:`split_ns` for the
-``sec, nanosec`` pairs of message stamps.
+timeout), :func:`period_ns` (of a rate), :func:`steps`, :func:`seconds`, :func:`ms`, and
+:func:`join_ns` / :func:`split_ns` for the ``sec, nanosec`` pairs of message stamps.
 """
 
 import math
 
 import numpy as np
 
-__all__ = ['NS_PER_S', 'dt_ns', 'join_ns', 'ms', 'ns', 'sample_time_ns', 'seconds', 'split_ns',
-           'steps']
+__all__ = ['NS_PER_S', 'dt_ns', 'join_ns', 'ms', 'ns', 'period_ns', 'sample_time_ns', 'seconds',
+           'split_ns', 'steps']
 
 #: nanoseconds per second
 NS_PER_S = 1_000_000_000
@@ -68,17 +68,27 @@ def sample_time_ns(index, step_ns: int):
 
 
 def seconds(t_ns):
-    """Nanoseconds -> seconds, correctly rounded (``t_ns / 1e9``); int -> float, array -> array."""
+    """Nanoseconds -> seconds, correctly rounded (``t_ns / 1e9``); int -> float, array (of
+    integer ns) -> array; a float (a mean of stamps) -> float."""
     if isinstance(t_ns, (int, np.integer)):
         return int(t_ns) / NS_PER_S
+    if isinstance(t_ns, (float, np.floating)):
+        return float(t_ns) / NS_PER_S
     return np.asarray(t_ns, dtype=np.int64) / NS_PER_S
 
 
 def ms(t_ns):
-    """Nanoseconds -> milliseconds (float; an array -> an array)."""
+    """Nanoseconds -> milliseconds (float; an array of integer ns -> an array)."""
     if isinstance(t_ns, (int, np.integer)):
         return int(t_ns) / NS_PER_MS
+    if isinstance(t_ns, (float, np.floating)):
+        return float(t_ns) / NS_PER_MS
     return np.asarray(t_ns, dtype=np.int64) / NS_PER_MS
+
+
+def period_ns(rate: float) -> int:
+    """The period of ``rate`` Hz in whole ns, ``round(1e9 / rate)``, at least 1."""
+    return max(round(NS_PER_S / float(rate)), 1)
 
 
 def join_ns(sec: int, nanosec: int) -> int:

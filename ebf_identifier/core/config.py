@@ -31,6 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.identifiability import MonitorConfig
 from ebf_identifier.core.integration import METHODS
 from ebf_identifier.core.laws import LawConfig
@@ -49,6 +50,8 @@ __all__ = ['ConfigError', 'IdentifierConfig', 'Schedule', 'diagonal', 'element_i
 #: accepted value of any limit or bound (so that products of them stay finite).
 _DEFAULT_MAX = 1e6
 _LIMIT = 1e100
+#: Longest sample period, ns (what an int64, as PlantDescription.dt_ns, holds)
+_MAX_DT_NS = 2 ** 63 - 1
 
 
 def _names(value, name: str) -> tuple:
@@ -123,8 +126,9 @@ class IdentifierConfig:
     :param integrator_tolerance: local error tolerance of ``'hpcg'``, > 0.
     :param error_floor: per state, the smallest denominator of the normalised error (units
         of the state); defaults to 1e-6 for every state.
-    :param dt: nominal sample period, s (``None``: unknown; gaps are then found from the
-        sample indices alone).
+    :param dt_ns: nominal sample period in whole ns, >= 1 (``None``: unknown; gaps are then
+        found from the sample indices alone); :attr:`dt` is it in s. The one time base
+        (:mod:`~ebf_identifier.core.clock`): the scenario's ``simulation.dt`` converted once.
     :param max_gap: the longest interval between two accepted samples that is integrated
         over, in multiples of ``dt`` (or of index steps when ``dt`` is ``None``); after a
         longer one the integration starts again at the new sample (see
@@ -158,7 +162,7 @@ class IdentifierConfig:
     integrator: str = 'rk4'
     integrator_tolerance: float = 1e-6
     error_floor: np.ndarray | None = None
-    dt: float | None = None
+    dt_ns: int | None = None
     max_gap: float = 10.0
     x_max: np.ndarray | float | None = None
     u_max: np.ndarray | float | None = None
@@ -309,12 +313,13 @@ class IdentifierConfig:
     def _check_guard(self, n: int, m: int) -> None:
         """Validate the sample limits and the divergence guard."""
         set_ = object.__setattr__
-        if self.dt is not None:
-            if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (
-                    math.isfinite(self.dt) and self.dt > 0.0):
-                raise ConfigError(f'expected a finite sample period > 0 s or None, got '
-                                  f'{self.dt!r}', field='dt')
-            set_(self, 'dt', float(self.dt))
+        step = self.dt_ns
+        if step is not None:
+            if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not (
+                    1 <= step <= _MAX_DT_NS):
+                raise ConfigError(f'expected a whole number of ns in 1..{_MAX_DT_NS} (the '
+                                  f'sample period) or None, got {step!r}', field='dt_ns')
+            set_(self, 'dt_ns', int(step))
         for name, lo in (('max_gap', 1.0), ('bound', 0.0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
@@ -364,6 +369,11 @@ class IdentifierConfig:
         set_(self, 'max_jump', int(mj))
 
     @property
+    def dt(self) -> float | None:
+        """The nominal sample period, s (from ``dt_ns``; None: unknown)."""
+        return None if self.dt_ns is None else seconds(self.dt_ns)
+
+    @property
     def n(self) -> int:
         """Number of states."""
         return self.C.shape[0]
@@ -388,8 +398,8 @@ class IdentifierConfig:
         """Return a copy with ``changes`` applied and validated by the same rules."""
         kwargs = {k: getattr(self, k) for k in (
             'C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'vary', 'schedules', 'integrator',
-            'integrator_tolerance', 'error_floor', 'dt', 'max_gap', 'x_max', 'u_max', 'max_jump',
-            'bound', 'on_divergence', 'checkpoint_interval', 'law', 'monitor')}
+            'integrator_tolerance', 'error_floor', 'dt_ns', 'max_gap', 'x_max', 'u_max',
+            'max_jump', 'bound', 'on_divergence', 'checkpoint_interval', 'law', 'monitor')}
         unknown = set(changes) - set(kwargs)
         if unknown:
             raise ConfigError(f'unknown identifier setting(s): {sorted(unknown)}; expected '

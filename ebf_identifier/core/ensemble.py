@@ -66,7 +66,6 @@ from ebf_identifier.core.admission import check_sample
 from ebf_identifier.core.admission import check_stamp
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import Timeline
-from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.compiled import enabled_by_environment
 from ebf_identifier.core.config import IdentifierConfig
@@ -336,7 +335,7 @@ class Ensemble:
         self._fast_n = _fast_products(n, n)
         self._fast_m = _fast_products(n, m)
         self._common = c0
-        self._dt_ns = None if c0.dt is None else dt_ns(c0.dt)
+        self._dt_ns = c0.dt_ns
         self._hamming = c0.integrator == 'hamming'
         # the Lyapunov members are vectorised; the discrete ones are single estimators
         lyap = [k for k in range(self.K) if methods[k] is None or methods[k].method == 'lyapunov']

@@ -39,7 +39,9 @@ import math
 
 import numpy as np
 
-from ebf_identifier.core.clock import NS_PER_S
+from ebf_identifier.core.clock import ns
+from ebf_identifier.core.clock import period_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.schedule import element_index
 from ebf_identifier.core.errors import ConfigError
 
@@ -192,8 +194,8 @@ class Monitor:
         self.n, self.m = n, m
         self._p = n + m
         self._floor = config.floors(n, m)
-        self._window_ns = int(round(config.window * NS_PER_S))
-        self._period_ns = max(int(round(NS_PER_S / config.rate)), 1)
+        self._window_ns = ns(config.window)
+        self._period_ns = period_ns(config.rate)
         self._next_ns = None
         # ring buffer of stamps and regressors; absolute sample counts: the window is
         # [lo, count), S covers [lo, synced)
@@ -333,8 +335,8 @@ class Monitor:
                 problems.append(f'{", ".join(els)} confounded: {why}')
                 for a, _ in live:
                     status[a], reasons[a] = CONFOUNDED, why
-        span = (int(self._t[(self._count - 1) % self._cap])
-                - int(self._t[self._lo % self._cap])) / NS_PER_S if N else 0.0
+        span = seconds(int(self._t[(self._count - 1) % self._cap])
+                       - int(self._t[self._lo % self._cap])) if N else 0.0
         frozen = (status == UNEXCITED) if cfg.freeze_unexcited else np.zeros(k, dtype=bool)
         return Identifiability(
             index=int(index), t_ns=int(t_ns), window_samples=N, window_s=span,

@@ -85,7 +85,6 @@ from ebf_identifier.core.admission import check_stamp
 from ebf_identifier.core.admission import REJECT_REASONS
 from ebf_identifier.core.admission import SampleRejected
 from ebf_identifier.core.admission import Timeline
-from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimate import Estimate
@@ -182,7 +181,7 @@ class Identifier:
         self._integrator = make_integrator(config.integrator, config.integrator_tolerance)
         # step-control counts of integrators replaced by a run-time change
         self._control_base = (0, 0)
-        self._dt_ns = None if config.dt is None else dt_ns(config.dt)
+        self._dt_ns = config.dt_ns
         self.gains_revision = 0
         #: samples not processed before the last accepted one (index or stamp gaps)
         self.samples_missed = 0
@@ -380,7 +379,7 @@ class Identifier:
                 if (new.monitor, new.varying()) != (self.config.monitor, self.config.varying()):
                     self.monitor, self._frozen = self._make_monitor(new), None
                 self.config = self._pending_config
-                self._dt_ns = None if self.config.dt is None else dt_ns(self.config.dt)
+                self._dt_ns = self.config.dt_ns
                 self._pending_config = None
                 self.gains_revision += 1
             gamma, lam = self._gains_at(x, u)

@@ -34,6 +34,8 @@ from typing import Callable
 
 import numpy as np
 
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.schema import check_choice
 from ebf_identifier.core.schema import checked_values
 from ebf_identifier.core.schema import Parameter
@@ -257,6 +259,8 @@ class Signal:
 class Mapping:
     """A validated mapping: the states and inputs, the grid, staleness and reference.
 
+    :param dt_ns: the grid step, whole ns (``mapping.dt`` converted once,
+        :mod:`~ebf_identifier.core.clock`); :attr:`dt` is it in s.
     :param x_ref: (n,) given reference state, or None (estimated from the first
         ``reference_seconds`` of data).
     :param u_ref: (m,) as ``x_ref``.
@@ -264,7 +268,7 @@ class Mapping:
 
     name: str
     description: str
-    dt: float
+    dt_ns: int
     staleness: float
     time: str
     states: tuple[Signal, ...]
@@ -277,6 +281,11 @@ class Mapping:
     #: numbers of states and of inputs
     n = property(lambda self: len(self.states), doc='Number of states.')
     m = property(lambda self: len(self.inputs), doc='Number of inputs.')
+
+    @property
+    def dt(self) -> float:
+        """The grid step, s (:func:`~ebf_identifier.core.clock.seconds` of ``dt_ns``)."""
+        return seconds(self.dt_ns)
 
     @property
     def signals(self) -> tuple[Signal, ...]:
@@ -328,6 +337,11 @@ def mapping_from_parameters(flat: dict) -> Mapping:
                           'mapping.states or mapping.inputs)')
     values = checked_values(flat, schema.values())
     _positive('mapping.dt', values['mapping.dt'])
+    try:
+        step = dt_ns(values['mapping.dt'])
+    except ValueError:
+        raise ConfigError(f'expected at least 1 ns, got {values["mapping.dt"]!r} s',
+                          parameter='mapping.dt') from None
     _positive('mapping.staleness', values['mapping.staleness'])
     check_choice('mapping.time', values['mapping.time'], TIME_SOURCES)
     check_choice('mapping.reference.mode', values['mapping.reference.mode'], _REFERENCE_MODES)
@@ -367,7 +381,7 @@ def mapping_from_parameters(flat: dict) -> Mapping:
         _positive('mapping.reference.seconds', values['mapping.reference.seconds'])
     return Mapping(
         name=values['mapping.name'], description=values['mapping.description'],
-        dt=values['mapping.dt'], staleness=values['mapping.staleness'],
+        dt_ns=step, staleness=values['mapping.staleness'],
         time=values['mapping.time'],
         states=tuple(signals[k] for k in values['mapping.states']),
         inputs=tuple(signals[k] for k in values['mapping.inputs']),

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ebf_identifier.core.clock import dt_ns as to_dt_ns
-from ebf_identifier.core.clock import NS_PER_S
+from ebf_identifier.core.clock import join_ns
+from ebf_identifier.core.clock import ns
 from ebf_identifier.core.clock import sample_time_ns
 
 __all__ = ['GridPoint', 'Reference', 'Resampler']
@@ -59,22 +59,24 @@ class GridPoint:
 
 
 class Resampler:
-    """Resample named signals onto a grid of ``dt`` (see the module for the rules).
+    """Resample named signals onto a grid of ``dt_ns`` (see the module for the rules).
 
     :param names: the signals, in the order of the values (states then inputs).
     :param rules: the rule of each, ``'latest'`` or ``'linear'``.
-    :param dt: grid step, s.
+    :param dt_ns: grid step, ns (>= 1).
     :param staleness: the staleness limit, s.
     """
 
-    def __init__(self, names, rules, dt: float, staleness: float):
+    def __init__(self, names, rules, dt_ns: int, staleness: float):
         self.names = tuple(names)
         self.rules = tuple(rules)
         if len(self.rules) != len(self.names) or set(self.rules) - {'latest', 'linear'}:
             raise ValueError(f'rules: expected latest or linear for each of {self.names}, '
                              f'got {self.rules}')
-        self.dt_ns = to_dt_ns(dt)
-        self.stale_ns = round(staleness * NS_PER_S)
+        if int(dt_ns) < 1:
+            raise ValueError(f'dt_ns: expected >= 1, got {dt_ns!r}')
+        self.dt_ns = int(dt_ns)
+        self.stale_ns = ns(staleness)
         self._buf = {n: deque() for n in self.names}
         self._first = {}
         self._newest = None
@@ -180,7 +182,7 @@ class Reference:
         self.given = x_ref is not None
         self.x_ref = None if x_ref is None else np.asarray(x_ref, dtype=float)
         self.u_ref = None if u_ref is None else np.asarray(u_ref, dtype=float)
-        self.window_ns = round(seconds * NS_PER_S)
+        self.window_ns = ns(seconds)
         self._held = []
 
     @property
@@ -229,7 +231,7 @@ class Adapter:
         self.mapping = mapping
         self.header_topics = frozenset(header_topics)
         self.resampler = Resampler([s.name for s in mapping.signals],
-                                   [s.rule for s in mapping.signals], mapping.dt,
+                                   [s.rule for s in mapping.signals], mapping.dt_ns,
                                    mapping.staleness)
         self.reference = Reference(mapping.n, mapping.x_ref, mapping.u_ref,
                                    mapping.reference_seconds)
@@ -250,7 +252,7 @@ class Adapter:
         """
         if topic in self.header_topics:
             stamp = msg.header.stamp
-            t_ns = int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+            t_ns = join_ns(stamp.sec, stamp.nanosec)
         else:
             t_ns = int(receive_ns)
         for s in self._by_topic.get(topic, ()):

@@ -50,6 +50,9 @@ from ebf_identifier.core.build import build_method
 from ebf_identifier.core.build import build_plant
 from ebf_identifier.core.build import build_program
 from ebf_identifier.core.build import build_simulation
+from ebf_identifier.core.clock import ns
+from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.clock import steps
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.linearize import jacobians
 from ebf_identifier.core.plants import make_plant
@@ -66,7 +69,8 @@ class Scenario:
 
     Build it with :func:`~ebf_identifier.io.scenario_file.load_scenario` or
     :func:`from_parameters`; ``parameters`` keeps the flat parameter dict it came from (to
-    write it back, e.g. into a bag).
+    write it back, e.g. into a bag). The sample step is held once, as integer ns
+    (``dt_ns``, from the user's ``simulation.dt`` in s; :mod:`~ebf_identifier.core.clock`).
     """
 
     name: str
@@ -76,7 +80,7 @@ class Scenario:
     plant_params: dict
     program_kind: str
     program_params: dict
-    dt: float
+    dt_ns: int
     duration: float
     plant_integrator: str
     identifier: IdentifierConfig
@@ -85,9 +89,15 @@ class Scenario:
     parameters: dict = field(repr=False)
 
     @property
+    def dt(self) -> float:
+        """The sample step, s (:func:`~ebf_identifier.core.clock.seconds` of ``dt_ns``, the
+        step itself)."""
+        return seconds(self.dt_ns)
+
+    @property
     def samples_total(self) -> int:
-        """Samples of the program, k = 0 .. duration/dt."""
-        return int(round(self.duration / self.dt)) + 1
+        """Samples of the program, k = 0 .. duration/dt (whole steps of ``dt_ns``)."""
+        return steps(ns(self.duration), self.dt_ns) + 1
 
     def make_plant(self):
         """A new plant object of this scenario."""
@@ -130,7 +140,7 @@ def from_parameters(flat: dict) -> Scenario:
     program_params = build_program(values, plant)
     config = build_identifier(values, A, B)
     build_method(values)                                        # validates identifier.method
-    sensors_of(values, plant.n, plant.m, simulation['dt'])      # validates sensors.*
+    sensors_of(values, plant.n, plant.m, seconds(simulation['dt_ns']))   # sensors.*
     return Scenario(
         **simulation, description=values['scenario.description'],
         thesis=values['scenario.thesis'], plant_model=values['plant.model'],

@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ebf_identifier.core.clock import NS_PER_S
+from ebf_identifier.core.clock import ns
 from ebf_identifier.core.errors import ConfigError
 
 __all__ = ['SensorModel', 'sensors_of']
@@ -86,7 +86,7 @@ class SensorModel:
         # x_meas = Q(x_abs + b + sigma w)
         x_abs = _quantise(sample.x_abs + self.x_bias + self.x_sigma * wx, self.x_quantum)
         u_abs = _quantise(sample.u_abs + self.u_bias + self.u_sigma * wu, self.u_quantum)
-        t_ns = sample.t_ns + (round(shift * NS_PER_S) if sample.index else 0)
+        t_ns = sample.t_ns + (ns(shift) if sample.index else 0)
         return replace(sample, t_ns=t_ns, x_abs=x_abs, u_abs=u_abs,
                        x=x_abs - np.asarray(x_ref), u=u_abs - np.asarray(u_ref))
 

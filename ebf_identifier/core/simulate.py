@@ -22,7 +22,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import sample_time_ns
 from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.compiled import JOINT_METHODS
@@ -77,7 +76,7 @@ class PlantSimulation:
         self.plant = scenario.make_plant()
         self.program = scenario.make_program(self.plant)
         self.dt = scenario.dt
-        self.dt_ns = dt_ns(scenario.dt)
+        self.dt_ns = scenario.dt_ns
         self.samples_total = scenario.samples_total
         self._integrator = make_integrator(scenario.plant_integrator)
         self._check = check_envelope
@@ -245,7 +244,7 @@ def run_joint(scenario, *, compiled: bool | None = None) -> History:
     program = scenario.make_program(plant)
     n = plant.n
     x_ref, u_ref = plant.x_ref, plant.u_ref
-    step_ns, N = dt_ns(scenario.dt), scenario.samples_total
+    step_ns, N = scenario.dt_ns, scenario.samples_total
     h = seconds(step_ns)
     # sample 0 initialises the identifier exactly as update() does
     u0 = np.asarray(program.u(0.0), dtype=float)

@@ -41,7 +41,6 @@ import time
 
 import numpy as np
 
-from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import ms
 from ebf_identifier.core.clock import sample_time_ns
 from ebf_identifier.core.config import ConfigError
@@ -249,7 +248,7 @@ def _collect(member, scenario, feed, bag, whole: bool) -> None:
         member.problem = incomplete(data, scenario.samples_total, member.published)
     member.errors, member.coefficients = summarise(data, scenario, scenario.make_plant())
     if bag is not None:
-        _latencies(member, bag, dt_ns(scenario.dt))
+        _latencies(member, bag, scenario.dt_ns)
 
 
 def _latencies(member, bag, step_ns: int) -> None:

@@ -16,6 +16,8 @@ is taken as it arrives without the executor's rebuild of a wait set of every ent
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from ebf_identifier.core.clock import ns
+
 __all__ = ['OwnWaitSet', 'drain', 'subscribe']
 
 
@@ -82,5 +84,5 @@ class OwnWaitSet:
         with handle, self._context.handle:
             wait_set.clear_entities()
             wait_set.add_subscription(handle)
-            wait_set.wait(int(timeout * 1e9))
+            wait_set.wait(ns(timeout))
             return handle.pointer in wait_set.get_ready_entities('subscription')

@@ -64,9 +64,12 @@ sample dies with its writer, and the point is to survive SIGKILL. The samples wa
 :class:`~ebf_identifier.protocols.JoinBuffer`, bounded in count and bytes; every sample it
 evicts is counted (``join_evicted`` in ``/diagnostics``, and as missed once it starts).
 
-The sample period is the plant's ``dt`` (latched ``/ebf/plant/description``). If the
-scenario's ``simulation.dt`` disagrees: an error log line, ``/diagnostics`` ERROR naming
-both (``dt_config``, ``dt_plant``), and the plant's is used, so no false gaps are counted.
+The sample period is the plant's step in integer ns (``dt_ns`` of the latched
+``/ebf/plant/description``; of a description from before that field, its ``dt`` in whole ns),
+which the core's configuration then holds (``IdentifierConfig.dt_ns``). If the scenario's
+step (``simulation.dt``, held as ns too) is another: an error log line, ``/diagnostics``
+ERROR naming both (``dt_config``, ``dt_plant``), and the plant's is used, so no false gaps
+are counted.
 Samples that come before an offered description wait for it in the join buffer (at most
 ``resume_timeout`` s). One clock, the steady clock; a stop signal ends the node, exit 0.
 
@@ -98,9 +101,14 @@ from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 
+from ebf_identifier.core.clock import ms
 from ebf_identifier.core.clock import ns
+from ebf_identifier.core.clock import sample_time_ns
+from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.clock import steps
 from ebf_identifier.io import topics
 from ebf_identifier.ros.conversions import check_sample_bounds
+from ebf_identifier.ros.conversions import description_dt_ns
 from ebf_identifier.ros.conversions import estimate_from_msg
 from ebf_identifier.ros.conversions import estimate_cdr
 from ebf_identifier.ros.conversions import identifiability_msg
@@ -134,6 +142,8 @@ _BUFFER_MAX_BYTES = 1 << 20
 CLOSE_FLUSH_TIMEOUT = 2.0
 #: Least time between two immediate ERROR diagnostics (divergences).
 _ERROR_DIAG_PERIOD = 0.2
+#: ns of the samples of zeros that warm the compiled kernels up when dt is not known yet
+_WARM_STEP_NS = 10_000_000
 #: What a description with a new run id does to the estimate.
 NEW_RUN = ('restart', 'continue')
 
@@ -168,8 +178,8 @@ class IdentifierNode(Node):
         self.run_id = 0
         self.samples_total = None
         self.runs = 0
-        #: the plant's sample period from its description (None: not received)
-        self.plant_dt = None
+        #: the plant's sample period from its description, ns (None: not received)
+        self.plant_dt_ns = None
         self.dt_mismatch = ''
         self.core = self._make_core()
         self._warm_kernels()
@@ -240,17 +250,24 @@ class IdentifierNode(Node):
             return
         warm = self._make_core()
         n, m = self.core.config.n, self.core.config.m
-        step = round((self.scenario.dt or 0.01) * 1e9)
+        step = self.scenario.identifier.dt_ns or _WARM_STEP_NS
         for k in range(8):        # Hamming's start-up steps, then its own
-            warm.update(k * step, np.zeros(n), np.zeros(m), index=k)
+            warm.update(sample_time_ns(k, step), np.zeros(n), np.zeros(m), index=k)
 
     def _now_ns(self) -> int:
         """The node's one clock: the steady clock, ns."""
         return self._steady.now().nanoseconds
 
     def _core_config(self, config):
-        """``config`` with the plant's dt, once it is known."""
-        return config if self.plant_dt is None else dataclasses.replace(config, dt=self.plant_dt)
+        """``config`` with the plant's step, once it is known."""
+        return (config if self.plant_dt_ns is None
+                else dataclasses.replace(config, dt_ns=self.plant_dt_ns))
+
+    def _dt(self) -> float | None:
+        """The sample period in force, s: the plant's, else the scenario's (None: neither)."""
+        step = self.plant_dt_ns if self.plant_dt_ns is not None else (
+            self.scenario.identifier.dt_ns)
+        return None if step is None else seconds(step)
 
     def _make_core(self, config=None) -> Identifier:
         # the one factory (core.build): the estimator identifier.method names
@@ -278,7 +295,7 @@ class IdentifierNode(Node):
     def _lag(self, info) -> None:
         """A sample's lag (receive - source timestamp) into the diagnostics' figures."""
         if info is not None:
-            lag = (info.get('received_timestamp', 0) - info.get('source_timestamp', 0)) * 1e-6
+            lag = ms(info.get('received_timestamp', 0) - info.get('source_timestamp', 0))
             if 0.0 <= lag < 1e9:
                 self._lag_max = max(self._lag_max, lag)
                 self._lag_max_run = max(self._lag_max_run, lag)
@@ -344,7 +361,7 @@ class IdentifierNode(Node):
 
     def _description_pending(self) -> bool:
         """A plant description is offered and has not come yet."""
-        return (self.plant_dt is None
+        return (self.plant_dt_ns is None
                 and self.count_publishers(topics.relative(topics.DESCRIPTION)) > 0)
 
     def _process(self, msg: SampleBytes):
@@ -388,16 +405,20 @@ class IdentifierNode(Node):
         self._check_join()
 
     def on_description(self, msg: PlantDescription):
-        """The plant's description (latched): its dt is the sample period."""
-        dt = float(msg.dt)
-        if not dt > 0 or dt == float('inf'):
-            self.get_logger().warn(f'ignoring the plant description: dt = {dt!r}')
+        """The plant's description (latched): its step is the sample period, in ns
+        (``dt_ns``; of a description from before that field, its ``dt``:
+        :func:`~ebf_identifier.ros.conversions.description_dt_ns`)."""
+        step = description_dt_ns(msg)
+        if step is None:
+            self.get_logger().warn(f'ignoring the plant description: dt_ns = {msg.dt_ns}, '
+                                   f'dt = {msg.dt!r} s')
             return
-        own = self.scenario.dt          # None: no scenario, the plant's dt is the one
-        if own is not None and round(dt * 1e9) != round(own * 1e9):
-            self.dt_mismatch = (f'simulation.dt = {own!r} s of scenario {self.scenario.name!r} '
-                                f'disagrees with the plant\'s dt = {dt!r} s '
-                                f'({topics.DESCRIPTION}); using the plant\'s')
+        own = self.scenario.identifier.dt_ns    # None: no scenario, the plant's is the one
+        if own is not None and step != own:
+            self.dt_mismatch = (f'simulation.dt = {seconds(own)!r} s of scenario '
+                                f'{self.scenario.name!r} disagrees with the plant\'s dt = '
+                                f'{seconds(step)!r} s ({topics.DESCRIPTION}); using the '
+                                f'plant\'s')
             self.get_logger().error(self.dt_mismatch)
         else:
             self.dt_mismatch = ''
@@ -405,17 +426,18 @@ class IdentifierNode(Node):
         if shape:
             self.dt_mismatch = shape
             self.get_logger().error(shape)
-        elif self.scenario.dt is None and msg.scenario != self.scenario.name:
+        elif own is None and msg.scenario != self.scenario.name:
             self.scenario = dataclasses.replace(self.scenario, name=msg.scenario)
             self.get_logger().info(f'plant {msg.scenario}: states {list(msg.state_names)}, '
-                                   f'inputs {list(msg.input_names)}, dt = {dt} s')
+                                   f'inputs {list(msg.input_names)}, dt = {seconds(step)} s')
         duration = float(msg.duration)
-        total = int(round(duration / dt)) + 1 if 0.0 < duration < float('inf') else None
+        total = (steps(ns(duration), step) + 1 if 0.0 < duration < float('inf')
+                 else None)
         run_id = int(msg.run_id)
         # a first run id after samples without one is the same run, taken on
         new_run = self.core.started and self.run_id != 0 and run_id != self.run_id
-        changed = dt != self.plant_dt or total != self.samples_total
-        self.plant_dt, self.samples_total, self.run_id = dt, total, run_id
+        changed = step != self.plant_dt_ns or total != self.samples_total
+        self.plant_dt_ns, self.samples_total, self.run_id = step, total, run_id
         if new_run:
             self._start_new_run()
         elif changed and not self.core.started:
@@ -556,7 +578,7 @@ class IdentifierNode(Node):
             ('dropped_join_evicted', dropped), ('unaccounted', unaccounted),
             ('run_id', self.run_id), ('runs', self.runs),
             ('timeline_restarts', core.timeline_restarts),
-            ('dt', repr(self.scenario.dt if self.plant_dt is None else self.plant_dt)),
+            ('dt', repr(self._dt())),
         ]
         self._lag_max, self._lag_sum, self._lag_n = 0.0, 0.0, 0
         values += [(f'rejected_{k}', v) for k, v in sorted(self.rejected.items())]
@@ -575,7 +597,9 @@ class IdentifierNode(Node):
             values.append(('frozen', ' '.join(el for el, f in zip(report.elements,
                                                                   report.frozen) if f)))
         if self.dt_mismatch:
-            values += [('dt_config', f'{self.scenario.dt!r}'), ('dt_plant', f'{self.plant_dt!r}')]
+            own = self.scenario.identifier.dt_ns
+            values += [('dt_config', repr(None if own is None else seconds(own))),
+                       ('dt_plant', repr(self._dt()))]
         status = DiagnosticStatus(
             # the node's name with its namespace ('fleet/p1/identifier'; root: 'identifier')
             level=level, name=f'{self.get_fully_qualified_name().lstrip("/")}: identifier',

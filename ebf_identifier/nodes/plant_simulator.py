@@ -183,7 +183,7 @@ class PlantSimulator(Node):
         self._status(RunStatus.STARTING, 'waiting for subscribers')
         self.get_logger().info(
             f'scenario {self.scenario.name}: {self.sim.samples_total} samples at dt = '
-            f'{self.scenario.dt} s, mode {self.mode}')
+            f'{self.scenario.dt} s ({self.scenario.dt_ns} ns), mode {self.mode}')
 
     # ------------------------------------------------------------------ helpers
     @property

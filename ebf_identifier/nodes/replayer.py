@@ -6,7 +6,11 @@ with the QoS it was recorded with, as the player does (``publisher_qos_for_topic
 ``adapt_offer_to_recorded_offers``): the reliability and durability of the recorded offers if
 they all agree, else reliable/volatile with a warning; history KEEP_LAST 1000 for the
 100 Hz streams (samples, estimates), rosbag2's 10 for the rest. So latched topics stay latched.
-A topic whose type is not installed here is skipped with a warning naming it.
+A topic whose type is not installed here is skipped with a warning naming it. The one
+exception to byte for byte: a ``PlantDescription`` recorded before its field ``dt_ns`` is
+published as today's message, ``dt_ns`` the step of its ``dt``
+(:func:`~ebf_identifier.ros.history.description_upgrade`), since a live identifier cannot
+decode the old layout.
 
 Pacing (parameter ``mode``):
 
@@ -73,6 +77,8 @@ from ebf_identifier.nodes import lifecycle
 from ebf_identifier.nodes import qos as project_qos
 from ebf_identifier.nodes.typesupport import message_class
 from ebf_identifier.nodes.typesupport import qos_profile
+from ebf_identifier.ros.history import DESCRIPTION_TYPE
+from ebf_identifier.ros.history import description_upgrade
 from ebf_identifier.io.progress import Progress
 from ebf_identifier.nodes.sender import SenderLink
 from ebf_identifier.protocols import TIMEOUT
@@ -152,6 +158,15 @@ class Replayer(Node):
             raise UserError(f'{self.reader.path}: nothing to replay (no topic with an '
                             'installed type selected)')
 
+        # descriptions recorded before PlantDescription.dt_ns: published as today's message
+        # (a live identifier could not decode the old layout)
+        self._upgrade = description_upgrade(self.reader)
+        self._upgraded = frozenset(t for t in self._pubs if infos[t].type == DESCRIPTION_TYPE
+                                   and self._upgrade is not None)
+        if self._upgraded:
+            self.get_logger().info(
+                f'{", ".join(sorted(self._upgraded))}: recorded before PlantDescription.dt_ns; '
+                'replayed as today\'s message, dt_ns the step of the recorded dt')
         self._sample_cls = None
         self.published = 0
         #: the run id of the last sample replayed (its rejections acknowledge it)
@@ -317,6 +332,8 @@ class Replayer(Node):
                         'running?')
                     return 1
                 data = m.data if isinstance(m.data, bytes) else bytes(m.data)
+                if m.topic in self._upgraded:
+                    data = self._upgrade(data)
                 self._pubs[m.topic].publish(data)
                 self.published += 1
                 if index is not None:

@@ -44,6 +44,7 @@ import numpy as np
 
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.ros.history import history_from_bag
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
@@ -190,7 +191,7 @@ def identifiability_bands(data: dict, scenario):
         return None
     reports = monitor_reports(cfg, scenario.identifier.varying(), data['t_ns'], data['x'],
                               data['u'], data['index'])
-    t = np.array([r.t_ns for r in reports], dtype=float) * 1e-9
+    t = seconds(np.array([r.t_ns for r in reports], dtype=np.int64))
     status = np.array([r.status for r in reports]).reshape(len(reports), -1)
     return t, status, reports[-1].verdict
 

@@ -28,7 +28,10 @@ import numpy as np
 
 from ebf_identifier.io.cdr import Template
 from ebf_identifier.core.admission import SampleRejected
-from ebf_identifier.core.clock import NS_PER_S
+from ebf_identifier.core.clock import dt_ns
+from ebf_identifier.core.clock import join_ns
+from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.clock import split_ns
 from ebf_identifier.core.estimate import Estimate
 from ebf_identifier.core.estimate import FIELDS
 from ebf_identifier.core.identifiability import regressor_names
@@ -36,9 +39,9 @@ from ebf_identifier.core.simulate import PlantSample as CorePlantSample
 from ebf_identifier.core.errors import UserError
 
 __all__ = ['MAX_FRAME_ID', 'MAX_INPUTS', 'MAX_STATES', 'MessageError', 'check_sample_bounds',
-           'description_msg', 'estimate_cdr', 'estimate_from_msg', 'estimate_msg',
-           'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_cdr', 'sample_from_msg', 'sample_msg', 'stamp_from_ns',
-           'status_msg']
+           'description_dt_ns', 'description_msg', 'estimate_cdr', 'estimate_from_msg',
+           'estimate_msg', 'identifiability_msg', 'new_run_id', 'ns_from_stamp', 'sample_cdr',
+           'sample_from_msg', 'sample_msg', 'stamp_from_ns', 'status_msg']
 
 #: the stamp is the header's, not a field of its own
 _STAMP = 'header.stamp'
@@ -55,13 +58,13 @@ class MessageError(UserError, ValueError):
 
 def stamp_from_ns(t_ns: int) -> Time:
     """Integer ns -> ``builtin_interfaces/Time``, exactly."""
-    t_ns = int(t_ns)
-    return Time(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
+    sec, nanosec = split_ns(t_ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def ns_from_stamp(stamp) -> int:
     """``builtin_interfaces/Time`` -> integer ns, exactly."""
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    return join_ns(stamp.sec, stamp.nanosec)
 
 
 def _f64(values) -> array.array:
@@ -136,9 +139,9 @@ def sample_cdr(sample, frame_id: str, run_id: int = 0) -> bytes:
     arrays = {name: getattr(sample, name) for name in _SAMPLE_ARRAYS}
     template = _template(PlantSample, (('header.frame_id', frame_id),),
                          tuple((name, len(v)) for name, v in arrays.items()))
-    t_ns = int(sample.t_ns)
-    arrays.update({'header.stamp.sec': t_ns // NS_PER_S, 'header.stamp.nanosec':
-                   t_ns % NS_PER_S, 'index': int(sample.index), 'run_id': int(run_id)})
+    sec, nanosec = split_ns(sample.t_ns)
+    arrays.update({'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
+                   'index': int(sample.index), 'run_id': int(run_id)})
     return template.serialize(arrays)
 
 
@@ -199,9 +202,8 @@ def estimate_cdr(est: Estimate, frame_id: str) -> bytes:
     """
     n, m = est.n, est.m
     template, scalars, arrays = _estimate_writer(frame_id, est.method, n, m)
-    t_ns = int(est.t_ns)
-    stamp = {'header.stamp.sec': t_ns // NS_PER_S, 'header.stamp.nanosec': t_ns % NS_PER_S,
-             'n': n, 'm': m}
+    sec, nanosec = split_ns(est.t_ns)
+    stamp = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec, 'n': n, 'm': m}
     return template.pack([stamp[name] if convert is None else convert(getattr(est, name))
                           for name, convert in scalars],
                          [getattr(est, name) for name in arrays])
@@ -264,7 +266,9 @@ def description_msg(scenario, plant, run_id: int = 0) -> PlantDescription:
     msg.input_units = list(plant.input_units)
     msg.x_ref = _f64(plant.x_ref)
     msg.u_ref = _f64(plant.u_ref)
-    msg.dt = float(scenario.dt)
+    # the step itself in ns; dt in s for readers of the field before dt_ns
+    msg.dt_ns = int(scenario.dt_ns)
+    msg.dt = seconds(msg.dt_ns)
     msg.duration = float(scenario.duration)
     msg.a = _f64(scenario.A)
     msg.b = _f64(scenario.B)
@@ -273,6 +277,21 @@ def description_msg(scenario, plant, run_id: int = 0) -> PlantDescription:
     msg.parameter_values = _f64([float(v) for v in params.values()])
     msg.scenario_yaml = scenario_yaml(scenario)
     return msg
+
+
+def description_dt_ns(msg) -> int | None:
+    """The sample step of a ``PlantDescription``, ns: its ``dt_ns``; of one from before that
+    field (0, or no such attribute: a message decoded with an old bag's schema) its ``dt`` in
+    whole ns (:func:`~ebf_identifier.core.clock.dt_ns`); None for no valid step (a negative
+    ``dt_ns``, a ``dt`` not finite and > 0)."""
+    step = int(getattr(msg, 'dt_ns', 0) or 0)
+    if step:
+        return step if step > 0 else None
+    try:
+        dt = float(msg.dt)
+        return dt_ns(dt) if dt > 0 else None
+    except (ValueError, TypeError, AttributeError):
+        return None
 
 
 def status_msg(*, node: str, state: int, samples: int, samples_total: int, t_ns: int,

@@ -10,6 +10,13 @@ offline core give the same arrays.
 
 Messages are decoded with rclpy's serialization functions, imported when a bag is read:
 importing this module does not import rclpy.
+
+A bag recorded before ``PlantDescription`` had its field ``dt_ns`` holds descriptions of the
+old layout, which today's message class cannot decode. :func:`description_upgrade` decodes
+them with the bag's own schema (``mcap_ros2``, as :mod:`ebf_identifier.io.bag.foreign` does
+foreign bags) into today's message, ``dt_ns`` the step of their ``dt``
+(:func:`~ebf_identifier.ros.conversions.description_dt_ns`); :func:`description_from_bag`
+reads a bag's description either way, and the replayer publishes the upgraded bytes.
 """
 
 from dataclasses import dataclass
@@ -21,7 +28,9 @@ import numpy as np
 
 from ebf_identifier.io import topics
 from ebf_identifier.io.bag.errors import BagError
+from ebf_identifier.io.bag.foreign import schema_fields
 from ebf_identifier.io.bag.reader import BagReader
+from ebf_identifier.ros.conversions import description_dt_ns
 from ebf_identifier.ros.conversions import estimate_from_msg
 from ebf_identifier.ros.conversions import MessageError
 from ebf_identifier.ros.conversions import sample_from_msg
@@ -30,7 +39,11 @@ from ebf_identifier.core.estimate import History
 from ebf_identifier.core.estimate import history_from_estimates
 from ebf_identifier.io.results import from_history
 
-__all__ = ['BagHistory', 'history_from_bag', 'history_from_messages']
+__all__ = ['BagHistory', 'DESCRIPTION_TYPE', 'description_from_bag', 'description_upgrade',
+           'history_from_bag', 'history_from_messages']
+
+#: the type of ``/ebf/plant/description``
+DESCRIPTION_TYPE = 'ebf_identifier_msgs/msg/PlantDescription'
 
 
 @dataclass(frozen=True)
@@ -139,3 +152,68 @@ def history_from_bag(bag: 'os.PathLike[str] | str | BagReader',
                                      reader.custom_data().get('scenario_yaml') or '')
     except ValueError as exc:
         raise BagError(f'{reader.path}: {exc}') from None
+
+
+def description_upgrade(reader: BagReader):
+    """For a bag whose ``PlantDescription`` schema has no ``dt_ns`` (recorded before the
+    field): ``upgrade(data) -> bytes``, a recorded description as today's message, serialized
+    (every field it has, and ``dt_ns`` the step of its ``dt``); None when the bag's
+    descriptions are today's (or it has none, or a schema that is not ``ros2msg``).
+
+    :raises BagError: (from ``upgrade``) a description that does not decode, naming the bag.
+    """
+    encoding, text = reader.definitions().get(DESCRIPTION_TYPE, ('', ''))
+    if encoding != 'ros2msg' or 'dt_ns' in schema_fields(DESCRIPTION_TYPE, text).get(
+            DESCRIPTION_TYPE, {'dt_ns': None}):
+        return None
+    from mcap.records import Schema
+    from mcap_ros2.decoder import DecoderFactory
+    from rclpy.serialization import serialize_message
+    decoder = DecoderFactory().decoder_for('cdr', Schema(
+        id=1, data=text.encode('utf-8'), encoding='ros2msg', name=DESCRIPTION_TYPE))
+
+    def upgrade(data: bytes) -> bytes:
+        try:
+            old = decoder(bytes(data))
+        except Exception as exc:   # mcap_ros2 raises what its reader meets (struct, index)
+            raise BagError(f'{reader.path}: a {DESCRIPTION_TYPE} does not decode with the '
+                           f'bag\'s schema: {exc}') from None
+        return serialize_message(_current_description(old))
+    return upgrade
+
+
+def _current_description(old):
+    """Today's ``PlantDescription`` with the fields of ``old`` (decoded with an older
+    schema: attributes of the same names), ``dt_ns`` the step of its ``dt``."""
+    from ebf_identifier_msgs.msg import PlantDescription
+    msg = PlantDescription()
+    msg.header.stamp.sec = int(old.header.stamp.sec)
+    msg.header.stamp.nanosec = int(old.header.stamp.nanosec)
+    msg.header.frame_id = str(old.header.frame_id)
+    for name in msg.get_fields_and_field_types():
+        if name in ('header', 'dt_ns') or not hasattr(old, name):
+            continue
+        value = getattr(old, name)
+        setattr(msg, name, list(value) if isinstance(value, (list, tuple)) or hasattr(
+            value, 'tolist') else value)
+    msg.dt_ns = description_dt_ns(old) or 0
+    return msg
+
+
+def description_from_bag(bag: 'os.PathLike[str] | str | BagReader', namespace: str = ''):
+    """The last ``PlantDescription`` recorded in a bag, as today's message (one recorded
+    before ``dt_ns`` existed upgraded, :func:`description_upgrade`); None: none recorded.
+
+    :raises BagError: unreadable, or a description that does not decode (one line).
+    """
+    from ebf_identifier_msgs.msg import PlantDescription
+    from rclpy.serialization import deserialize_message
+    reader = bag if isinstance(bag, BagReader) else BagReader(bag)
+    topic = topics.in_namespace(topics.DESCRIPTION, namespace)
+    upgrade = description_upgrade(reader)
+    last = None
+    for position, msg in enumerate(reader.messages([topic])):
+        data = upgrade(msg.data) if upgrade is not None else msg.data
+        last = decode(reader, msg._replace(data=data), position, PlantDescription,
+                      deserialize_message)
+    return last

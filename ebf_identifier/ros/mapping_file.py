@@ -97,7 +97,8 @@ def mapping_description_msg(mapping: Mapping, x_ref, u_ref, sources,
     msg.input_units = [s.unit for s in mapping.inputs]
     msg.x_ref = [float(v) for v in x_ref]
     msg.u_ref = [float(v) for v in u_ref]
-    msg.dt = float(mapping.dt)
+    msg.dt_ns = int(mapping.dt_ns)
+    msg.dt = mapping.dt                  # s, for readers of the field before dt_ns
     msg.duration = 0.0
     msg.parameter_names = ['staleness', 'reference_seconds']
     msg.parameter_values = [float(mapping.staleness), float(mapping.reference_seconds)]

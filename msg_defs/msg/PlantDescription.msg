@@ -24,7 +24,8 @@ string[] input_units
 float64[] x_ref
 float64[] u_ref
 
-# Integration and sample step, s.
+# Integration and sample step, s: dt_ns / 1e9, kept for readers of bags recorded before dt_ns
+# (the step itself is dt_ns, below).
 float64 dt
 
 # Length of the control program, s.
@@ -53,3 +54,8 @@ uint64 run_id
 # "header.stamp of /joint_states" or "receive time of /cmd" (the topic_adapter); empty for
 # the plant simulator, whose samples are stamped with simulation time.
 string[] time_sources
+
+# Integration and sample step in integer ns (the step itself: the sample k is stamped
+# k * dt_ns). Last, as run_id and time_sources, so that a bag recorded before it keeps its
+# layout up to here; 0 in a message from before it (its step is then round(dt * 1e9)).
+int64 dt_ns

@@ -82,6 +82,7 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
                for m in reader.messages(topics=[topics.SAMPLE])]
     (desc,) = [deserialize_message(bytes(m.data), PlantDescription)
                for m in reader.messages(topics=[topics.DESCRIPTION])]
+    assert desc.dt_ns == 10_000_000 and desc.dt == 0.01     # the mapping's step, both ways
     assert list(desc.time_sources) == ['header.stamp of /cart/joint_states'] * 4 + [
         'receive time of /cart/force']
     index = [s.index for s in samples]
@@ -104,7 +105,7 @@ def test_vehicle_adapter_identifier_recorder(procs, graph, tmp_path):
     assert live.index.tolist() == index                     # an estimate for every sample
     assert live.samples_missed[-1] == index[-1] + 1 - len(index)
     setup = identifier_file(parse_parameter_file(LIVE))
-    config = setup.identifier.replace(dt=desc.dt)           # the plant's dt, as the node
+    config = setup.identifier.replace(dt_ns=desc.dt_ns)     # the plant's step, as the node
     offline = Identifier(config, A=setup.A, B=setup.B).run(live.t_ns, live.x, live.u,
                                                            live.index)
     for spec in FIELDS:

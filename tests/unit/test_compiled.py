@@ -51,7 +51,7 @@ def test_compiled_is_the_numpy_path_to_rounding(integrator):
     cfg = IdentifierConfig(C=-4.0 * np.eye(n), P=np.diag([1.0, 2.0, 0.5]),
                            Gamma=rng.uniform(1, 30, (n, n)), Lambda=rng.uniform(1, 30, (n, m)),
                            G0=rng.normal(size=(n, n)), H0=rng.normal(size=(n, m)),
-                           integrator=integrator, dt=0.01)
+                           integrator=integrator, dt_ns=dt_ns(0.01))
     # (hpcg takes many sub-steps at these gains: a shorter run)
     t_ns, X, U = stream(200 if integrator == 'hpcg' else 1500, n, m)
     ref = Identifier(cfg, compiled=False).run(t_ns, X, U)
@@ -83,7 +83,7 @@ def test_a_robust_law_keeps_the_numpy_code():
     n, m = 2, 1
     cfg = IdentifierConfig(C=-5.0 * np.eye(n), P=np.eye(n), Gamma=np.full((n, n), 20.0),
                            Lambda=np.full((n, m), 20.0), G0=np.zeros((n, n)),
-                           H0=np.zeros((n, m)), integrator='hamming', dt=0.01,
+                           H0=np.zeros((n, m)), integrator='hamming', dt_ns=dt_ns(0.01),
                            law=LawConfig(leakage='sigma', leakage_rate=0.5))
     t_ns, X, U = stream(300, n, m, seed=1)
     ref = Identifier(cfg, compiled=False).run(t_ns, X, U)
@@ -277,8 +277,8 @@ def test_compiled_update_guards_a_runaway_as_numpy_does(on_divergence):
     n, m = 2, 1
     cfg = IdentifierConfig(C=-2.0 * np.eye(n), P=np.eye(n), Gamma=np.full((n, n), 3e4),
                            Lambda=np.full((n, m), 3e4), G0=np.zeros((n, n)),
-                           H0=np.zeros((n, m)), integrator='hamming', dt=0.01, bound=50.0,
-                           on_divergence=on_divergence, checkpoint_interval=20)
+                           H0=np.zeros((n, m)), integrator='hamming', dt_ns=dt_ns(0.01),
+                           bound=50.0, on_divergence=on_divergence, checkpoint_interval=20)
     t_ns, X, U = stream(600, n, m, seed=2)
     X, U = 3.0 * X, 3.0 * U
     ref_id, fast_id = Identifier(cfg, compiled=False), Identifier(cfg, compiled=True)

@@ -51,7 +51,8 @@ def members(n, m, K, seed=2):
 def base(n=3, m=2, **kw):
     return IdentifierConfig(**{'C': -4.0 * np.eye(n), 'P': np.eye(n),
                                'Gamma': np.full((n, n), 10.0), 'Lambda': np.full((n, m), 10.0),
-                               'G0': np.zeros((n, n)), 'H0': np.zeros((n, m)), 'dt': DT} | kw)
+                               'G0': np.zeros((n, n)), 'H0': np.zeros((n, m)),
+                               'dt_ns': dt_ns(DT)} | kw)
 
 
 @pytest.mark.parametrize('integrator', ['rk4', 'hamming'])
@@ -130,7 +131,7 @@ def test_the_numpy_ensemble_imports_no_numba():
             'from ebf_identifier.core.config import IdentifierConfig; '
             'from ebf_identifier.core.ensemble import Ensemble; '
             "c = IdentifierConfig(C=-np.eye(1), P=np.eye(1), Gamma=np.ones((1, 1)), "
-            "Lambda=np.ones((1, 1)), G0=np.zeros((1, 1)), H0=np.zeros((1, 1)), dt=0.01); "
+            "Lambda=np.ones((1, 1)), G0=np.zeros((1, 1)), H0=np.zeros((1, 1)), dt_ns=10**7); "
             'e = Ensemble([c, c]); '
             "e.run(np.arange(5) * 10**7, np.ones((5, 1)), np.ones((5, 1))); "
             "print(e.kernels is None, 'numba' in sys.modules, "

@@ -204,7 +204,7 @@ def test_mutated_yaml_files_raise_only_config_errors(data, tmp_path_factory):
 
 @FAST
 @given(field=st.sampled_from(['C', 'P', 'Gamma', 'Lambda', 'G0', 'H0', 'error_floor', 'vary',
-                              'integrator', 'dt', 'max_gap', 'x_max', 'u_max', 'bound',
+                              'integrator', 'dt_ns', 'max_gap', 'x_max', 'u_max', 'bound',
                               'on_divergence', 'checkpoint_interval', 'schedules']),
        value=NASTY)
 def test_identifier_config_raises_only_config_errors(field, value):

@@ -55,7 +55,7 @@ def stream(N, n, m, seed=0):
 def base_config(n=2, m=1, **kw):
     base = dict(C=-5.0 * np.eye(n), P=np.eye(n), Gamma=np.full((n, n), 20.0),
                 Lambda=np.full((n, m), 20.0), G0=np.zeros((n, n)), H0=np.zeros((n, m)),
-                integrator='rk4', dt=DT)
+                integrator='rk4', dt_ns=DT_NS)
     base.update(kw)
     return IdentifierConfig(**base)
 
@@ -212,7 +212,7 @@ def test_discrete_estimators_join_through_the_same_api():
 
 @pytest.mark.parametrize('configs, message', [
     ([], r'configs: expected at least one member'),
-    ([base_config(), base_config(dt=0.02)], r'dt: member 1: dt = 0.02 differs'),
+    ([base_config(), base_config(dt_ns=dt_ns(0.02))], r'dt: member 1: dt = 0.02 differs'),
     ([base_config(integrator='rk4'), base_config(integrator='hamming')],
      r'integrator: member 1: integrator'),
     ([base_config(integrator='hpcg')], r"integrator: expected one of \['rk4', 'hamming'\]"),

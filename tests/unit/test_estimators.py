@@ -8,6 +8,7 @@ import pytest
 from scipy.linalg import expm as scipy_expm
 
 from ebf_identifier.core.admission import SampleRejected
+from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import sample_time_ns
 from ebf_identifier.core.config import IdentifierConfig
 from ebf_identifier.core.estimators import DiscreteEstimator
@@ -30,7 +31,8 @@ DT = 0.01
 def config_for(G0, H0, vary, dt=DT):
     n, m = np.shape(H0)
     return IdentifierConfig(C=-np.eye(n), P=np.eye(n), Gamma=np.ones((n, n)),
-                            Lambda=np.ones((n, m)), G0=G0, H0=H0, vary=vary, dt=dt)
+                            Lambda=np.ones((n, m)), G0=G0, H0=H0, vary=vary,
+                            dt_ns=None if dt is None else dt_ns(dt))
 
 
 def feed(est, X, U, dt=DT):

@@ -116,7 +116,7 @@ def test_freezing_stops_the_adaptation_of_an_unexcited_element_and_the_estimate_
     def run(freeze):
         mon = MonitorConfig(floor=(1e-3,), freeze_unexcited=freeze, rate=10.0)
         cfg = IdentifierConfig(C=[[-5.0]], P=[[1.0]], Gamma=[[20.0]], Lambda=[[20.0]],
-                               G0=[[0.0]], H0=[[0.0]], dt=dt, monitor=mon)
+                               G0=[[0.0]], H0=[[0.0]], dt_ns=dt_ns(dt), monitor=mon)
         ident = Identifier(cfg)
         return ident.run(t, X, U), ident.identifiability
 

@@ -31,7 +31,7 @@ G0 = -1.0
 
 def noise_run(law=None, seed=0, n_samples=N):
     cfg = IdentifierConfig(C=[[-1.0]], P=[[1.0]], Gamma=[[GAMMA]], Lambda=[[0.0]],
-                           G0=[[G0]], H0=[[0.0]], dt=DT, law=law)
+                           G0=[[G0]], H0=[[0.0]], dt_ns=dt_ns(DT), law=law)
     rng = np.random.default_rng(seed)
     t = np.arange(n_samples, dtype=np.int64) * dt_ns(DT)
     X = SIGMA * rng.standard_normal((n_samples, 1))

@@ -9,6 +9,7 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
+from ebf_identifier.core.clock import dt_ns
 from ebf_identifier.core.clock import NS_PER_S
 from ebf_identifier.core.mapping import check_path
 from ebf_identifier.core.mapping import mapping_from_parameters
@@ -181,7 +182,7 @@ MS = NS_PER_S // 1000
 
 
 def test_latest_takes_the_newest_value_at_or_before_the_grid_time():
-    r = Resampler(['a'], ['latest'], dt=0.01, staleness=0.1)
+    r = Resampler(['a'], ['latest'], dt_ns=dt_ns(0.01), staleness=0.1)
     for t_ms, v in [(0, 0.0), (7, 7.0), (13, 13.0), (21, 21.0)]:
         r.add('a', t_ms * MS, v)
     points = r.ready()
@@ -191,7 +192,7 @@ def test_latest_takes_the_newest_value_at_or_before_the_grid_time():
 
 
 def test_linear_interpolates_between_the_values_either_side():
-    r = Resampler(['a'], ['linear'], dt=0.01, staleness=0.1)
+    r = Resampler(['a'], ['linear'], dt_ns=dt_ns(0.01), staleness=0.1)
     for t_ms in (0, 7, 13, 21, 40):
         r.add('a', t_ms * MS, 2.0 * t_ms)      # a ramp: interpolation is exact
     points = r.ready()
@@ -199,7 +200,7 @@ def test_linear_interpolates_between_the_values_either_side():
 
 
 def test_the_grid_starts_once_every_signal_has_a_value():
-    r = Resampler(['a', 'b'], ['latest', 'latest'], dt=0.01, staleness=0.1)
+    r = Resampler(['a', 'b'], ['latest', 'latest'], dt_ns=dt_ns(0.01), staleness=0.1)
     r.add('a', 1 * MS, 1.0)
     r.add('a', 11 * MS, 2.0)
     assert r.ready() == []
@@ -212,7 +213,7 @@ def test_the_grid_starts_once_every_signal_has_a_value():
 
 
 def test_a_stale_signal_makes_no_sample_and_is_counted_with_its_name():
-    r = Resampler(['a', 'b'], ['latest', 'linear'], dt=0.01, staleness=0.025)
+    r = Resampler(['a', 'b'], ['latest', 'linear'], dt_ns=dt_ns(0.01), staleness=0.025)
     r.add('a', 0, 0.0)
     r.add('b', 0, 0.0)
     for t_ms in range(10, 110, 10):             # b stops after t = 0
@@ -228,7 +229,7 @@ def test_a_stale_signal_makes_no_sample_and_is_counted_with_its_name():
 
 
 def test_a_gap_longer_than_the_staleness_is_missed_and_the_signal_recovers():
-    r = Resampler(['a'], ['latest'], dt=0.01, staleness=0.015)
+    r = Resampler(['a'], ['latest'], dt_ns=dt_ns(0.01), staleness=0.015)
     for t_ms in (0, 10, 20, 60, 70):
         r.add('a', t_ms * MS, float(t_ms))
     points = r.ready()
@@ -237,7 +238,7 @@ def test_a_gap_longer_than_the_staleness_is_missed_and_the_signal_recovers():
 
 
 def test_stamps_that_do_not_increase_are_dropped_and_counted():
-    r = Resampler(['a'], ['latest'], dt=0.01, staleness=0.1)
+    r = Resampler(['a'], ['latest'], dt_ns=dt_ns(0.01), staleness=0.1)
     r.add('a', 10 * MS, 1.0)
     r.add('a', 10 * MS, 2.0)
     r.add('a', 5 * MS, 3.0)
@@ -245,7 +246,7 @@ def test_stamps_that_do_not_increase_are_dropped_and_counted():
 
 
 def test_now_decides_grid_times_when_every_signal_is_silent():
-    r = Resampler(['a'], ['latest'], dt=0.01, staleness=0.02)
+    r = Resampler(['a'], ['latest'], dt_ns=dt_ns(0.01), staleness=0.02)
     r.add('a', 0, 1.0)
     assert len(r.ready()) == 1
     points = r.ready(now_ns=100 * MS)
@@ -253,7 +254,7 @@ def test_now_decides_grid_times_when_every_signal_is_silent():
 
 
 def test_reference_is_the_mean_of_the_first_seconds_and_held_samples_come_out():
-    r = Resampler(['x', 'u'], ['latest', 'latest'], dt=0.1, staleness=0.5)
+    r = Resampler(['x', 'u'], ['latest', 'latest'], dt_ns=dt_ns(0.1), staleness=0.5)
     ref = Reference(1, seconds=0.3)
     out = []
     for k in range(8):
@@ -268,7 +269,7 @@ def test_reference_is_the_mean_of_the_first_seconds_and_held_samples_come_out():
 
 def test_a_given_reference_releases_every_sample_at_once():
     ref = Reference(1, x_ref=[1.0], u_ref=[0.0])
-    r = Resampler(['x', 'u'], ['latest', 'latest'], dt=0.1, staleness=0.5)
+    r = Resampler(['x', 'u'], ['latest', 'latest'], dt_ns=dt_ns(0.1), staleness=0.5)
     r.add('x', 0, 4.0)
     r.add('u', 0, 1.0)
     (p,) = r.ready()

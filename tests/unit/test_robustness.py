@@ -34,7 +34,7 @@ FAST = settings(max_examples=60, deadline=None,
 def lti_config(n=2, m=1, integrator='rk4', **kw):
     base = dict(C=-5.0 * np.eye(n), P=np.eye(n), Gamma=np.full((n, n), 20.0),
                 Lambda=np.full((n, m), 20.0), G0=np.zeros((n, n)), H0=np.zeros((n, m)),
-                integrator=integrator, dt=DT)
+                integrator=integrator, dt_ns=DT_NS)
     base.update(kw)
     return IdentifierConfig(**base)
 
@@ -157,7 +157,7 @@ def configs(draw):
     H0 = np.array(draw(st.lists(small, min_size=n * m, max_size=n * m))).reshape(n, m)
     return IdentifierConfig(
         C=-np.diag(c), P=np.diag(p), Gamma=Gamma, Lambda=Lambda, G0=G0, H0=H0,
-        integrator=draw(st.sampled_from(['rk4', 'hamming'])), dt=DT,
+        integrator=draw(st.sampled_from(['rk4', 'hamming'])), dt_ns=DT_NS,
         bound=draw(st.sampled_from([1e3, 1e6])),
         on_divergence=draw(st.sampled_from(['last', 'initial'])),
         checkpoint_interval=draw(st.integers(1, 30)))

@@ -48,7 +48,9 @@ is the Lyapunov ODE's and is refused.
 
 import numpy as np
 
+from ebf_identifier.core.clock import ns
 from ebf_identifier.core.clock import seconds
+from ebf_identifier.core.clock import steps
 from ebf_identifier.core.estimators.rules import make_row
 from ebf_identifier.core.estimators.rules import MethodSettings
 from ebf_identifier.core.estimators.zoh import continuous
@@ -86,7 +88,7 @@ class DiscreteEstimator(Identifier):
                  samples_total: int | None = None):
         if settings.method == 'lyapunov':
             raise ValueError("DiscreteEstimator: method 'lyapunov' is the Identifier itself")
-        if config.dt is None:
+        if config.dt_ns is None:
             raise ConfigError(f'{settings.method!r} estimates a discrete model and needs the '
                               'sample period (simulation.dt)', parameter='identifier.method')
         super().__init__(config, A=A, B=B, samples_total=samples_total)
@@ -169,12 +171,12 @@ class DiscreteEstimator(Identifier):
             self._masks = (mg, mh, cfg)
         phi = np.concatenate([x0, u0])
         with np.errstate(over='ignore', invalid='ignore'):
-            if round(h / cfg.dt) != 1:
+            if steps(ns(h), cfg.dt_ns) != 1:
                 # not one step: no regression row; predict over h, keep the parameters
                 self.skipped_intervals += 1
                 Phi_h, Gd_h = discrete(G, H, h)
                 s[self._sy] = Phi_h @ x0 + Gd_h @ u0
-                s[self._sl] = self._linear_step(int(round(h * 1e9)), s[self._sl], u0)
+                s[self._sl] = self._linear_step(ns(h), s[self._sl], u0)
                 self._s = s
                 return
             # Theta = [Phi Gamma_d] of the current estimate (the known side's values)
@@ -201,5 +203,5 @@ class DiscreteEstimator(Identifier):
         # a fixed element never moves
         s[self._sg] = np.where(self._masks[0], Gn, G).ravel()
         s[self._sh] = np.where(self._masks[1], Hn, H).ravel()
-        s[self._sl] = self._linear_step(int(round(h * 1e9)), s[self._sl], u0)
+        s[self._sl] = self._linear_step(ns(h), s[self._sl], u0)
         self._s = s

@@ -13,6 +13,8 @@ import sys
 
 import yaml
 
+from ebf_identifier.core.clock import seconds
+
 __all__ = ['DEFAULT_TRUNCATE_LENGTH', 'RateWindow', 'format_rate', 'message_to_yaml',
            'select_field']
 
@@ -107,8 +109,9 @@ class RateWindow:
         mean = sum(self.intervals) / n
         # population standard deviation of the intervals, as ros2 topic hz
         std = math.sqrt(sum((d - mean) ** 2 for d in self.intervals) / n)
-        rate = 1e9 / mean if mean > 0 else 0.0
-        return rate, min(self.intervals) * 1e-9, max(self.intervals) * 1e-9, std * 1e-9, n
+        rate = 1.0 / seconds(mean) if mean > 0 else 0.0
+        return (rate, seconds(min(self.intervals)), seconds(max(self.intervals)),
+                seconds(std), n)
 
     def report(self) -> tuple[float, float, float, float, int] | None:
         """:meth:`stats` once a second of receive time, as ``ros2 topic hz`` prints; else None.

@@ -22,6 +22,7 @@ import pathlib
 
 import numpy as np
 
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.config import ConfigError
 from ebf_identifier.core.linearize import jacobians_along
 from ebf_identifier.core.scenario import from_parameters
@@ -224,7 +225,7 @@ def _from_bag(path: pathlib.Path, scenario, changes: dict) -> Source:
                         'tuning needs at least 3')
     ss = [rows[i] for i in sorted(rows)]
     t_ns = np.array([s.t_ns for s in ss], dtype=np.int64)
-    samples = {'t_ns': t_ns, 't': t_ns * 1e-9, 'index': np.array([s.index for s in ss]),
+    samples = {'t_ns': t_ns, 't': seconds(t_ns), 'index': np.array([s.index for s in ss]),
                'x': np.array([s.x for s in ss]), 'u': np.array([s.u for s in ss])}
     # the bag came from the simulator of its scenario: the Jacobian of that plant along the
     # recorded absolute states (exact when the bag was recorded without sensor noise)
