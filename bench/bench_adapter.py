@@ -20,7 +20,6 @@ Domain 96, localhost discovery.
 """
 
 import argparse
-import os
 import pathlib
 import subprocess
 import sys
@@ -32,12 +31,16 @@ import yaml
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
+from ebf_identifier.core.clock import ns  # noqa: E402
+from ebf_identifier.core.clock import split_ns  # noqa: E402
+from ebf_identifier.graph.harness import wait_until  # noqa: E402
 from ebf_identifier.io.bag import BagReader  # noqa: E402
 from ebf_identifier.io.bag.foreign import ForeignBag  # noqa: E402
 from ebf_identifier.offline.identify import samples_from_bag  # noqa: E402
 from ebf_identifier.ros.mapping_file import load_mapping  # noqa: E402
 from tests.foreign_bags import cart_data  # noqa: E402
 from tests.foreign_bags import write_rosbags  # noqa: E402
+import benchdoc  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 DOMAIN = 96
@@ -71,10 +74,12 @@ def bench_decoding(tmp: pathlib.Path, seconds: float) -> None:
 
 
 def bench_live(tmp: pathlib.Path, seconds: float, rate: float) -> None:
-    os.environ.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    import rclpy
     from ebf_identifier_msgs.msg import PlantSample
+    from ebf_identifier.graph.harness import node_env
+    from ebf_identifier.graph.harness import Processes
+    from ebf_identifier.graph.harness import RclpyGraph
     from ebf_identifier.nodes import qos
+    from ebf_identifier.ros.ros2run import get_executable_path
     from rclpy.qos import QoSProfile
     from rclpy.qos import ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -87,39 +92,38 @@ def bench_live(tmp: pathlib.Path, seconds: float, rate: float) -> None:
                                 'field': 'position[1]'}}}
     path = tmp / 'bench_mapping.yaml'
     path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'mapping': mapping}}}))
-    proc = subprocess.Popen(['topic_adapter', '--ros-args', '--params-file', str(path), '-p',
-                             'reliability:=reliable'], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=dict(os.environ))
-    rclpy.init()
-    node = rclpy.create_node('bench_adapter')
-    profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(JointState, '/bench/joints', profile)
-    sent, bare, adapted = {}, {}, {}
-    now = time.perf_counter
-    node.create_subscription(JointState, '/bench/joints',
-                             lambda m: bare.setdefault(int(m.position[0]), now()), profile)
-    node.create_subscription(PlantSample, '/ebf/plant/sample',
-                             lambda m: adapted.setdefault(int(round(m.x[0])), now()),
-                             qos.STREAM)
-    deadline = now() + 60
-    while pub.get_subscription_count() < 2 and now() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    base = 1_000_000_000_000
-    N = int(seconds * rate)
-    t_start = now()
-    for k in range(N):
-        while now() < t_start + k * dt:
-            rclpy.spin_once(node, timeout_sec=0.0)
-        msg = JointState(position=[float(k), 0.0])
-        stamp = base + int(round(k * dt * 1e9))
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        sent[k] = now()
-        pub.publish(msg)
-    end = now() + 3.0
-    while now() < end and len(adapted) < N - 2:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    proc.terminate()
-    proc.wait(10)
+    procs = Processes(tmp, node_env(DOMAIN))
+    graph = RclpyGraph(DOMAIN, 'bench_adapter')
+    try:
+        procs.start('topic_adapter', [
+            str(get_executable_path('ebf_identifier', 'topic_adapter')), '--ros-args',
+            '--params-file', str(path), '-p', 'reliability:=reliable'])
+        profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        pub = graph.node.create_publisher(JointState, '/bench/joints', profile)
+        sent, bare, adapted = {}, {}, {}
+        now = time.perf_counter
+        graph.node.create_subscription(JointState, '/bench/joints',
+                                       lambda m: bare.setdefault(int(m.position[0]), now()),
+                                       profile)
+        graph.node.create_subscription(PlantSample, '/ebf/plant/sample',
+                                       lambda m: adapted.setdefault(int(round(m.x[0])), now()),
+                                       qos.STREAM)
+        wait_until(lambda: pub.get_subscription_count() >= 2, 60.0, spin=graph.spin)
+        base = 1_000_000_000_000
+        N = int(seconds * rate)
+        t_start = now()
+        for k in range(N):
+            while now() < t_start + k * dt:
+                graph.spin(0.0)
+            msg = JointState(position=[float(k), 0.0])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(
+                base + ns(k * dt))
+            sent[k] = now()
+            pub.publish(msg)
+        wait_until(lambda: len(adapted) >= N - 2, 3.0, spin=graph.spin)
+    finally:
+        procs.close()
+        graph.close()
 
     def latency(got):
         lat = np.array([got[k] - sent[k] for k in got if k in sent]) * 1e3
@@ -128,8 +132,6 @@ def bench_live(tmp: pathlib.Path, seconds: float, rate: float) -> None:
 
     print(f'live at {rate:g} Hz for {seconds:g} s: bare subscription {latency(bare)}; '
           f'topic_adapter samples {latency(adapted)}')
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 def main() -> int:
@@ -147,4 +149,4 @@ def main() -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__))

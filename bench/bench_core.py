@@ -33,6 +33,7 @@ Run: ``tools/env.sh python bench/bench_core.py``.
 """
 
 import os
+import sys
 import time
 
 import numpy as np
@@ -45,6 +46,7 @@ from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import run_joint
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.scenario_file import load_scenario
+import benchdoc
 
 GOAL_US = 20.0
 #: rounds of the per-sample timing (the least median of them is printed)
@@ -268,4 +270,4 @@ def main():
               f'quantity\'s range (x, y, G, H)')
 
 if __name__ == '__main__':
-    main()
+    sys.exit(benchdoc.run(main, __file__))

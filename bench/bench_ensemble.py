@@ -21,6 +21,7 @@ Run: ``tools/env.sh python bench/bench_ensemble.py [--members K] [--samples N]``
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
@@ -29,6 +30,7 @@ from ebf_identifier.core.ensemble import Ensemble
 from ebf_identifier.core.identifier import Identifier
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.scenario_file import load_scenario
+import benchdoc
 
 GOAL_S = 10.0
 SINGLE_SAMPLES = 2000
@@ -109,4 +111,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(benchdoc.run(main, __file__))

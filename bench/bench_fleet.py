@@ -40,6 +40,7 @@ sys.path.insert(0, str(REPO))
 from ebf_identifier.graph.fleet import run_fleet  # noqa: E402
 from ebf_identifier.graph.harness import scenario_copy  # noqa: E402
 from ebf_identifier.graph.harness import scratch  # noqa: E402
+import benchdoc  # noqa: E402
 
 DOMAIN = 79
 SCENARIO = 'ebf_sinusoid'
@@ -117,4 +118,4 @@ def main(argv=None) -> int:
 
 if __name__ == '__main__':
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__))

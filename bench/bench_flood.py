@@ -24,10 +24,8 @@ under any flood. A benchmark, not a test: it prints, and exits 0.
 """
 
 import argparse
-import os
 import pathlib
 import struct
-import subprocess
 import sys
 import tempfile
 import time
@@ -35,7 +33,7 @@ import time
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from bench_load import shutdown  # noqa: E402  (bench/ is the script's folder)
+import benchdoc  # noqa: E402  (bench/ is the script's folder)
 
 DOMAIN = 59
 KINDS = ('nan', 'shape', 'huge')
@@ -101,51 +99,42 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
         plant, once its description is there).
     """
     import psutil
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from diagnostic_msgs.msg import DiagnosticArray
     from ebf_identifier_msgs.msg import IdentifierEstimate
 
+    from ebf_identifier.graph.harness import node_env
+    from ebf_identifier.graph.harness import Processes
+    from ebf_identifier.graph.harness import RclpyGraph
     from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
     from ebf_identifier.ros.ros2run import get_executable_path
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN, args=[])
-    node = rclpy.create_node('bench_flood_monitor', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    procs = Processes(log_dir, node_env(DOMAIN))
+    graph = RclpyGraph(DOMAIN, 'bench_flood_monitor')
     seen, diag = set(), {}
-    node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
-                             lambda m: seen.add(int(m.index)), qos.STREAM_DEEP)
+    graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
+                                   lambda m: seen.add(int(m.index)), qos.STREAM_DEEP)
 
     def on_diag(msg):
         for st in msg.status:
             if st.name.endswith(': identifier'):
                 diag.update({kv.key: kv.value for kv in st.values})
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, qos.DIAGNOSTICS)
+    graph.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag,
+                                   qos.DIAGNOSTICS)
     name = f'{kind}-{int(rate)}'
-    procs, rss, pre, flood_proc = [], [], [], None
-
-    def start(what, argv):
-        with open(log_dir / f'{what}-{name}.log', 'wb') as log:
-            p = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT)
-        procs.append(p)
-        return p
+    rss, pre, flood_proc = [], [], None
 
     def spin(t, into=None):
         end = time.monotonic() + t
         while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
+            graph.spin(0.05)
             if into is not None:
                 into.append(mem.memory_info().rss)
 
     try:
-        ident = start('identifier', [str(get_executable_path('ebf_identifier', 'identifier')),
-                                     '--ros-args', '--params-file', scenario_path])
+        ident = procs.start(f'identifier-{name}', [
+            str(get_executable_path('ebf_identifier', 'identifier')), '--ros-args',
+            '--params-file', scenario_path])
         mem = psutil.Process(ident.pid)
         deadline = time.monotonic() + 60.0
         while not diag and time.monotonic() < deadline:   # up: its first /diagnostics
@@ -153,13 +142,14 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
         spin(1.0)
         idle = mem.memory_info().rss
         if rate:
-            flood_proc = start('flood', [sys.executable, __file__, 'flood', '--kind', kind,
-                                         '--rate', str(rate), '--seconds',
-                                         str(lead + seconds + 3)])
+            flood_proc = procs.start(f'flood-{name}', [
+                sys.executable, __file__, 'flood', '--kind', kind, '--rate', str(rate),
+                '--seconds', str(lead + seconds + 3)])
         spin(lead, pre)
-        sim = start('plant', [str(get_executable_path('ebf_identifier', 'plant_simulator')),
-                              '--ros-args', '--params-file', scenario_path,
-                              '-p', 'mode:=realtime', '-p', 'wait_for_estimate_subscribers:=1'])
+        sim = procs.start(f'plant-{name}', [
+            str(get_executable_path('ebf_identifier', 'plant_simulator')), '--ros-args',
+            '--params-file', scenario_path, '-p', 'mode:=realtime',
+            '-p', 'wait_for_estimate_subscribers:=1'])
         while sim.poll() is None:
             spin(0.25)
             rss.append(mem.memory_info().rss)
@@ -171,7 +161,8 @@ def measure(kind, rate, scenario_path, total, seconds, log_dir, lead=0.0) -> dic
         after = mem.memory_info().rss
         rss.append(after)
     finally:
-        shutdown(procs, ex, node, ctx)
+        procs.close()
+        graph.close()
     achieved = 0.0
     if flood_proc is not None:
         text = (log_dir / f'flood-{name}.log').read_text().split()
@@ -244,4 +235,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__, helpers=('flood',)))

@@ -38,6 +38,7 @@ from ebf_identifier.graph.harness import Processes  # noqa: E402
 from ebf_identifier.graph.harness import RclpyGraph  # noqa: E402
 from ebf_identifier.graph.harness import scratch  # noqa: E402
 from ebf_identifier.graph.harness import wait_until  # noqa: E402
+import benchdoc  # noqa: E402
 
 DOMAIN = 78
 PHASE = 1000   # samples per phase (10 s at 100 Hz)
@@ -109,4 +110,4 @@ def main():
 
 if __name__ == '__main__':
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    main()
+    sys.exit(benchdoc.run(main, __file__))

@@ -45,6 +45,7 @@ from ebf_identifier.graph.harness import node_env  # noqa: E402
 from ebf_identifier.graph.harness import Processes  # noqa: E402
 from ebf_identifier.graph.harness import RclpyGraph  # noqa: E402
 from ebf_identifier.graph.harness import scratch  # noqa: E402
+import benchdoc  # noqa: E402
 
 DOMAIN = 77
 SCENARIO = REPO / 'config' / 'ebf_sinusoid.yaml'
@@ -236,4 +237,4 @@ def main():
 
 if __name__ == '__main__':
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    main()
+    sys.exit(benchdoc.run(main, __file__))

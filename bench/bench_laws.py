@@ -17,6 +17,7 @@ so a change of the machine's load hits every variant alike.
 Run: ``tools/env.sh python bench/bench_laws.py``.
 """
 
+import sys
 import time
 
 import numpy as np
@@ -24,6 +25,7 @@ import numpy as np
 from ebf_identifier.core.identifiability import Monitor
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.scenario_file import load_scenario
+import benchdoc
 
 DURATION = 10.0
 ROUNDS = 5
@@ -92,4 +94,4 @@ def main():
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(benchdoc.run(main, __file__))

@@ -20,9 +20,7 @@ the exit code is 1 if it does not.
 
 import argparse
 import json
-import os
 import pathlib
-import subprocess
 import sys
 import tempfile
 import time
@@ -30,26 +28,12 @@ import time
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+import benchdoc  # noqa: E402  (bench/ is the script's folder)
+
 #: Largest RSS growth after warm-up accepted at 1 kHz for 60 s, bytes.
 RSS_GROWTH_BOUND = 16 * 2**20
 WARM_UP = 10.0
 DOMAIN = 58
-
-
-def shutdown(procs, ex, node, ctx) -> None:
-    """Terminate the processes still running (kill one that is not gone after 10 s), then
-    close the executor, the node and the rclpy context (also used by bench_flood.py)."""
-    import rclpy
-    for p in procs:
-        if p.poll() is None:
-            p.terminate()
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-    ex.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
 
 
 def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
@@ -105,59 +89,50 @@ def publish(rate: float, seconds: float, scenario_path: str, report: str | None,
 def measure(rate: float, seconds: float, scenario_path: str, log_dir: pathlib.Path) -> dict:
     """Identifier node + publisher process; RSS every second; the node's last diagnostics."""
     import psutil
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from diagnostic_msgs.msg import DiagnosticArray
 
+    from ebf_identifier.graph.harness import node_env
+    from ebf_identifier.graph.harness import Processes
+    from ebf_identifier.graph.harness import RclpyGraph
     from ebf_identifier.io import topics
     from ebf_identifier.nodes import qos
     from ebf_identifier.ros.ros2run import get_executable_path
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN, args=[])
-    node = rclpy.create_node('bench_load_monitor', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    procs = Processes(log_dir, node_env(DOMAIN))
+    graph = RclpyGraph(DOMAIN, 'bench_load_monitor')
     diag = {}
 
     def on_diag(msg):
         for s in msg.status:
             if s.name.endswith(': identifier'):
                 diag.update({kv.key: kv.value for kv in s.values}, level=s.level)
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, qos.DIAGNOSTICS)
+    graph.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag,
+                                   qos.DIAGNOSTICS)
     report = log_dir / f'publisher-{int(rate)}.json'
-    procs = []
     try:
-        with open(log_dir / f'identifier-{int(rate)}.log', 'wb') as log:
-            ident = subprocess.Popen(
-                [str(get_executable_path('ebf_identifier', 'identifier')), '--ros-args',
-                 '--params-file', scenario_path], env=env, stdout=log, stderr=subprocess.STDOUT)
-        procs.append(ident)
-        with open(log_dir / f'publisher-{int(rate)}.log', 'wb') as log:
-            pub = subprocess.Popen(
-                [sys.executable, __file__, 'publish', '--rate', str(rate), '--seconds',
-                 str(seconds), '--scenario', scenario_path, '--report', str(report)],
-                env=env, stdout=log, stderr=subprocess.STDOUT)
-        procs.append(pub)
+        ident = procs.start(f'identifier-{int(rate)}', [
+            str(get_executable_path('ebf_identifier', 'identifier')), '--ros-args',
+            '--params-file', scenario_path])
+        pub = procs.start(f'publisher-{int(rate)}', [
+            sys.executable, __file__, 'publish', '--rate', str(rate), '--seconds',
+            str(seconds), '--scenario', scenario_path, '--report', str(report)])
         proc = psutil.Process(ident.pid)
         rss, started = [], None
         while pub.poll() is None:
             t_end = time.monotonic() + 1.0
             while time.monotonic() < t_end:
-                ex.spin_once(timeout_sec=0.1)
+                graph.spin(0.1)
             if started is None and diag.get('samples_in', '0') != '0':
                 started = time.monotonic()
             if started is not None:
                 rss.append((time.monotonic() - started, proc.memory_info().rss))
         t_end = time.monotonic() + 2.5
         while time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.1)
+            graph.spin(0.1)
         alive = ident.poll() is None
     finally:
-        shutdown(procs, ex, node, ctx)
+        procs.close()
+        graph.close()
     sent = json.loads(report.read_text())
     warm = next((r for t, r in rss if t >= WARM_UP), rss[0][1])
     return {'rate': rate, 'seconds': seconds, **sent, 'alive': alive,
@@ -205,4 +180,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__, helpers=('publish',)))

@@ -12,12 +12,14 @@ Run: ``tools/env.sh python bench/bench_methods.py``.
 """
 
 import statistics
+import sys
 import time
 
 from ebf_identifier.core.estimators.zoh import continuous
 from ebf_identifier.core.estimators.zoh import discrete
 from ebf_identifier.core.simulate import simulate_plant
 from ebf_identifier.io.scenario_file import load_scenario
+import benchdoc
 
 METHODS = ('lyapunov', 'rls', 'kalman', 'gradient')
 ROUNDS = 5
@@ -64,4 +66,4 @@ def main():
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    sys.exit(benchdoc.run(main, __file__))

@@ -21,8 +21,6 @@ Domains 97 (the run) and 98 (the live measurement), localhost discovery.
 import argparse
 import os
 from pathlib import Path
-import signal
-import subprocess
 import sys
 import tempfile
 import textwrap
@@ -36,6 +34,7 @@ from ebf_identifier.io import topics
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.io.bag import BagWriter
 from ebf_identifier.io.bag.writer import DEFAULT_CHUNK_SIZE
+import benchdoc
 
 RUN_DOMAIN, LIVE_DOMAIN = 97, 98
 ESTIMATE_TYPE = 'ebf_identifier_msgs/msg/IdentifierEstimate'
@@ -67,11 +66,6 @@ PUBLISHER = textwrap.dedent('''
     node.destroy_node()
     rclpy.try_shutdown()
 ''')
-
-
-def _env(domain: int) -> dict:
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                PYTHONUNBUFFERED='1')
 
 
 def real_run(tmp: Path) -> Path:
@@ -151,48 +145,33 @@ def live(tmp: Path, bag: Path, count: int, rate: float) -> list:
     Reliable KEEP_LAST 1000 on both sides: a reader that falls more than 1000 messages behind
     loses the oldest, so the received fraction says whether it keeps up at that rate.
     """
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
+    from ebf_identifier.graph.harness import node_env
+    from ebf_identifier.graph.harness import Processes
+    from ebf_identifier.graph.harness import RclpyGraph
     from ebf_identifier.nodes.qos import STREAM
     from ebf_identifier_msgs.msg import IdentifierEstimate
-    env = _env(LIVE_DOMAIN)
     out = tmp / f'live-{rate:.0f}'
-    recorder = subprocess.Popen(
-        [sys.executable, '-m', 'ebf_identifier.nodes.recorder', '--ros-args',
-         '-p', f'output:={out}', '-p', f'topics:=[{topics.ESTIMATE}]',
-         '-p', 'discovery_period:=0.1'], env=env, stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL, start_new_session=True)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=LIVE_DOMAIN, args=[])
-    node = rclpy.create_node('bench_bare_subscriber', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    procs = Processes(tmp, node_env(LIVE_DOMAIN))
+    procs.start(f'recorder-{rate:.0f}', [
+        sys.executable, '-m', 'ebf_identifier.nodes.recorder', '--ros-args',
+        '-p', f'output:={out}', '-p', f'topics:=[{topics.ESTIMATE}]',
+        '-p', 'discovery_period:=0.1'])
+    graph = RclpyGraph(LIVE_DOMAIN, 'bench_bare_subscriber')
     got = []
-    node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
-                             lambda d: got.append(time.monotonic()), STREAM, raw=True)
-    publisher = subprocess.Popen(
-        [sys.executable, '-c', PUBLISHER, str(bag), str(count), str(rate), '2'], env=env,
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
+                                   lambda d: got.append(time.monotonic()), STREAM, raw=True)
+    name = f'publisher-{rate:.0f}'
     try:
+        publisher = procs.start(name, [sys.executable, '-c', PUBLISHER, str(bag), str(count),
+                                       str(rate), '2'])
         while publisher.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        published = publisher.stdout.read().strip()
+            graph.spin(0.05)
+        published = procs.log(name).strip()
         for _ in range(20):
-            ex.spin_once(timeout_sec=0.05)
+            graph.spin(0.05)
     finally:
-        if publisher.poll() is None:
-            publisher.kill()
-            publisher.wait()
-        recorder.send_signal(signal.SIGINT)
-        try:
-            recorder.wait(10)
-        except subprocess.TimeoutExpired:
-            recorder.kill()
-            recorder.wait()
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        procs.close()            # the publisher (if still running), then the recorder
+        graph.close()
     times = [m.log_time for m in BagReader(out).messages()]
     rec_rate = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9) if len(times) > 1 else 0.0
     bare_rate = (len(got) - 1) / (got[-1] - got[0]) if len(got) > 1 else 0.0
@@ -250,4 +229,4 @@ def main() -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__))

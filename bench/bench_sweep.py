@@ -14,12 +14,14 @@ Run: ``tools/env.sh python bench/bench_sweep.py``.
 
 import itertools
 import math
+import sys
 import time
 
 from ebf_identifier.studies.tuning.problem import load_source
 from ebf_identifier.studies.tuning.runners import DaskRunner
 from ebf_identifier.studies.tuning.runners import InProcess
 from ebf_identifier.studies.tuning.search import GainSpace
+import benchdoc
 
 BATCHES = 16
 PER_BATCH = 4
@@ -66,4 +68,4 @@ def main():
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(benchdoc.run(main, __file__))

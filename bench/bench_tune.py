@@ -16,6 +16,7 @@ Run: ``tools/env.sh python bench/bench_tune.py [--budget N]``.
 
 import argparse
 import os
+import sys
 import time
 
 from ebf_identifier.commands.tune import prepared
@@ -23,6 +24,7 @@ from ebf_identifier.studies.tuning import batch
 from ebf_identifier.studies.tuning.batch import evaluate_batch
 from ebf_identifier.studies.tuning.problem import load_source
 from ebf_identifier.studies.tuning.search import cma_search
+import benchdoc
 
 SOURCE = 'spring_stiffness_G0_zero_step'
 
@@ -76,4 +78,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(benchdoc.run(main, __file__))
