@@ -60,6 +60,9 @@ def build(type_name: str, variant: str):
         elif ftype in ('uint64', 'uint32', 'uint8'):
             bits = {'uint64': 64, 'uint32': 32, 'uint8': 8}[ftype]
             setattr(msg, name, (2 ** bits - 1 - k) if variant == 'large' else k + 1)
+        elif ftype in ('int64', 'int32'):
+            bits = {'int64': 64, 'int32': 32}[ftype]
+            setattr(msg, name, (-2 ** (bits - 1) + k) if variant == 'large' else 10_000_000 * k)
         else:
             raise AssertionError(f'no builder for {type_name}.{name}: {ftype}')
     return msg

@@ -147,9 +147,9 @@ def test_an_old_bag_replayed_gives_a_live_identifier_the_plants_step(tmp_path, p
     own = scenario_copy(tmp_path / 'own', 'spring_stiffness_step',
                         **{'simulation.duration': 4.0, 'simulation.dt': OWN_DT})
     estimates, diagnostics = {}, []
-    graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
-                                   lambda m: estimates.setdefault(int(m.index), m),
-                                   qos.STREAM_DEEP)
+    listen = graph.node.create_subscription(IdentifierEstimate, topics.ESTIMATE,
+                                            lambda m: estimates.setdefault(int(m.index), m),
+                                            qos.STREAM_DEEP)
     graph.node.create_subscription(
         DiagnosticArray, topics.DIAGNOSTICS,
         lambda msg: diagnostics.extend((s.level[0] if isinstance(s.level, bytes) else s.level,
@@ -157,6 +157,9 @@ def test_an_old_bag_replayed_gives_a_live_identifier_the_plants_step(tmp_path, p
                                        for s in msg.status), qos.DIAGNOSTICS)
     exe = str(get_executable_path('ebf_identifier', 'identifier'))
     procs.start('identifier', [exe, '--ros-args', '--params-file', str(own)])
+    # this test hears every estimate: matched to the identifier before the replay starts
+    assert graph.spin_until(lambda: listen.get_publisher_count() >= 1, 120.0), \
+        procs.log('identifier')
     player = procs.start('replayer', [str(get_executable_path('ebf_identifier', 'replayer')),
                                       '--ros-args', '-p', f'bag:={bag}', '-p', 'mode:=fast',
                                       '-p', 'wait_for_subscribers:=1'])
