@@ -23,7 +23,8 @@ sinusoid (``ebf_sinusoid``, dt = 10 ms: 100 Hz), recorded, on a private ROS doma
    point, per estimate.
 
 The largest N that holds 100 Hz is printed last. A machine shared with other work breaks
-earlier: the numbers are this machine's at the time of the run (see the README).
+earlier: the numbers are this machine's at the time of the run (docs/benchmarks.md has the
+last run's, with its date and load average).
 """
 
 import argparse

@@ -279,6 +279,10 @@ class PlantSimulator(Node):
             # the last estimate, for a restarting identifier (subscribed only now, so as not
             # to count as one of the estimate subscribers waited for)
             self.link.listen(rejections=False)
+        # the schedule's origin now, as the first sample goes (not at the gate's GO: the
+        # first sample would be late against it by the start-up above, and every other one
+        # early against the first)
+        self.sender.start(self.link.now_ns())
         # sample k at t_start + k dt_ns (realtime), or when the window lets it go (fast)
         while self.link.wait_to_send(spin, self._next.index, self._next.t_ns):
             self._publish_next()
