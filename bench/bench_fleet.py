@@ -23,7 +23,8 @@ sinusoid (``ebf_sinusoid``, dt = 10 ms: 100 Hz), recorded, on a private ROS doma
    point, per estimate.
 
 The largest N that holds 100 Hz is printed last. A machine shared with other work breaks
-earlier: the numbers are this machine's at the time of the run (see the README).
+earlier: the numbers are this machine's at the time of the run (docs/benchmarks.md has the
+last run's, with its date and load average).
 """
 
 import argparse
@@ -38,8 +39,9 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from ebf_identifier.graph.fleet import run_fleet  # noqa: E402
-from tests.integration.graph import scenario_copy  # noqa: E402
-from tests.integration.graph import scratch  # noqa: E402
+from ebf_identifier.graph.harness import scenario_copy  # noqa: E402
+from ebf_identifier.graph.harness import scratch  # noqa: E402
+import benchdoc  # noqa: E402
 
 DOMAIN = 79
 SCENARIO = 'ebf_sinusoid'
@@ -117,4 +119,4 @@ def main(argv=None) -> int:
 
 if __name__ == '__main__':
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    sys.exit(main())
+    sys.exit(benchdoc.run(main, __file__))

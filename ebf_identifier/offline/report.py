@@ -44,6 +44,7 @@ import numpy as np
 
 from ebf_identifier.io.bag import BagReader
 from ebf_identifier.ros.history import history_from_bag
+from ebf_identifier.core.clock import seconds
 from ebf_identifier.core.identifiability import monitor_reports
 from ebf_identifier.core.metrics import coefficient_summary
 from ebf_identifier.core.metrics import error_summary
@@ -192,7 +193,7 @@ def identifiability_bands(data: dict, scenario):
     reports = monitor_reports(cfg, ident.varying(), data['t_ns'], data['x'], data['u'],
                               data['index'],   # issue 27 hook: the gains of the relative floor
                               gains=(ident.gamma_base, ident.lambda_base))
-    t = np.array([r.t_ns for r in reports], dtype=float) * 1e-9
+    t = seconds(np.array([r.t_ns for r in reports], dtype=np.int64))
     status = np.array([r.status for r in reports]).reshape(len(reports), -1)
     return t, status, reports[-1].verdict
 

@@ -31,7 +31,7 @@ G0 = -1.0
 
 def noise_run(law=None, seed=0, n_samples=N):
     cfg = IdentifierConfig(C=[[-1.0]], P=[[1.0]], Gamma=[[GAMMA]], Lambda=[[0.0]],
-                           G0=[[G0]], H0=[[0.0]], dt=DT, law=law)
+                           G0=[[G0]], H0=[[0.0]], dt_ns=dt_ns(DT), law=law)
     rng = np.random.default_rng(seed)
     t = np.arange(n_samples, dtype=np.int64) * dt_ns(DT)
     X = SIGMA * rng.standard_normal((n_samples, 1))
@@ -173,12 +173,15 @@ def test_law_parameters_are_live_and_a_live_change_reaches_the_core():
 # Hamming's multistep method on the sinusoid (the thesis's integrator): a clip after a step
 # must restart its history (its past derivatives belong to the unclipped path), and the joint
 # integration must honour the box too. 20 s of the sinusoid: the box binds within seconds.
+# (The scenario file identifies with HPCG since issue 27; these tests are about Hamming's
+# history, so they name it.)
 EBF_ELEMENTS = (('g11', 0, 0), ('g22', 1, 1), ('g32', 2, 1))
 
 
 def ebf(duration=20.0, **changes):
     return load_scenario('ebf_sinusoid').with_parameters(**{
-        'simulation.duration': duration, 'identifier.monitor.enabled': False, **changes})
+        'simulation.duration': duration, 'identifier.monitor.enabled': False,
+        'identifier.integrator': 'hamming', **changes})
 
 
 def inside(h, lo, hi):
